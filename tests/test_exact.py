@@ -316,6 +316,86 @@ def test_random_modes():
     assert all(isinstance(c, float) for c in a.values())
 
 
+# --------------------------------------------------------------------------- independent 3D check
+
+
+def _force_residual(vel, zeta_f, P, eta_s, eta_b, eta_cb, u, h=1e-3):
+    """Embedded force balance on the unit sphere, using 0-homogeneous extensions (R = 1)."""
+    eye = np.eye(3)
+    def grad_vec(f, x):  # f: (N,3)->(N,k); returns (N,k,3) d f_i / d x_j (one stacked call)
+        n = len(x)
+        shifts = np.concatenate([x + h*eye[j] for j in range(3)] + [x - h*eye[j] for j in range(3)])
+        fs = f(shifts).reshape(6, n, -1)
+        return np.stack([(fs[j] - fs[3 + j])/(2*h) for j in range(3)], axis=-1)
+    def nrm(x): return x/np.linalg.norm(x,axis=1)[:,None]
+    def vn(x): return np.sum(vel(x)*nrm(x),axis=1)
+    def lap_s(f, x):  # 3D Laplacian of a 0-homogeneous scalar at r=1 = surface Laplacian
+        n = len(x)
+        shifts = np.concatenate([x] + [x + h*eye[k] for k in range(3)] + [x - h*eye[k] for k in range(3)])
+        fs = f(shifts).reshape(7, n)
+        return sum(fs[1 + k] - 2*fs[0] + fs[4 + k] for k in range(3))/h**2
+    def M(x):
+        return eta_cb * (-lap_s(vn, x) - 2*vn(x))
+    def T(x):
+        n = nrm(x); Pm = np.eye(3)[None] - n[:,:,None]*n[:,None,:]
+        G = grad_vec(vel, x)
+        PGP = Pm @ G @ Pm
+        U = 0.5*(PGP + PGP.transpose(0,2,1))
+        tr = np.trace(U, axis1=1, axis2=2)[:,None,None]
+        Mx = M(x)[:,None,None]
+        Tt = 2*eta_s*(U - 0.5*tr*Pm) + eta_b*tr*Pm + zeta_f(x)[:,None,None]*Pm + Mx*Pm
+        gM = grad_vec(lambda y: M(y)[:,None], x)[:,0,:]     # surface gradient (0-homog.)
+        gM = gM - np.sum(gM*n,axis=1)[:,None]*n
+        return (Tt + n[:,:,None]*gM[:,None,:]).reshape(-1,9)
+    DT = grad_vec(T, u).reshape(-1,3,3,3)  # [N,i,j,k] d T_ij / dx_k
+    F = np.einsum('nijj->ni', DT) + P*u
+    return F
+
+
+@pytest.mark.parametrize("eta_s,eta_b,eta_cb", [(1.0, 1.0, 0.0), (1.0, 2.0, 0.1), (1.0, 0.5, 0.01), (0.7, 3.0, 1.0)])
+def test_flows_satisfy_embedded_force_balance(eta_s, eta_b, eta_cb):
+    """MODEL.md §2 directly (not the projected §9 equations): strain rate sym(P grad v P),
+    tension 2 eta_s(U - tr U P/2) + eta_b tr U P + zeta P + M C, M = eta_cb DH/Dt with
+    DH/Dt = -Delta_s v^n - 2 v^n, normal tension grad_s M; div_s(T + n (x) grad_s M) + P n = 0.
+    Derivatives by finite differences of 0-homogeneous extensions (unit sphere). Deformable:
+    all three components; fixed: tangential part (the normal part is the v^n = 0 reaction)."""
+    u = np.vstack([random_unit(20, 11), POLES])
+    modes = random_modes((2, 3, 4), seed=1)
+    z0 = 1.3
+    P = sphere_pressure(modes, z0)
+    zeta = lambda x: zeta_from_modes(modes, x, z0)
+    scale = max(abs(c) for c in modes.values())
+    Fd = _force_residual(lambda x: deformable_sphere_velocity(x, modes, eta_s, eta_b, eta_cb), zeta, P,
+                         eta_s, eta_b, eta_cb, u)
+    Ff = _force_residual(lambda x: fixed_sphere_velocity(x, modes, eta_s, eta_b), zeta, P,
+                         eta_s, eta_b, 0.0, u)
+    Ff -= np.sum(Ff * u, axis=1)[:, None] * u
+    assert np.abs(Fd).max() < 2e-4 * scale * max(1.0, 10 * eta_cb)
+    assert np.abs(Ff).max() < 2e-4 * scale
+    # the check has teeth: a wrong sign or a missing bending correction fails it
+    Fw = _force_residual(lambda x: -deformable_sphere_velocity(x, modes, eta_s, eta_b, eta_cb), zeta, P,
+                         eta_s, eta_b, eta_cb, u)
+    assert np.abs(Fw).max() > 0.1 * scale
+    if eta_cb >= 0.01:
+        F0 = _force_residual(lambda x: deformable_sphere_velocity(x, modes, eta_s, eta_b, 0.0), zeta, P,
+                             eta_s, eta_b, eta_cb, u)
+        assert np.abs(F0).max() > 100 * np.abs(Fd).max()
+
+
+@pytest.mark.parametrize("l", [20, 60, 120])
+def test_high_degree_matches_scipy_and_is_finite(l):
+    u = np.vstack([random_unit(40, 12), POLES, [[0, 0, 1 - 1e-14]]])
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    th = np.arccos(np.clip(u[:, 2], -1, 1))
+    ph = np.mod(np.arctan2(u[:, 1], u[:, 0]), 2 * np.pi)
+    for m in (0, 1, -7, l // 2, -l, l):
+        yc = sph_harm_y(l, abs(m), th, ph)
+        ref = yc.real if m == 0 else math.sqrt(2) * (yc.real if m > 0 else yc.imag)
+        np.testing.assert_allclose(real_sph_harm(l, m, u), ref, atol=1e-10 * math.sqrt(l))
+        G = real_sph_harm_grad(l, m, u)
+        assert np.all(np.isfinite(G))
+
+
 # --------------------------------------------------------------------------- validation
 
 
