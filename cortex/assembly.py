@@ -1,0 +1,264 @@
+"""Sparse assembly of the discrete force balance (MODEL.md §2, §4).
+
+Unknowns, node-major:
+
+* deformable shell: the Cartesian velocity v_ν (3 per node), then the bending moment M_ν
+  (1 per node, only when η_cb > 0);
+* fixed shape (v^n ≡ 0): the tangential velocity in each node's orthonormal tangent basis
+  (2 per node), then M_ν when η_cb > 0.
+
+Rows: the force balance at each node (3 Cartesian components, or its 2 tangential components
+for a fixed shape), then the definition M_ν − η_cb DH/Dt(ν) = 0.  The bending moment is an
+unknown field of its own so that every row has a 1-ring stencil (substituting it would give a
+2-ring stencil and a much denser factorisation).
+
+The force at node ν is linear in the fitted derivatives of the nodal fields v_t = Pv, v^n = n·v
+and M at ν (:mod:`cortex.forces`); those derivatives are the fit weights applied to the
+stencil values.  The coefficients of the pointwise map are read off by probing it with unit
+inputs, and the per-node blocks are contracted with the fit weights and the node projectors
+into a COO matrix in one vectorised step.
+
+Constraints (multiplier columns ``G`` and constraint rows ``B``, both dense and few):
+volume ∮v^n dS = 0 with the pressure P; translation ∮v dS = 0 with a uniform force λ;
+rotation ∮(X−X_c)×v dS = 0 with the force field ω×(X−X_c).  The rigid-mode constraints are
+dropped when friction γ > 0.  Integrals are node-area weighted sums.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from cortex.forces import ChartGeometry, mean_curvature_rate, tension_divergence
+from cortex.fit import N_DERIV
+
+#: Relative strain energy below which a rotation counts as a rigid (Killing) motion of a fixed shape.
+KILLING_TOLERANCE = 1e-6
+
+
+@dataclass
+class LinearSystem:
+    """K x + G p = rhs,  B x = 0  (square when the multipliers p match the constraints)."""
+
+    matrix: sp.csc_matrix  # K, (n, n)
+    multipliers: np.ndarray  # G, (n, m)
+    constraints: np.ndarray  # B, (m, n)
+    rhs: np.ndarray  # (n,)
+    multiplier_names: list[str]
+    n_nodes: int
+    dofs_per_node: int  # 3 (deformable) or 2 (fixed shape)
+    has_moment: bool
+    row_weights: np.ndarray  # (n,) weights of the least-squares residual
+    info: dict = field(default_factory=dict)
+
+
+def _probe_inputs(n_nodes: int, spec: list[tuple[str, int, int | None]]):
+    """Unit inputs for probing a linear map; ``spec`` lists (field, derivative, component)."""
+    p = len(spec)
+    vt = np.zeros((n_nodes, p, N_DERIV, 3))
+    vn = np.zeros((n_nodes, p, N_DERIV))
+    m = np.zeros((n_nodes, p, N_DERIV))
+    for j, (name, k, comp) in enumerate(spec):
+        if name == "vt":
+            vt[:, j, k, comp] = 1.0
+        elif name == "vn":
+            vn[:, j, k] = 1.0
+        else:
+            m[:, j, k] = 1.0
+    return vt, vn, m
+
+
+def force_coefficients(cg: ChartGeometry, n_nodes: int, eta_s: float, eta_b: float):
+    """Coefficients of div_s T in the fitted derivatives at each node.
+
+    Returns ``wt`` (N,3,6,3): force component i per derivative k of v_t component l;
+    ``wn`` (N,3,6) per derivative of v^n; ``wm`` (N,3,6) per derivative of M.
+    """
+    spec = [("vt", k, l) for k in range(N_DERIV) for l in range(3)]
+    spec += [("vn", k, None) for k in range(N_DERIV)] + [("m", k, None) for k in range(N_DERIV)]
+    vt, vn, m = _probe_inputs(n_nodes, spec)
+    zeta = np.zeros_like(vn[:, :1])
+    out = tension_divergence(cg, vt, vn, m, zeta, eta_s, eta_b)  # (N, P, 3)
+    nt = 3 * N_DERIV
+    wt = out[:, :nt].reshape(n_nodes, N_DERIV, 3, 3).transpose(0, 3, 1, 2)
+    wn = out[:, nt : nt + N_DERIV].transpose(0, 2, 1)
+    wm = out[:, nt + N_DERIV :].transpose(0, 2, 1)
+    return wt, wn, wm
+
+
+def curvature_rate_coefficients(cg: ChartGeometry, n_nodes: int):
+    """Coefficients of DH/Dt: ``qt`` (N,3) on the nodal v_t, ``qn`` (N,6) on the derivatives of v^n."""
+    spec = [("vt", 0, l) for l in range(3)] + [("vn", k, None) for k in range(N_DERIV)]
+    vt, vn, _ = _probe_inputs(n_nodes, spec)
+    out = mean_curvature_rate(cg, vt, vn)  # (N, P)
+    return out[:, :3], out[:, 3:]
+
+
+def active_force(geo, cg: ChartGeometry, zeta: np.ndarray, eta_s: float, eta_b: float) -> np.ndarray:
+    """Force density (N, 3) of the active tension ζ g^αβ alone."""
+    n = geo.n_nodes
+    dz = geo.derivatives(zeta)[:, None]
+    zero_v = np.zeros((n, 1, N_DERIV, 3))
+    zero_s = np.zeros((n, 1, N_DERIV))
+    return tension_divergence(cg, zero_v, zero_s, zero_s, dz, eta_s, eta_b)[:, 0]
+
+
+def _coo(rows, cols, vals, shape) -> sp.csc_matrix:
+    return sp.csc_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=shape)
+
+
+def velocity_bases(geo, fixed_shape: bool) -> np.ndarray:
+    """Per node, the map from the node's velocity unknowns to its Cartesian velocity, (N, d, 3)."""
+    if fixed_shape:
+        return geo.tangent_basis
+    return np.broadcast_to(np.eye(3), (geo.n_nodes, 3, 3))
+
+
+def rigid_fields(geo) -> tuple[np.ndarray, np.ndarray]:
+    """Cartesian fields of the rigid modes at the nodes: translations (3,N,3), rotations (3,N,3)."""
+    n = geo.n_nodes
+    x = geo.mesh.points - geo.mesh.centroid
+    trans = np.broadcast_to(np.eye(3)[:, None, :], (3, n, 3))
+    rot = np.cross(np.eye(3)[:, None, :], x[None])
+    return trans, rot
+
+
+def killing_rotations(geo, tol: float = KILLING_TOLERANCE) -> np.ndarray:
+    """Rotation axes (k, 3) whose tangential projection is a rigid motion of the fixed shape.
+
+    For a shape that cannot deform only rotations that slide the surface over itself (3 for a
+    sphere, 1 for a body of revolution, 0 in general) are null modes of the tangential
+    problem; constraining any other rotation would add a spurious force.  The strain energy
+    of each projected rotation, relative to its kinetic norm times the mean curvature², is
+    diagonalised and directions below ``tol`` are returned.
+    """
+    _, rot = rigid_fields(geo)
+    proj = np.einsum("nij,knj->kni", geo.tangent_projectors, rot)  # (3, N, 3)
+    cg = ChartGeometry.from_geometry(geo)
+    d = geo.derivatives(np.moveaxis(proj, 0, 1))  # (N, 6, 3, 3): field k last-but-one
+    vt = np.moveaxis(d, 2, 1)  # (N, 3, 6, 3)
+    vn = np.zeros(vt.shape[:3])
+    from cortex.forces import strain_rate
+
+    u, _ = strain_rate(cg, vt, vn)  # (N, 3, 2, 2)
+    u_mixed = np.einsum("nab,nkbc->nkac", cg.gi[:, 0], u)
+    area = geo.mesh.node_areas
+    energy = np.einsum("n,nkab,nlba->kl", area, u_mixed, u_mixed)
+    norm = np.einsum("n,kni,lni->kl", area, proj, proj)
+    h2 = np.average(geo.mean_curvature**2, weights=area) / 4.0
+    from scipy.linalg import eigh
+
+    val, vec = eigh(energy, norm * h2 + 1e-300 * np.eye(3))
+    return vec[:, val < tol].T
+
+
+def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, external_flow=None) -> LinearSystem:
+    """Assemble the constrained linear system of one instantaneous flow problem.
+
+    ``zeta`` (N,) active tension; ``external_flow`` (N,3) imposed outer-fluid velocity at the
+    nodes (used with ``friction`` γ: force density −γ(v − u_ext)).
+    """
+    n = geo.n_nodes
+    cg = ChartGeometry.from_geometry(geo)
+    wt, wn, wm = force_coefficients(cg, n, eta_s, eta_b)
+    weights, stencil = geo.fit.weights, geo.fit.stencil  # (N,6,S), (N,S)
+    basis = velocity_bases(geo, fixed_shape)  # (N,d,3)
+    d = basis.shape[1]
+    # Row space: Cartesian for the deformable shell, tangent basis for the fixed shape.
+    rows_basis = basis if fixed_shape else None
+    # v_t and v^n at each stencil node as linear maps of that node's unknowns.
+    tang = np.einsum("nij,ndj->ndi", geo.tangent_projectors, basis)  # (N,d,3)
+    tang_s, normal_s = tang[stencil], np.einsum("ndi,ni->nd", basis, geo.normal)[stencil]
+    block = np.einsum("nikl,nka,nadl->naid", wt, weights, tang_s)
+    if not fixed_shape:
+        block = block + np.einsum("nik,nka,nad->naid", wn, weights, normal_s)
+    if fixed_shape:
+        block = np.einsum("nri,naid->nard", rows_basis, block)
+    r = block.shape[2]
+    size_v = n * d
+    has_moment = eta_cb > 0
+    size = size_v + (n if has_moment else 0)
+    node_rows = np.arange(n)[:, None, None, None] * r + np.arange(r)[None, None, :, None]
+    node_cols = stencil[:, :, None, None] * d + np.arange(d)[None, None, None, :]
+    shape4 = block.shape
+    rows_list = [np.broadcast_to(node_rows, shape4)]
+    cols_list = [np.broadcast_to(node_cols, shape4)]
+    vals_list = [block]
+    if friction > 0:
+        diag = np.arange(size_v)
+        rows_list.append(diag)
+        cols_list.append(diag)
+        vals_list.append(np.full(size_v, float(friction)))
+    if has_moment:
+        mblock = np.einsum("nik,nka->nai", wm, weights)  # (N,S,3)
+        if fixed_shape:
+            mblock = np.einsum("nri,nai->nar", rows_basis, mblock)
+        rows_list.append(np.broadcast_to(np.arange(n)[:, None, None] * r + np.arange(r), mblock.shape))
+        cols_list.append(np.broadcast_to(size_v + stencil[:, :, None], mblock.shape))
+        vals_list.append(mblock)
+        # Definition rows: M_ν − η_cb DH/Dt = 0.
+        qt, qn = curvature_rate_coefficients(cg, n)
+        rate = np.zeros((n, stencil.shape[1], d))
+        rate[:, 0] = np.einsum("ni,ndi->nd", qt, tang)
+        if not fixed_shape:
+            rate += np.einsum("nk,nka,nad->nad", qn, weights, normal_s)
+        mrow = size_v + np.arange(n)
+        rows_list += [np.broadcast_to(mrow[:, None, None], rate.shape), mrow]
+        cols_list += [stencil[:, :, None] * d + np.arange(d), mrow]
+        vals_list += [-eta_cb * rate, np.ones(n)]
+    rows = np.concatenate([a.ravel() for a in rows_list])
+    cols = np.concatenate([a.ravel() for a in cols_list])
+    vals = np.concatenate([a.ravel() for a in vals_list])
+    matrix = sp.csc_matrix((vals, (rows, cols)), shape=(size, size))
+
+    # Right-hand side: the active force moved to the right, and the outer-fluid drag.
+    force = -active_force(geo, cg, zeta, eta_s, eta_b)
+    if friction > 0 and external_flow is not None:
+        force = force + friction * np.asarray(external_flow, dtype=float)
+    rhs = np.zeros(size)
+    rhs[:size_v] = np.einsum("ndi,ni->nd", basis, force).ravel()
+
+    g_cols, names = _multiplier_fields(geo, fixed_shape, friction)
+    area = geo.mesh.node_areas
+    multipliers = np.zeros((size, len(names)))
+    constraints = np.zeros((len(names), size))
+    for j, fld in enumerate(g_cols):
+        multipliers[:size_v, j] = np.einsum("ndi,ni->nd", basis, fld).ravel()
+        constraints[j, :size_v] = (area[:, None] * np.einsum("ndi,ni->nd", basis, fld)).ravel()
+    row_weights = np.ones(size)
+    row_weights[:size_v] = np.repeat(area, d)
+    if has_moment:
+        row_weights[size_v:] = area / geo.mesh.mean_edge_length**2
+    return LinearSystem(
+        matrix, multipliers, constraints, rhs, names, n, d, has_moment, row_weights,
+        info={"nnz": matrix.nnz, "size": size + len(names)},
+    )
+
+
+def _multiplier_fields(geo, fixed_shape: bool, friction: float):
+    """Cartesian force fields (N,3) of the Lagrange multipliers and their names.
+
+    Each field doubles as the constraint it enforces: ∮ field·v dS = 0.
+    """
+    fields, names = [], []
+    if not fixed_shape:
+        fields.append(geo.normal)
+        names.append("pressure")
+    if friction > 0:
+        return fields, names
+    trans, rot = rigid_fields(geo)
+    if fixed_shape:
+        axes = killing_rotations(geo)
+        for k, axis in enumerate(axes):
+            fields.append(np.einsum("k,kni->ni", axis, rot))
+            names.append(f"rotation_{k}")
+    else:
+        for k, ax in enumerate("xyz"):
+            fields.append(trans[k])
+            names.append(f"force_{ax}")
+        for k, ax in enumerate("xyz"):
+            fields.append(rot[k])
+            names.append(f"torque_{ax}")
+    return fields, names

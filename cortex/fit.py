@@ -1,0 +1,285 @@
+"""Local parabolic fits: geometry and derivative operators at every node (seed S1).
+
+At each node ν a local frame (ξ̂, η̂, n̂₀) is built: n̂₀ an approximate outward normal, ξ̂ the
+direction to a *reference neighbour* projected onto the tangent plane, η̂ = n̂₀ × ξ̂.  A nodal
+field f is fitted over the node's stencil (its 1-ring, or its 2-ring where the 1-ring has
+fewer than 5 nodes) by the quadratic
+
+    f(ξ, η) − f_ν = A ξ + B η + ½ C ξ² + ½ D η² + E ξ η          (S1.3, S1.4)
+
+in the least-squares sense (S1.5–S1.8).  The coefficients are fixed linear combinations of the
+nodal values (S1.9–S1.14); we store them as *derivative weights*
+
+    ∂_k f (ν) = Σ_a w[ν, k, a] f_{stencil[ν, a]},      k = value, ξ, η, ξξ, ηη, ξη
+
+where a = 0 is the node itself.  Applied to the height of the neighbours above the tangent
+plane they give the local shape; applied to any other nodal field (velocity components,
+curvature tensor, bending moment…) they give its derivatives in the same chart.
+
+The quadratic basis is invariant under rotations of (ξ, η), so every geometric result and
+every Cartesian quantity built from it is independent of the reference neighbour (seed S3).
+After a first fit the frame is re-aligned with the fitted normal and the fit repeated, which
+makes the chart nearly orthonormal at the node (A, B ≈ 0).
+
+All arrays are vectorised over nodes: shapes are (N, …).  Lengths in the mesh's units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+
+#: Index of each derivative in the last axes of the weight arrays.
+VALUE, D_XI, D_ETA, D_XIXI, D_ETAETA, D_XIETA = range(6)
+N_DERIV = 6
+MIN_STENCIL = 5  # the quadratic has 5 coefficients
+
+
+def select_stencils(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """Fit stencil of every node: its 1-ring, widened to the 2-ring where the 1-ring is too small.
+
+    Returns ``(stencil, mask)`` with ``stencil`` (N, K+1) int: column 0 the node itself, then
+    its neighbours (padding entries repeat the node itself and have ``mask`` False).
+    """
+    ring1, mask1 = mesh.padded_rings(order=1)
+    small = mesh.valence < MIN_STENCIL
+    if np.any(small):
+        ring2, mask2 = mesh.padded_rings(order=2)
+        width = max(ring1.shape[1], ring2.shape[1])
+        ring = np.full((mesh.n_nodes, width), -1, dtype=np.int64)
+        mask = np.zeros((mesh.n_nodes, width), dtype=bool)
+        ring[:, : ring1.shape[1]] = ring1
+        mask[:, : ring1.shape[1]] = mask1
+        ring[small, :] = -1
+        mask[small, :] = False
+        ring[small, : ring2.shape[1]] = ring2[small]
+        mask[small, : ring2.shape[1]] = mask2[small]
+    else:
+        ring, mask = ring1, mask1
+    nodes = np.arange(mesh.n_nodes)
+    ring = np.where(mask, ring, nodes[:, None])
+    stencil = np.concatenate([nodes[:, None], ring], axis=1)
+    mask = np.concatenate([np.ones((mesh.n_nodes, 1), dtype=bool), mask], axis=1)
+    return stencil, mask
+
+
+def reference_directions(mesh, reference_neighbour: int) -> np.ndarray:
+    """Vector from each node to its reference neighbour, (N, 3).
+
+    The reference neighbour is entry ``reference_neighbour % valence`` of the node's ordered
+    1-ring, so every integer is a valid choice at every node.
+    """
+    pick = mesh.ring_ptr[:-1] + np.mod(reference_neighbour, mesh.valence)
+    return mesh.points[mesh.ring_idx[pick]] - mesh.points
+
+
+def local_frames(normals: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Orthonormal frames (N, 3, 3): rows ξ̂ (reference direction in the tangent plane), η̂, n̂."""
+    n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    xi = reference - np.einsum("ni,ni->n", reference, n)[:, None] * n
+    xi /= np.linalg.norm(xi, axis=1, keepdims=True)
+    eta = np.cross(n, xi)
+    return np.stack([xi, eta, n], axis=1)
+
+
+def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray):
+    """Least-squares quadratic-fit weights from local in-plane coordinates.
+
+    Parameters
+    ----------
+    local : (N, K+1, 2) in-plane coordinates (ξ, η) of the stencil nodes (column 0: the node, 0).
+    mask : (N, K+1) bool, valid stencil entries (column 0 is excluded from the fit itself).
+    scale : (N,) a length of the stencil size, used to keep the normal matrix well scaled.
+
+    Returns
+    -------
+    weights : (N, 6, K+1) derivative weights (see module docstring).
+    condition : (N,) condition number of the (scaled) 5×5 normal matrix α of S1.7.
+    """
+    u = local[..., 0] / scale[:, None]
+    w = local[..., 1] / scale[:, None]
+    basis = np.stack([u, w, 0.5 * u * u, 0.5 * w * w, u * w], axis=-1)  # (N, K+1, 5)
+    fit_mask = mask.copy()
+    fit_mask[:, 0] = False
+    basis = basis * fit_mask[..., None]
+    alpha = np.einsum("nak,nal->nkl", basis, basis)  # (N, 5, 5), S1.7
+    eig = np.linalg.eigvalsh(alpha)
+    condition = eig[:, -1] / np.maximum(eig[:, 0], np.finfo(float).tiny)
+    if np.any(eig[:, 0] <= 1e-12 * eig[:, -1]):
+        bad = np.flatnonzero(eig[:, 0] <= 1e-12 * eig[:, -1])
+        raise ValueError(
+            f"quadratic fit is singular at nodes {bad[:10].tolist()}: their stencils do not "
+            "determine the 5 coefficients (degenerate or collinear neighbourhood)"
+        )
+    coeff = np.linalg.solve(alpha, np.swapaxes(basis, 1, 2))  # (N, 5, K+1): β·Φᵀ, S1.8
+    coeff[:, 0, 0] = 0.0
+    # f_ν enters through (f_a − f_ν): its weight is minus the sum of the others (S1.14).
+    coeff[:, :, 0] = -coeff[:, :, 1:].sum(axis=2)
+    inv = 1.0 / scale[:, None]
+    coeff[:, 0:2] *= inv[..., None]
+    coeff[:, 2:5] *= (inv * inv)[..., None]
+    value = np.zeros_like(coeff[:, :1])
+    value[:, 0, 0] = 1.0
+    return np.concatenate([value, coeff], axis=1), condition
+
+
+@dataclass(frozen=True)
+class LocalFit:
+    """One parabolic fit per node in a given frame (see :func:`fit_surface`)."""
+
+    stencil: np.ndarray  # (N, K+1) node indices, column 0 = the node
+    mask: np.ndarray  # (N, K+1) valid entries
+    frame: np.ndarray  # (N, 3, 3) rows ξ̂, η̂, n̂₀
+    weights: np.ndarray  # (N, 6, K+1) derivative weights
+    condition: np.ndarray  # (N,) condition number of α
+    shape: np.ndarray  # (N, 6) height h and its fitted derivatives (h, A, B, C, D, E)
+
+
+def _fit_in_frame(points, stencil, mask, frame, scale) -> LocalFit:
+    offsets = points[stencil] - points[:, None, :]  # (N, K+1, 3)
+    local = np.einsum("nai,nji->naj", offsets, frame)  # (N, K+1, 3): ξ, η, h
+    weights, condition = fit_weights(local[..., :2], mask, scale)
+    shape = np.einsum("nka,na->nk", weights, local[..., 2] * mask)
+    return LocalFit(stencil, mask, frame, weights, condition, shape)
+
+
+def fit_surface(mesh, reference_neighbour: int = 0, realign: bool = True) -> LocalFit:
+    """Fit the surface at every node; optionally re-align the frame with the fitted normal and refit."""
+    if isinstance(reference_neighbour, bool) or not isinstance(reference_neighbour, (int, np.integer)):
+        raise ValueError(f"reference_neighbour must be an integer, got {reference_neighbour!r}")
+    stencil, mask = select_stencils(mesh)
+    reference = reference_directions(mesh, int(reference_neighbour))
+    dist = np.linalg.norm(mesh.points[stencil] - mesh.points[:, None, :], axis=2)
+    scale = np.where(mask, dist, 0.0).max(axis=1)
+    fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(mesh.vertex_normals, reference), scale)
+    if realign:
+        normal = chart_normals(fit.frame, fit.shape)
+        fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(normal, reference), scale)
+    return fit
+
+
+def chart_normals(frame: np.ndarray, shape: np.ndarray) -> np.ndarray:
+    """Unit normal (N, 3) of the fitted graph h(ξ, η) at the node: (e₁ × e₂)/|e₁ × e₂|."""
+    e1 = frame[:, 0] + shape[:, D_XI, None] * frame[:, 2]
+    e2 = frame[:, 1] + shape[:, D_ETA, None] * frame[:, 2]
+    n = np.cross(e1, e2)
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+class Geometry:
+    """Differential geometry of the surface at every node, from the local fits.
+
+    Chart quantities refer to each node's own (ξ, η) parametrisation; Greek indices run over
+    (ξ, η) and are the axes of length 2.  Cartesian vectors have a last axis of length 3.
+
+    Attributes (all (N, …) arrays): ``tangents`` e_α (N,2,3); ``second`` ∂_α∂_β X (N,2,2,3);
+    ``normal`` n (N,3, outward); ``metric`` g_αβ and ``inv_metric`` g^αβ (N,2,2);
+    ``curvature`` C_αβ = −n·∂_α∂_β X (N,2,2); ``mean_curvature`` H = g^αβ C_αβ (N,)
+    (2/R on a sphere); ``curvature_tensor`` the Cartesian tensor C_αβ e^α⊗e^β (N,3,3).
+    """
+
+    def __init__(self, mesh, reference_neighbour: int = 0):
+        self.mesh = mesh
+        self.fit = fit_surface(mesh, reference_neighbour)
+        frame, shape = self.fit.frame, self.fit.shape
+        n0 = frame[:, 2]
+        self.tangents = frame[:, :2] + shape[:, [D_XI, D_ETA], None] * n0[:, None, :]
+        h2 = np.stack(
+            [
+                np.stack([shape[:, D_XIXI], shape[:, D_XIETA]], axis=1),
+                np.stack([shape[:, D_XIETA], shape[:, D_ETAETA]], axis=1),
+            ],
+            axis=1,
+        )  # (N, 2, 2)
+        self.second = h2[..., None] * n0[:, None, None, :]
+        self.normal = chart_normals(frame, shape)
+        self.metric = np.einsum("nai,nbi->nab", self.tangents, self.tangents)
+        self.inv_metric = np.linalg.inv(self.metric)
+        self.curvature = -np.einsum("ni,nabi->nab", self.normal, self.second)
+        self.mean_curvature = np.einsum("nab,nab->n", self.inv_metric, self.curvature)
+        dual = np.einsum("nab,nbi->nai", self.inv_metric, self.tangents)  # e^α
+        self.dual_tangents = dual
+        self.curvature_tensor = np.einsum("nab,nai,nbj->nij", self.curvature, dual, dual)
+
+    # ---- derivative operators -------------------------------------------------------------
+    @property
+    def n_nodes(self) -> int:
+        return self.mesh.n_nodes
+
+    def derivatives(self, field: np.ndarray) -> np.ndarray:
+        """Fitted value and derivatives of a nodal field at every node.
+
+        ``field`` (N, …) → (N, 6, …): [value, ∂_ξ, ∂_η, ∂_ξξ, ∂_ηη, ∂_ξη] in each node's chart.
+        """
+        field = np.asarray(field, dtype=float)
+        gathered = field[self.fit.stencil]  # (N, K+1, …)
+        return np.einsum("nka,na...->nk...", self.fit.weights, gathered)
+
+    @cached_property
+    def operators(self) -> list[sp.csr_matrix]:
+        """The six derivative operators as sparse (N, N) matrices (value, ξ, η, ξξ, ηη, ξη)."""
+        n, width = self.fit.stencil.shape
+        rows = np.repeat(np.arange(n), width)
+        cols = self.fit.stencil.ravel()
+        return [
+            sp.csr_matrix((self.fit.weights[:, k].ravel(), (rows, cols)), shape=(n, n))
+            for k in range(N_DERIV)
+        ]
+
+    # ---- chart calculus used by the force balance ----------------------------------------
+    @cached_property
+    def metric_derivative(self) -> np.ndarray:
+        """∂_γ g_αβ, (N, γ, α, β) = ∂_αγX·e_β + e_α·∂_βγX."""
+        a = np.einsum("nagi,nbi->ngab", self.second, self.tangents)
+        return a + np.swapaxes(a, 2, 3)
+
+    @cached_property
+    def inv_metric_derivative(self) -> np.ndarray:
+        """∂_γ g^αβ, (N, γ, α, β) = −g^αμ ∂_γ g_μν g^νβ."""
+        gi = self.inv_metric
+        return -np.einsum("nam,ngmv,nvb->ngab", gi, self.metric_derivative, gi)
+
+    @cached_property
+    def christoffel(self) -> np.ndarray:
+        """Γ^γ_αβ, (N, γ, α, β) = g^γμ e_μ·∂_α∂_β X."""
+        return np.einsum("ngm,nmi,nabi->ngab", self.inv_metric, self.tangents, self.second)
+
+    @cached_property
+    def log_area_gradient(self) -> np.ndarray:
+        """Γ^β_βα = ∂_α ln √g, (N, α)."""
+        return np.einsum("nbba->na", self.christoffel)
+
+    @cached_property
+    def normal_derivative(self) -> np.ndarray:
+        """∂_γ n = C_γδ e^δ, (N, γ, 3) (Weingarten)."""
+        return np.einsum("ngd,ndi->ngi", self.curvature, self.dual_tangents)
+
+    @cached_property
+    def curvature_derivative(self) -> np.ndarray:
+        """∂_γ C_δε (N, γ, δ, ε), with the Cartesian curvature tensor's gradient from the stencil."""
+        dcart = self.derivatives(self.curvature_tensor)[:, D_XI : D_ETA + 1]  # (N, 2, 3, 3)
+        cc, e, x2 = self.curvature_tensor, self.tangents, self.second
+        t1 = np.einsum("ndgi,nij,nej->ngde", x2, cc, e)
+        t2 = np.einsum("ndi,ngij,nej->ngde", e, dcart, e)
+        return t1 + t2 + np.swapaxes(t1, 2, 3)
+
+    @cached_property
+    def mean_curvature_gradient(self) -> np.ndarray:
+        """Cartesian surface gradient ∇_s H = g^αβ ∂_β H e_α, (N, 3)."""
+        dh = self.derivatives(self.mean_curvature)[:, D_XI : D_ETA + 1]
+        return np.einsum("nab,nb,nai->ni", self.inv_metric, dh, self.tangents)
+
+    @cached_property
+    def tangent_projectors(self) -> np.ndarray:
+        """P = I − n⊗n at every node, (N, 3, 3)."""
+        n = self.normal
+        return np.eye(3)[None] - n[:, :, None] * n[:, None, :]
+
+    @cached_property
+    def tangent_basis(self) -> np.ndarray:
+        """Orthonormal tangent basis (N, 2, 3): τ₁ ∥ e₁, τ₂ = n × τ₁."""
+        t1 = self.tangents[:, 0] / np.linalg.norm(self.tangents[:, 0], axis=1, keepdims=True)
+        return np.stack([t1, np.cross(self.normal, t1)], axis=1)
