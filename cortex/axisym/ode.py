@@ -1,0 +1,189 @@
+r"""First-order ODE system of the axisymmetric active viscous cortex.
+
+Derivation (full version: ``shared/design/AXISYM.md``; conventions of MODEL.md)
+==============================================================================
+
+Meridian (x(s), z(s)) in arc length s from the pole, tangent angle psi
+(x' = cos psi, z' = sin psi), outward normal n = (sin psi, -cos psi) in the (x, z)
+plane. Curvatures C1 = C_s^s = psi', C2 = C_phi^phi = sin psi / x, H = C1 + C2,
+c = cos psi / x = (ln x)'. Velocity v = v^s e_s + v^n n (v^phi = 0).
+
+Kinematics::
+
+    u_s^s = v^s' + C1 v^n,      u_phi^phi = c v^s + C2 v^n,
+    DH/Dt = -(x v^n')'/x - (C1^2 + C2^2) v^n + v^s H'.
+
+Constitutive law (mixed components, isotropic active tension zeta, bending
+moment M = eta_cb DH/Dt, normal tension t_n^s = M')::
+
+    t_s^s     = eta_s (u_s - u_phi) + eta_b (u_s + u_phi) + zeta + M C1
+    t_phi^phi = eta_s (u_phi - u_s) + eta_b (u_s + u_phi) + zeta + M C2
+
+Force balance (tangential, normal; P = inside - outside pressure)::
+
+    T' + c (t_s^s - t_phi^phi) + C1 M' = 0
+    M'' + c M' - C1 t_s^s - C2 t_phi^phi = -P
+
+State y = [v^s, T = t_s^s, v^n, w = v^n', M, Q = M', V] (7 components) and the
+parameter P, with e = eta_s + eta_b, r = (eta_b - eta_s)/e, K = 4 eta_s eta_b / e,
+T~ = T - zeta - C1 M, u_phi = c v^s + C2 v^n, t_phi^phi = zeta + C2 M + r T~ + K u_phi::
+
+    v^s' = T~/e - r u_phi - C1 v^n
+    T'   = -c [ (1 - r) T~ + (C1 - C2) M - K u_phi ] - C1 Q
+    v^n' = w
+    w'   = -c w - (C1^2 + C2^2) v^n + H' v^s - M / eta_cb
+    M'   = Q
+    Q'   = C1 T + C2 t_phi^phi - P - c Q
+    V'   = 2 pi x v^n                          (volume rate of the cap 0..s)
+
+The system is linear, y' = A(s) y + b(s) + d(s) P. The bending variables are the
+physical M and Q (not DH/Dt and its derivative), so that the Q row is the normal
+force balance in units of pressure and solve_bvp's residual control is not
+dominated by a 1/eta_cb amplification (AXISYM.md section 8).
+
+Pole (s = 0, x = 0) — a regular singular point, c ~ 1/s. With the regularity
+conditions v^s = w = Q = 0 and kappa = C1(0) = C2(0)::
+
+    v^s' = T~/(2 eta_b) - kappa v^n,   T' = 0,   v^n' = w,
+    w'   = (-2 kappa^2 v^n - M/eta_cb) / 2,   M' = Q,
+    Q'   = (2 kappa T - P) / 2,           V' = 0.
+
+The ODE is integrated in the knot label of the shape splines (arc length up to
+interpolation error): dy/ds_label = J f with J = |dX/ds_label|.
+
+Fixed shape (v^n = 0 imposed, normal balance dropped): y = [v^s, T], the first two
+rows with v^n = M = Q = 0. This is exact on a sphere (where H' = 0, so
+M = eta_cb v^s H' = 0); on other fixed shapes it neglects the bending moment
+eta_cb v^s H', a relative effect of order eta_cb.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .shape import Geometry
+
+__all__ = ["N_STATE", "STATE_NAMES", "deformable_coefficients", "fixed_coefficients", "Viscosities"]
+
+STATE_NAMES = ("v_s", "tension_ss", "v_n", "dv_n", "bending_moment", "normal_tension", "volume_rate")
+N_STATE = len(STATE_NAMES)
+VS, T, VN, W, M, Q, V = range(N_STATE)
+
+
+class Viscosities:
+    """The three viscosities (units of eta_s) and the combinations used by the ODE."""
+
+    def __init__(self, eta_s: float, eta_b: float, eta_cb: float):
+        self.eta_s = float(eta_s)
+        self.eta_b = float(eta_b)
+        self.eta_cb = float(eta_cb)
+        self.e = self.eta_s + self.eta_b
+        self.r = (self.eta_b - self.eta_s) / self.e
+        self.K = 4.0 * self.eta_s * self.eta_b / self.e
+
+
+def deformable_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities):
+    """Coefficients of y' = A y + b + d P for the deformable shell.
+
+    Parameters
+    ----------
+    geom : Geometry at m points
+    zeta : array (m,), active tension at the same points
+    visc : Viscosities
+
+    Returns
+    -------
+    A : array (7, 7, m); b : array (7, m); d : array (7, m) — already multiplied by
+    the parametrisation speed J, i.e. derivatives with respect to the knot label.
+    """
+    m = geom.s.size
+    e, r, K, eta_cb = visc.e, visc.r, visc.K, visc.eta_cb
+    c, c1, c2 = geom.c, geom.c1, geom.c2
+    A = np.zeros((N_STATE, N_STATE, m))
+    b = np.zeros((N_STATE, m))
+    d = np.zeros((N_STATE, m))
+    # v^s' = (T - zeta - C1 M)/e - r (c v^s + C2 v^n) - C1 v^n
+    A[VS, VS] = -r * c
+    A[VS, T] = 1.0 / e
+    A[VS, VN] = -r * c2 - c1
+    A[VS, M] = -c1 / e
+    b[VS] = -zeta / e
+    # T' = -c [(1 - r)(T - zeta - C1 M) + (C1 - C2) M - K (c v^s + C2 v^n)] - C1 Q
+    A[T, VS] = K * c * c
+    A[T, T] = -(1.0 - r) * c
+    A[T, VN] = K * c * c2
+    A[T, M] = -c * ((c1 - c2) - (1.0 - r) * c1)
+    A[T, Q] = -c1
+    b[T] = (1.0 - r) * c * zeta
+    # v^n' = w
+    A[VN, W] = 1.0
+    # w' = -c w - (C1^2 + C2^2) v^n + H' v^s - M / eta_cb
+    A[W, W] = -c
+    A[W, VN] = -(c1 * c1 + c2 * c2)
+    A[W, VS] = geom.dH
+    A[W, M] = -1.0 / eta_cb
+    # M' = Q
+    A[M, Q] = 1.0
+    # Q' = C1 T + C2 [zeta + C2 M + r (T - zeta - C1 M) + K (c v^s + C2 v^n)] - P - c Q
+    A[Q, T] = c1 + r * c2
+    A[Q, M] = c2 * (c2 - r * c1)
+    A[Q, VS] = K * c * c2
+    A[Q, VN] = K * c2 * c2
+    A[Q, Q] = -c
+    b[Q] = (1.0 - r) * c2 * zeta
+    d[Q] = -1.0
+    # V' = 2 pi x v^n
+    A[V, VN] = 2.0 * np.pi * geom.x
+    if np.any(geom.pole):
+        _pole_limits(A, b, d, geom.pole, c1, zeta, visc)
+    A *= geom.jac
+    b *= geom.jac
+    d *= geom.jac
+    return A, b, d
+
+
+def _pole_limits(A, b, d, pole, kappa_all, zeta_all, visc: Viscosities) -> None:
+    """Overwrite the columns at the pole points by the regular limits (in place)."""
+    kappa = kappa_all[pole]
+    zeta = zeta_all[pole]
+    two_eta_b = 2.0 * visc.eta_b
+    A[:, :, pole] = 0.0
+    b[:, pole] = 0.0
+    d[:, pole] = 0.0
+    A[VS, T, pole] = 1.0 / two_eta_b
+    A[VS, M, pole] = -kappa / two_eta_b
+    A[VS, VN, pole] = -kappa
+    b[VS, pole] = -zeta / two_eta_b
+    A[VN, W, pole] = 1.0
+    A[W, VN, pole] = -kappa * kappa
+    A[W, M, pole] = -0.5 / visc.eta_cb
+    A[M, Q, pole] = 1.0
+    A[Q, T, pole] = kappa
+    d[Q, pole] = -0.5
+
+
+def fixed_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities):
+    """Coefficients of y' = A y + b for the fixed shape, y = [v^s, T].
+
+    Returns A : array (2, 2, m) and b : array (2, m), multiplied by J.
+    """
+    m = geom.s.size
+    e, r, K = visc.e, visc.r, visc.K
+    c = geom.c
+    A = np.zeros((2, 2, m))
+    b = np.zeros((2, m))
+    A[0, 0] = -r * c
+    A[0, 1] = 1.0 / e
+    b[0] = -zeta / e
+    A[1, 0] = K * c * c
+    A[1, 1] = -(1.0 - r) * c
+    b[1] = (1.0 - r) * c * zeta
+    pole = geom.pole
+    if np.any(pole):
+        A[:, :, pole] = 0.0
+        b[:, pole] = 0.0
+        A[0, 1, pole] = 1.0 / (2.0 * visc.eta_b)
+        b[0, pole] = -zeta[pole] / (2.0 * visc.eta_b)
+    A *= geom.jac
+    b *= geom.jac
+    return A, b

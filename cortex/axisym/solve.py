@@ -1,0 +1,285 @@
+"""The instantaneous flow: the boundary value problem on the half meridian.
+
+``solve_flow(shape, zeta, ...)`` solves the linear first-order system of
+:mod:`cortex.axisym.ode` with ``scipy.integrate.solve_bvp`` (4th-order Lobatto
+IIIA collocation with residual control, the algorithm of MATLAB's bvp4c used by
+the seed) on 0 <= s <= L_h, with the boundary conditions (S4.7, S4.8)
+
+    pole    s = 0:    v^s = 0,  v^n' = 0,  M' = 0,  V = 0
+    equator s = L_h:  v^s = 0,  v^n' = 0,  M' = 0,  V = 0
+
+(7 ODEs + the unknown pressure P = 8 conditions; V(L_h) = 0 is the volume
+constraint). The fixed-shape variant (v^n = 0) solves [v^s, T] with v^s = 0 at
+both ends and no pressure.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy.integrate import solve_bvp
+
+from .ode import N_STATE, Q, STATE_NAMES, V, VN, VS, W, Viscosities, deformable_coefficients, fixed_coefficients
+from .shape import Shape
+from .splines import EVEN, ParitySpline
+
+__all__ = ["FlowSolution", "SolveError", "solve_flow", "active_tension_spline", "check_viscosities"]
+
+DEFAULT_TOL = 1e-6
+DEFAULT_MAX_NODES = 5000
+
+
+class SolveError(RuntimeError):
+    """The boundary value problem did not converge (or produced non-finite values)."""
+
+
+@dataclass
+class FlowSolution:
+    """Flow on a half meridian, from :func:`solve_flow`.
+
+    Arrays are given at the shape knots ``s`` (shape (N + 1,), units of R).
+
+    Attributes
+    ----------
+    s : knot positions, arc length from the pole (R)
+    v_s, v_n : tangential (along e_s, pole -> equator) and normal (outward)
+        velocity (R / t_a)
+    tension_ss : meridional tension t_s^s (zeta_0 units, eta_s / t_a)
+    bending_moment : M = eta_cb DH/Dt (eta_s R / t_a); zeros for a fixed shape
+    normal_tension : t_n^s = M'; zeros for a fixed shape
+    volume_rate : V(s) = 2 pi int_0^s x v^n ds, the volume rate of the cap (R^3/t_a)
+    pressure : P, inside minus outside (eta_s / (R t_a)); NaN for a fixed shape
+    fixed : True for the fixed-shape variant
+    n_nodes : size of the final collocation mesh
+    max_rms_residual : largest relative rms residual over the mesh intervals
+    solve_time : wall time of the solve (seconds)
+    message : solve_bvp's message
+    """
+
+    shape: Shape
+    s: np.ndarray
+    v_s: np.ndarray
+    v_n: np.ndarray
+    tension_ss: np.ndarray
+    bending_moment: np.ndarray
+    normal_tension: np.ndarray
+    volume_rate: np.ndarray
+    pressure: float
+    fixed: bool
+    n_nodes: int
+    max_rms_residual: float
+    solve_time: float
+    message: str
+    viscosities: Viscosities = field(repr=False)
+    interpolant: Callable = field(repr=False)
+    mesh: np.ndarray = field(repr=False)
+
+    def state(self, s) -> np.ndarray:
+        """The state vector at points s: array (7, m) (fixed: (2, m)), rows as in ode.STATE_NAMES."""
+        return self.interpolant(np.asarray(s, dtype=float))
+
+    @property
+    def dH_dt(self) -> np.ndarray:
+        """Material rate of the mean curvature DH/Dt = M / eta_cb at the knots (1/(R t_a))."""
+        return self.bending_moment / self.viscosities.eta_cb
+
+
+def check_viscosities(eta_s, eta_b, eta_cb, fixed: bool = False) -> Viscosities:
+    """Validate the viscosities (ValueError naming the bad one) and bundle them."""
+    for name, value in (("eta_s", eta_s), ("eta_b", eta_b)):
+        if not (isinstance(value, (int, float, np.floating, np.integer)) and np.isfinite(value) and value > 0):
+            raise ValueError(f"{name}: must be a positive finite number, got {value!r}")
+    if not (isinstance(eta_cb, (int, float, np.floating, np.integer)) and np.isfinite(eta_cb)):
+        raise ValueError(f"eta_cb: must be a finite number, got {eta_cb!r}")
+    if eta_cb < 0 or (eta_cb == 0 and not fixed):
+        raise ValueError(f"eta_cb: must be positive for a deformable shape (it regularises the "
+                         f"normal balance), got {eta_cb!r}")
+    return Viscosities(eta_s, eta_b, eta_cb if eta_cb > 0 else 1.0)
+
+
+def active_tension_spline(shape: Shape, zeta) -> ParitySpline:
+    """The active tension zeta(s) on the shape as an even/even parity spline.
+
+    ``zeta`` is a number, a callable of the arc length from the pole (vectorised,
+    units of R), or an array of values at the shape knots (N + 1,).
+    """
+    if callable(zeta):
+        values = np.asarray(zeta(shape.s), dtype=float)
+        values = np.broadcast_to(values, shape.s.shape).copy()
+    else:
+        values = np.asarray(zeta, dtype=float)
+        if values.ndim == 0:
+            values = np.full(shape.s.shape, float(values))
+    if values.shape != shape.s.shape:
+        raise ValueError(f"zeta: need a number, a callable or {shape.s.size} knot values, got shape {values.shape}")
+    if not np.all(np.isfinite(values)):
+        raise ValueError("zeta: active tension must be finite (found NaN or inf)")
+    return ParitySpline(values, shape.half_length, EVEN, EVEN)
+
+
+class _CoefficientCache:
+    """Geometry and ODE coefficients at the last few point sets solve_bvp asks for."""
+
+    def __init__(self, shape: Shape, zeta: ParitySpline, visc: Viscosities, fixed: bool, size: int = 6):
+        self.shape, self.zeta, self.visc, self.fixed = shape, zeta, visc, fixed
+        self.size = size
+        self.entries: dict = {}
+
+    def __call__(self, s: np.ndarray):
+        key = (s.size, s.tobytes())
+        hit = self.entries.get(key)
+        if hit is not None:
+            return hit
+        geom = self.shape.geometry(s)
+        zeta = self.zeta(s)
+        if self.fixed:
+            A, b = fixed_coefficients(geom, zeta, self.visc)
+            coeffs = (A, b, None)
+        else:
+            coeffs = deformable_coefficients(geom, zeta, self.visc)
+        if len(self.entries) >= self.size:
+            self.entries.pop(next(iter(self.entries)))
+        self.entries[key] = coeffs
+        return coeffs
+
+
+def _deformable_problem(cache: _CoefficientCache):
+    def fun(s, y, p):
+        A, b, d = cache(s)
+        return np.einsum("ijm,jm->im", A, y) + b + d * p[0]
+
+    def fun_jac(s, y, p):
+        A, _, d = cache(s)
+        # copies: solve_bvp modifies the returned arrays in place (AXISYM.md section 7, pitfall 3)
+        return A.copy(), d[:, None, :].copy()
+
+    rows_a = (VS, W, Q, V)
+    dbc_dya = np.zeros((N_STATE + 1, N_STATE))
+    dbc_dyb = np.zeros((N_STATE + 1, N_STATE))
+    for i, j in enumerate(rows_a):
+        dbc_dya[i, j] = 1.0
+        dbc_dyb[4 + i, j] = 1.0
+    dbc_dp = np.zeros((N_STATE + 1, 1))
+
+    def bc(ya, yb, p):
+        return np.array([ya[VS], ya[W], ya[Q], ya[V], yb[VS], yb[W], yb[Q], yb[V]])
+
+    def bc_jac(ya, yb, p):
+        return dbc_dya.copy(), dbc_dyb.copy(), dbc_dp.copy()
+
+    return fun, fun_jac, bc, bc_jac
+
+
+def _fixed_problem(cache: _CoefficientCache):
+    def fun(s, y):
+        A, b, _ = cache(s)
+        return np.einsum("ijm,jm->im", A, y) + b
+
+    def fun_jac(s, y):
+        A, _, _ = cache(s)
+        return A.copy()
+
+    dbc_dya = np.array([[1.0, 0.0], [0.0, 0.0]])
+    dbc_dyb = np.array([[0.0, 0.0], [1.0, 0.0]])
+
+    def bc(ya, yb):
+        return np.array([ya[0], yb[0]])
+
+    def bc_jac(ya, yb):
+        return dbc_dya.copy(), dbc_dyb.copy()
+
+    return fun, fun_jac, bc, bc_jac
+
+
+def _initial_guess(shape: Shape, mesh: np.ndarray, n_state: int, guess: FlowSolution | None, zeta_mean: float):
+    """Initial state on the mesh: the previous solution rescaled to the new L_h, or rest."""
+    if guess is not None and guess.fixed == (n_state == 2):
+        scale = guess.shape.half_length / shape.half_length
+        y0 = guess.state(np.clip(mesh * scale, 0.0, guess.shape.half_length))
+        p0 = guess.pressure
+        return y0, p0
+    y0 = np.zeros((n_state, mesh.size))
+    y0[1] = zeta_mean  # uniform tension, Laplace pressure
+    return y0, 2.0 * zeta_mean / max(shape.x[-1], -shape.z[0])
+
+
+def solve_flow(shape: Shape, zeta, *, eta_s: float = 1.0, eta_b: float = 1.0, eta_cb: float = 1e-6,
+               fixed: bool = False, tol: float = DEFAULT_TOL, max_nodes: int = DEFAULT_MAX_NODES,
+               guess: FlowSolution | None = None, mesh=None) -> FlowSolution:
+    """Solve the instantaneous flow on an axisymmetric, up-down symmetric shape.
+
+    Parameters
+    ----------
+    shape : Shape
+        The half meridian (e.g. :func:`~cortex.axisym.sphere`, :func:`~cortex.axisym.shape_from_samples`).
+    zeta : float, callable or array (N + 1,)
+        Active tension (eta_s / t_a): a constant, a vectorised function of the arc
+        length from the pole, or values at the shape knots.
+    eta_s, eta_b, eta_cb : float
+        Shear, bulk and bending viscosity (eta_s; eta_cb in eta_s R^2). eta_cb > 0 for a
+        deformable shape.
+    fixed : bool
+        Impose v^n = 0 (rigid shape; the normal balance and P are dropped).
+    tol : float
+        solve_bvp tolerance on the relative collocation residual |r| / (1 + |f|)
+        (boundary conditions to the same tolerance). 1e-6 by default (tighter than
+        the seed's rel. 1e-4 / abs. 1e-6).
+    max_nodes : int
+        Largest collocation mesh allowed before the solve is declared failed.
+    guess : FlowSolution, optional
+        Warm start, e.g. the solution of the previous time step (rescaled to the
+        new half length).
+    mesh : array, optional
+        Initial collocation mesh on [0, L_h]; the shape knots by default.
+
+    Returns
+    -------
+    FlowSolution
+
+    Raises
+    ------
+    ValueError for bad input; SolveError when solve_bvp does not converge.
+    """
+    if not isinstance(shape, Shape):
+        raise ValueError(f"shape: need a cortex.axisym.Shape, got {type(shape).__name__}")
+    visc = check_viscosities(eta_s, eta_b, eta_cb, fixed)
+    if not (np.isfinite(tol) and 0 < tol < 1):
+        raise ValueError(f"tol: must be in (0, 1), got {tol!r}")
+    if int(max_nodes) != max_nodes or max_nodes < shape.s.size:
+        raise ValueError(f"max_nodes: need an integer >= the number of knots {shape.s.size}, got {max_nodes!r}")
+    zeta_spline = active_tension_spline(shape, zeta)
+    mesh = shape.s.copy() if mesh is None else np.asarray(mesh, dtype=float)
+    n_state = 2 if fixed else N_STATE
+    start = time.perf_counter()
+    cache = _CoefficientCache(shape, zeta_spline, visc, fixed)
+    y0, p0 = _initial_guess(shape, mesh, n_state, guess, float(np.mean(zeta_spline.values)))
+    if fixed:
+        fun, fun_jac, bc, bc_jac = _fixed_problem(cache)
+        result = solve_bvp(fun, bc, mesh, y0, fun_jac=fun_jac, bc_jac=bc_jac, tol=tol, max_nodes=int(max_nodes))
+    else:
+        fun, fun_jac, bc, bc_jac = _deformable_problem(cache)
+        result = solve_bvp(fun, bc, mesh, y0, p=np.array([p0]), fun_jac=fun_jac, bc_jac=bc_jac,
+                           tol=tol, max_nodes=int(max_nodes))
+    elapsed = time.perf_counter() - start
+    if result.status != 0:
+        raise SolveError(f"solve_bvp did not converge ({result.message}; {result.x.size} nodes)")
+    y = result.sol(shape.s)
+    if not np.all(np.isfinite(y)) or (not fixed and not np.isfinite(result.p[0])):
+        raise SolveError("solve_bvp returned non-finite values")
+    zeros = np.zeros(shape.s.size)
+    return FlowSolution(
+        shape=shape, s=shape.s.copy(), v_s=y[VS],
+        v_n=zeros if fixed else y[VN], tension_ss=y[1],
+        bending_moment=zeros if fixed else y[4], normal_tension=zeros if fixed else y[Q],
+        volume_rate=zeros if fixed else y[V],
+        pressure=float("nan") if fixed else float(result.p[0]), fixed=bool(fixed),
+        n_nodes=int(result.x.size), max_rms_residual=float(np.max(result.rms_residuals)),
+        solve_time=elapsed, message=str(result.message), viscosities=visc,
+        interpolant=result.sol, mesh=result.x,
+    )
+
+
+assert STATE_NAMES[VS] == "v_s" and STATE_NAMES[VN] == "v_n"
