@@ -384,7 +384,7 @@ def _check_arrays(points, faces):
         o = np.argsort(grp, kind="stable")
         first = bad[o][: min(len(bad), 2 * _MAX_SHOWN)]
         raise ValueError(
-            f"duplicate faces (same vertex set) : {len(bad)} face(s) involved, e.g. faces "
+            f"duplicate faces (same vertex set): {len(bad)} face(s) involved, e.g. faces "
             f"{_show(first, 2 * _MAX_SHOWN)} (grouped by vertex set; first set "
             f"{srt[bad[o][0]].tolist()})"
         )
@@ -440,10 +440,16 @@ def _check_topology(pts, fcs):
     if same.any():
         a, b = h1[same], h2[same]
         pairs = np.stack([a // 3, b // 3], axis=1)
+        fid, fcnt = np.unique(pairs, return_counts=True)
+        o = np.argsort(-fcnt, kind="stable")
+        hint = ""
+        if fcnt[o[0]] > 1:
+            likely = fid[o][fcnt[o] > 1]
+            hint = f"; faces in several such pairs (likely flipped): {_show(likely)}"
         raise ValueError(
             f"inconsistent orientation: {len(a)} edge(s) traversed twice in the same direction; "
             f"face pairs {_show(pairs)} (e.g. edge {src[a[0]]}->{dst[a[0]]} in faces "
-            f"{a[0] // 3} and {b[0] // 3}); flip one face of each pair"
+            f"{a[0] // 3} and {b[0] // 3}){hint}"
         )
     twin = np.empty(3 * nf, dtype=np.int64)
     twin[h1] = h2
@@ -695,7 +701,9 @@ def irregular_sphere(n_nodes: int, radius: float = 1.0, seed: int = 0) -> Mesh:
     a few steps of umbrella smoothing on the sphere (connectivity fixed) to
     restore the triangle quality. A draw that ends up with a valence-3 node
     or a triangle angle below 15 deg is rejected and redrawn from the same
-    random stream, so the result depends only on ``n_nodes`` and ``seed``.
+    random stream, so the result depends only on ``n_nodes`` and ``seed``
+    (after 20 rejected draws the best one is returned; this has not been
+    seen to happen for 50 <= n_nodes <= 40962).
 
     Parameters
     ----------
