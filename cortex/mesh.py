@@ -113,6 +113,10 @@ class Mesh:
     def __setattr__(self, name, value):
         raise AttributeError("Mesh is immutable")
 
+    def __reduce__(self):
+        # pickle/copy by re-construction (re-validates; derived caches rebuilt lazily)
+        return (Mesh, (np.array(self._points), np.array(self._faces)))
+
     def __repr__(self) -> str:
         return f"Mesh(n_nodes={self.n_nodes}, n_faces={self.n_faces}, area={self.area:.6g})"
 

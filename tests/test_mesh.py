@@ -148,6 +148,16 @@ def test_immutable(ico162):
         m.points = np.zeros((3, 3))
 
 
+def test_pickle_copy(ico162):
+    import copy
+    import pickle
+
+    for m in (pickle.loads(pickle.dumps(ico162)), copy.deepcopy(ico162)):
+        np.testing.assert_array_equal(m.points, ico162.points)
+        np.testing.assert_array_equal(m.ring_idx, ico162.ring_idx)
+        assert not m.points.flags.writeable
+
+
 def test_input_not_aliased():
     p, f = _arrays(icosphere(42))
     m = Mesh(p, f)
