@@ -23,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import BSpline
 
 from .splines import EVEN, ODD, ParitySpline
 
@@ -92,13 +93,22 @@ class Shape:
         self.s = np.linspace(0.0, self.half_length, self.n_intervals + 1)
         self._z_spline = ParitySpline(z, self.half_length, EVEN, ODD)
         self._x_spline = ParitySpline(x, self.half_length, ODD, EVEN)
+        # x and z share the knots (both period 4 L_h): one vector-valued B-spline
+        # evaluates both derivatives at once; the parity part is taken per column
+        self._xz_bspline = _stacked_bspline(self._x_spline, self._z_spline)
         self._pole_cutoff = 0.05 * self.half_length / self.n_intervals
 
     # ------------------------------------------------------------------ geometry
     def derivatives(self, s, order: int = 3) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """Derivatives 0..order of x and z with respect to the label at points s."""
-        xs = [self._x_spline(s, nu) for nu in range(order + 1)]
-        zs = [self._z_spline(s, nu) for nu in range(order + 1)]
+        xs, zs = [], []
+        pole_parity = np.array([self._x_spline.pole, self._z_spline.pole], dtype=float)
+        for nu in range(order + 1):
+            plus = self._xz_bspline(s, nu)
+            minus = self._xz_bspline(-s, nu)
+            both = 0.5 * (plus + (pole_parity * (-1) ** nu) * minus)
+            xs.append(both[..., 0])
+            zs.append(both[..., 1])
         return xs, zs
 
     def geometry(self, s) -> Geometry:
@@ -190,6 +200,14 @@ class Shape:
     def __repr__(self) -> str:
         return (f"Shape(n_intervals={self.n_intervals}, half_length={self.half_length:.6g}, "
                 f"furrow_radius={self.furrow_radius:.6g}, pole_distance={self.pole_distance:.6g})")
+
+
+def _stacked_bspline(spl_x: ParitySpline, spl_z: ParitySpline):
+    """One BSpline with the coefficients of two parity splines on the same knots as columns."""
+    bx, bz = spl_x._spline, spl_z._spline
+    if bx.t.shape != bz.t.shape or not np.array_equal(bx.t, bz.t):
+        raise AssertionError("x and z splines must share their knots")
+    return BSpline(bx.t, np.stack([bx.c, bz.c], axis=-1), bx.k, extrapolate="periodic")
 
 
 def _check_knots(x: np.ndarray, z: np.ndarray, half_length: float) -> None:

@@ -28,7 +28,8 @@ from .splines import EVEN, ParitySpline
 
 __all__ = ["FlowSolution", "SolveError", "solve_flow", "active_tension_spline", "check_viscosities"]
 
-DEFAULT_TOL = 1e-6
+DEFAULT_RTOL = 1e-4
+DEFAULT_ATOL = 1e-6
 DEFAULT_MAX_NODES = 5000
 
 
@@ -73,6 +74,8 @@ class FlowSolution:
     max_rms_residual: float
     solve_time: float
     message: str
+    rtol: float
+    atol: float
     viscosities: Viscosities = field(repr=False)
     interpolant: Callable = field(repr=False)
     mesh: np.ndarray = field(repr=False)
@@ -146,10 +149,11 @@ class _CoefficientCache:
         return coeffs
 
 
-def _deformable_problem(cache: _CoefficientCache):
+def _deformable_problem(cache: _CoefficientCache, scale: float):
+    """solve_bvp callbacks for the scaled state Y = y / scale and parameter P / scale."""
     def fun(s, y, p):
         A, b, d = cache(s)
-        return np.einsum("ijm,jm->im", A, y) + b + d * p[0]
+        return np.einsum("ijm,jm->im", A, y) + b / scale + d * p[0]
 
     def fun_jac(s, y, p):
         A, _, d = cache(s)
@@ -173,10 +177,11 @@ def _deformable_problem(cache: _CoefficientCache):
     return fun, fun_jac, bc, bc_jac
 
 
-def _fixed_problem(cache: _CoefficientCache):
+def _fixed_problem(cache: _CoefficientCache, scale: float):
+    """solve_bvp callbacks for the scaled state Y = y / scale."""
     def fun(s, y):
         A, b, _ = cache(s)
-        return np.einsum("ijm,jm->im", A, y) + b
+        return np.einsum("ijm,jm->im", A, y) + b / scale
 
     def fun_jac(s, y):
         A, _, _ = cache(s)
@@ -194,6 +199,34 @@ def _fixed_problem(cache: _CoefficientCache):
     return fun, fun_jac, bc, bc_jac
 
 
+class _ScaledInterpolant:
+    """solve_bvp's interpolant of the scaled state, returned in physical units."""
+
+    def __init__(self, sol, scale: float):
+        self.sol, self.scale = sol, scale
+
+    def __call__(self, s, nu: int = 0):
+        return self.scale * self.sol(s, nu)
+
+
+def _initial_mesh(shape: Shape, guess: FlowSolution | None) -> np.ndarray:
+    if guess is None:
+        return shape.s.copy()
+    mesh = guess.mesh * (shape.half_length / guess.shape.half_length)
+    mesh[0], mesh[-1] = 0.0, shape.half_length
+    return mesh
+
+
+def _checked_mesh(shape: Shape, mesh) -> np.ndarray:
+    mesh = np.asarray(mesh, dtype=float)
+    if (mesh.ndim != 1 or mesh.size < 3 or mesh[0] != 0.0 or abs(mesh[-1] - shape.half_length) > 1e-12
+            or np.any(np.diff(mesh) <= 0)):
+        raise ValueError(f"mesh: need an increasing 1D array from 0 to L_h = {shape.half_length!r}")
+    mesh = mesh.copy()
+    mesh[-1] = shape.half_length
+    return mesh
+
+
 def _initial_guess(shape: Shape, mesh: np.ndarray, n_state: int, guess: FlowSolution | None, zeta_mean: float):
     """Initial state on the mesh: the previous solution rescaled to the new L_h, or rest."""
     if guess is not None and guess.fixed == (n_state == 2):
@@ -207,7 +240,8 @@ def _initial_guess(shape: Shape, mesh: np.ndarray, n_state: int, guess: FlowSolu
 
 
 def solve_flow(shape: Shape, zeta, *, eta_s: float = 1.0, eta_b: float = 1.0, eta_cb: float = 1e-6,
-               fixed: bool = False, tol: float = DEFAULT_TOL, max_nodes: int = DEFAULT_MAX_NODES,
+               fixed: bool = False, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
+               max_nodes: int = DEFAULT_MAX_NODES,
                guess: FlowSolution | None = None, mesh=None) -> FlowSolution:
     """Solve the instantaneous flow on an axisymmetric, up-down symmetric shape.
 
@@ -223,17 +257,21 @@ def solve_flow(shape: Shape, zeta, *, eta_s: float = 1.0, eta_b: float = 1.0, et
         deformable shape.
     fixed : bool
         Impose v^n = 0 (rigid shape; the normal balance and P are dropped).
-    tol : float
-        solve_bvp tolerance on the relative collocation residual |r| / (1 + |f|)
-        (boundary conditions to the same tolerance). 1e-6 by default (tighter than
-        the seed's rel. 1e-4 / abs. 1e-6).
+    rtol, atol : float
+        Relative and absolute tolerance on the collocation residual r = y' - f (as
+        the seed's bvp4c, S4: 1e-4 and 1e-6 by default). solve_bvp's own test,
+        |r| <= tol (1 + |f|) per component, is applied to the state scaled by
+        atol / rtol, which turns it into |r| <= rtol |f| + atol; the boundary
+        conditions hold to atol.
     max_nodes : int
         Largest collocation mesh allowed before the solve is declared failed.
     guess : FlowSolution, optional
         Warm start, e.g. the solution of the previous time step (rescaled to the
         new half length).
     mesh : array, optional
-        Initial collocation mesh on [0, L_h]; the shape knots by default.
+        Initial collocation mesh on [0, L_h]. Default: the mesh of ``guess``
+        rescaled to the new half length (its refinement is usually still needed),
+        else the shape knots.
 
     Returns
     -------
@@ -246,28 +284,32 @@ def solve_flow(shape: Shape, zeta, *, eta_s: float = 1.0, eta_b: float = 1.0, et
     if not isinstance(shape, Shape):
         raise ValueError(f"shape: need a cortex.axisym.Shape, got {type(shape).__name__}")
     visc = check_viscosities(eta_s, eta_b, eta_cb, fixed)
-    if not (np.isfinite(tol) and 0 < tol < 1):
-        raise ValueError(f"tol: must be in (0, 1), got {tol!r}")
+    for name, value in (("rtol", rtol), ("atol", atol)):
+        if not (np.isfinite(value) and 0 < value < 1):
+            raise ValueError(f"{name}: must be in (0, 1), got {value!r}")
+    scale = atol / rtol
     if int(max_nodes) != max_nodes or max_nodes < shape.s.size:
         raise ValueError(f"max_nodes: need an integer >= the number of knots {shape.s.size}, got {max_nodes!r}")
     zeta_spline = active_tension_spline(shape, zeta)
-    mesh = shape.s.copy() if mesh is None else np.asarray(mesh, dtype=float)
+    mesh = _initial_mesh(shape, guess) if mesh is None else _checked_mesh(shape, mesh)
     n_state = 2 if fixed else N_STATE
     start = time.perf_counter()
     cache = _CoefficientCache(shape, zeta_spline, visc, fixed)
     y0, p0 = _initial_guess(shape, mesh, n_state, guess, float(np.mean(zeta_spline.values)))
     if fixed:
-        fun, fun_jac, bc, bc_jac = _fixed_problem(cache)
-        result = solve_bvp(fun, bc, mesh, y0, fun_jac=fun_jac, bc_jac=bc_jac, tol=tol, max_nodes=int(max_nodes))
+        fun, fun_jac, bc, bc_jac = _fixed_problem(cache, scale)
+        result = solve_bvp(fun, bc, mesh, y0 / scale, fun_jac=fun_jac, bc_jac=bc_jac, tol=rtol,
+                           max_nodes=int(max_nodes))
     else:
-        fun, fun_jac, bc, bc_jac = _deformable_problem(cache)
-        result = solve_bvp(fun, bc, mesh, y0, p=np.array([p0]), fun_jac=fun_jac, bc_jac=bc_jac,
-                           tol=tol, max_nodes=int(max_nodes))
+        fun, fun_jac, bc, bc_jac = _deformable_problem(cache, scale)
+        result = solve_bvp(fun, bc, mesh, y0 / scale, p=np.array([p0 / scale]), fun_jac=fun_jac,
+                           bc_jac=bc_jac, tol=rtol, max_nodes=int(max_nodes))
     elapsed = time.perf_counter() - start
     if result.status != 0:
         raise SolveError(f"solve_bvp did not converge ({result.message}; {result.x.size} nodes)")
-    y = result.sol(shape.s)
-    if not np.all(np.isfinite(y)) or (not fixed and not np.isfinite(result.p[0])):
+    y = scale * result.sol(shape.s)
+    pressure = float("nan") if fixed else scale * float(result.p[0])
+    if not np.all(np.isfinite(y)) or (not fixed and not np.isfinite(pressure)):
         raise SolveError("solve_bvp returned non-finite values")
     zeros = np.zeros(shape.s.size)
     return FlowSolution(
@@ -275,10 +317,10 @@ def solve_flow(shape: Shape, zeta, *, eta_s: float = 1.0, eta_b: float = 1.0, et
         v_n=zeros if fixed else y[VN], tension_ss=y[1],
         bending_moment=zeros if fixed else y[4], normal_tension=zeros if fixed else y[Q],
         volume_rate=zeros if fixed else y[V],
-        pressure=float("nan") if fixed else float(result.p[0]), fixed=bool(fixed),
+        pressure=pressure, fixed=bool(fixed), rtol=float(rtol), atol=float(atol),
         n_nodes=int(result.x.size), max_rms_residual=float(np.max(result.rms_residuals)),
         solve_time=elapsed, message=str(result.message), viscosities=visc,
-        interpolant=result.sol, mesh=result.x,
+        interpolant=_ScaledInterpolant(result.sol, scale), mesh=result.x,
     )
 
 

@@ -1,0 +1,104 @@
+"""One explicit Euler shape update with re-parametrisation (S4.9, S4.10; AXISYM.md section 10).
+
+Given the shape at t (knots s_i uniform in arc length on [0, L_h]), the active
+tension at the knots and the flow:
+
+1. Lagrangian move X^L_i = X_i + dt (v^s e_s + v^n n)_i  (S4.9),
+2. Euler move X^E_i = X_i + dt v^n_i n_i (used only for zeta, S4.10),
+3. arc lengths S_L(s_i), S_E(s_i) of both curves in the old label (parity
+   splines, 6-point Gauss-Legendre per interval); new half length
+   L_h' = S_L(L_h); S_E rescaled to end at L_h' (the two curves coincide to
+   O(dt^2) per step; the rescaling keeps pole and equator in correspondence),
+4. new knots sigma_j = j L_h'/N: positions X^L(S_L^{-1}(sigma_j)) and active
+   tension zeta(S_E^{-1}(sigma_j)), i.e. zeta stays attached to points that move
+   along the normal only, as in the 3D rule (MODEL.md section 4).
+
+The inversion uses d(s) = S(s) - s S_N/s_N, smooth and odd about both ends, and
+the fixed-point iteration s = (sigma - d(s)) s_N / S_N.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .shape import GL_NODES, GL_WEIGHTS, Shape
+from .solve import FlowSolution
+from .splines import EVEN, ODD, ParitySpline
+
+__all__ = ["advance_shape", "cumulative_arc_length", "invert_arc_length"]
+
+
+def _curve_splines(x: np.ndarray, z: np.ndarray, half_length: float) -> tuple[ParitySpline, ParitySpline]:
+    return ParitySpline(x, half_length, ODD, EVEN), ParitySpline(z, half_length, EVEN, ODD)
+
+
+def cumulative_arc_length(spl_x: ParitySpline, spl_z: ParitySpline, label: np.ndarray) -> np.ndarray:
+    """Arc length S(label_i) from the pole of the curve (x(l), z(l)) at uniform labels (N + 1,)."""
+    h = label[1] - label[0]
+    pts = (label[:-1, None] + h * GL_NODES[None, :]).ravel()
+    speed = np.hypot(spl_x(pts, 1), spl_z(pts, 1)).reshape(label.size - 1, GL_NODES.size)
+    return np.concatenate([[0.0], np.cumsum(h * (speed @ GL_WEIGHTS))])
+
+
+def invert_arc_length(arc: np.ndarray, label: np.ndarray, targets: np.ndarray,
+                      max_iter: int = 50, tol: float = 1e-14) -> np.ndarray:
+    """Labels l with S(l) = targets, for S given at the uniform labels (both (N + 1,)).
+
+    S(l) = l S_N / l_N + d(l) with d odd about both ends (interpolated by a parity
+    spline); solved by the fixed-point iteration l = (target - d(l)) l_N / S_N.
+    """
+    ratio = label[-1] / arc[-1]
+    deviation = arc - label / ratio
+    deviation[0] = deviation[-1] = 0.0
+    spl_d = ParitySpline(deviation, label[-1], ODD, ODD)
+    lab = targets * ratio
+    for _ in range(max_iter):
+        new = (targets - spl_d(lab)) * ratio
+        change = np.max(np.abs(new - lab))
+        lab = new
+        if change <= tol * label[-1]:
+            break
+    else:
+        raise ValueError("arc-length inversion did not converge (the time step moves points too far)")
+    lab[0], lab[-1] = 0.0, label[-1]
+    return lab
+
+
+def advance_shape(shape: Shape, zeta: np.ndarray, flow: FlowSolution, dt: float) -> tuple[Shape, np.ndarray]:
+    """One explicit Euler step: the new Shape and the active tension at its knots.
+
+    Parameters
+    ----------
+    shape : Shape at time t (N + 1 knots)
+    zeta : array (N + 1,), active tension at the knots at time t
+    flow : FlowSolution on ``shape``
+    dt : time step (t_a)
+
+    Raises ValueError when the moved meridian is not a valid shape (e.g. the neck
+    crossed the axis).
+    """
+    geom = shape.geometry(shape.s)
+    normal_x, normal_z = geom.sin_psi, -geom.cos_psi
+    x_l = shape.x + dt * (flow.v_s * geom.cos_psi + flow.v_n * normal_x)
+    z_l = shape.z + dt * (flow.v_s * geom.sin_psi + flow.v_n * normal_z)
+    x_e = shape.x + dt * flow.v_n * normal_x
+    z_e = shape.z + dt * flow.v_n * normal_z
+    for xs, zs in ((x_l, z_l), (x_e, z_e)):
+        xs[0], zs[-1] = 0.0, 0.0  # pole on the axis, equator in z = 0 (v^s(L_h) = 0, psi = pi/2)
+        if not (np.all(np.isfinite(xs)) and np.all(np.isfinite(zs))):
+            raise ValueError("the moved shape has non-finite coordinates")
+    if np.any(x_l[1:] <= 0):
+        raise ValueError(f"the meridian crossed the symmetry axis (min x = {np.min(x_l[1:]):.3g})")
+    label = shape.s
+    lx, lz = _curve_splines(x_l, z_l, shape.half_length)
+    ex, ez = _curve_splines(x_e, z_e, shape.half_length)
+    arc_l = cumulative_arc_length(lx, lz, label)
+    arc_e = cumulative_arc_length(ex, ez, label)
+    new_half_length = float(arc_l[-1])
+    arc_e *= new_half_length / arc_e[-1]
+    targets = np.linspace(0.0, new_half_length, label.size)
+    label_l = invert_arc_length(arc_l, label, targets)
+    label_e = invert_arc_length(arc_e, label, targets)
+    zeta_spline = ParitySpline(zeta, shape.half_length, EVEN, EVEN)
+    new_shape = Shape(lx(label_l), lz(label_l), new_half_length)
+    return new_shape, zeta_spline(label_e)
