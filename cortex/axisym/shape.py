@@ -296,6 +296,10 @@ def shape_from_samples(x, z, n_intervals: int = 200, symmetry_tol: float = 1e-6)
         raise ValueError(f"z: the half meridian must end on the equator z = 0, got z[-1] = {z[-1]!r}")
     # index parameter scaled to the chord length (smooth for smoothly spaced samples,
     # symmetric about the pole and the equator); re-sampled uniformly in arc length below
+    if abs(x[0]) > symmetry_tol * scale:
+        raise ValueError(f"x: the meridian must start at the pole on the axis (x[0] = 0), got x[0] = {x[0]!r}")
+    if z[0] >= 0:
+        raise ValueError(f"z: the pole must lie below the equator (z[0] < 0), got z[0] = {z[0]!r}")
     steps = np.hypot(np.diff(x), np.diff(z))
     if np.any(steps <= 0):
         raise ValueError("x, z: consecutive samples must be distinct")
