@@ -13,10 +13,9 @@ unknown field of its own so that every row has a 1-ring stencil (substituting it
 2-ring stencil and a much denser factorisation).
 
 The force at node ν is linear in the fitted derivatives of the nodal fields v_t = Pv, v^n = n·v
-and M at ν (:mod:`cortex.forces`); those derivatives are the fit weights applied to the
-stencil values.  The coefficients of the pointwise map are read off by probing it with unit
-inputs, and the per-node blocks are contracted with the fit weights and the node projectors
-into a COO matrix in one vectorised step.
+and M at ν, with coefficients from :mod:`cortex.forces`; those derivatives are the fit weights
+applied to the stencil values, so the per-node blocks are the coefficients contracted with the
+fit weights and the node projectors, assembled into one sparse matrix in a vectorised step.
 
 Constraints (multiplier columns ``G`` and constraint rows ``B``, both dense and few):
 volume ∮v^n dS = 0 with the pressure P; translation ∮v dS = 0 with a uniform force λ;
@@ -31,8 +30,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from cortex.forces import ChartGeometry, mean_curvature_rate, tension_divergence
+from cortex.forces import ForceCoefficients, curvature_rate_coefficients, force_coefficients
 from cortex.fit import N_DERIV
+from cortex.solve import nested_dissection
 
 #: Relative strain energy below which a rotation counts as a rigid (Killing) motion of a fixed shape.
 KILLING_TOLERANCE = 1e-6
@@ -51,58 +51,13 @@ class LinearSystem:
     dofs_per_node: int  # 3 (deformable) or 2 (fixed shape)
     has_moment: bool
     row_weights: np.ndarray  # (n,) weights of the least-squares residual
+    node_order: np.ndarray  # (N,) fill-reducing node ordering for the factorisation
     info: dict = field(default_factory=dict)
 
 
-def _probe_inputs(n_nodes: int, spec: list[tuple[str, int, int | None]]):
-    """Unit inputs for probing a linear map; ``spec`` lists (field, derivative, component)."""
-    p = len(spec)
-    vt = np.zeros((n_nodes, p, N_DERIV, 3))
-    vn = np.zeros((n_nodes, p, N_DERIV))
-    m = np.zeros((n_nodes, p, N_DERIV))
-    for j, (name, k, comp) in enumerate(spec):
-        if name == "vt":
-            vt[:, j, k, comp] = 1.0
-        elif name == "vn":
-            vn[:, j, k] = 1.0
-        else:
-            m[:, j, k] = 1.0
-    return vt, vn, m
-
-
-def force_coefficients(cg: ChartGeometry, n_nodes: int, eta_s: float, eta_b: float):
-    """Coefficients of div_s T in the fitted derivatives at each node.
-
-    Returns ``wt`` (N,3,6,3): force component i per derivative k of v_t component l;
-    ``wn`` (N,3,6) per derivative of v^n; ``wm`` (N,3,6) per derivative of M.
-    """
-    spec = [("vt", k, l) for k in range(N_DERIV) for l in range(3)]
-    spec += [("vn", k, None) for k in range(N_DERIV)] + [("m", k, None) for k in range(N_DERIV)]
-    vt, vn, m = _probe_inputs(n_nodes, spec)
-    zeta = np.zeros_like(vn[:, :1])
-    out = tension_divergence(cg, vt, vn, m, zeta, eta_s, eta_b)  # (N, P, 3)
-    nt = 3 * N_DERIV
-    wt = out[:, :nt].reshape(n_nodes, N_DERIV, 3, 3).transpose(0, 3, 1, 2)
-    wn = out[:, nt : nt + N_DERIV].transpose(0, 2, 1)
-    wm = out[:, nt + N_DERIV :].transpose(0, 2, 1)
-    return wt, wn, wm
-
-
-def curvature_rate_coefficients(cg: ChartGeometry, n_nodes: int):
-    """Coefficients of DH/Dt: ``qt`` (N,3) on the nodal v_t, ``qn`` (N,6) on the derivatives of v^n."""
-    spec = [("vt", 0, l) for l in range(3)] + [("vn", k, None) for k in range(N_DERIV)]
-    vt, vn, _ = _probe_inputs(n_nodes, spec)
-    out = mean_curvature_rate(cg, vt, vn)  # (N, P)
-    return out[:, :3], out[:, 3:]
-
-
-def active_force(geo, cg: ChartGeometry, zeta: np.ndarray, eta_s: float, eta_b: float) -> np.ndarray:
+def active_force(geo, coeffs: ForceCoefficients, zeta: np.ndarray) -> np.ndarray:
     """Force density (N, 3) of the active tension ζ g^αβ alone."""
-    n = geo.n_nodes
-    dz = geo.derivatives(zeta)[:, None]
-    zero_v = np.zeros((n, 1, N_DERIV, 3))
-    zero_s = np.zeros((n, 1, N_DERIV))
-    return tension_divergence(cg, zero_v, zero_s, zero_s, dz, eta_s, eta_b)[:, 0]
+    return np.einsum("nik,nk->ni", coeffs.zeta, geo.derivatives(zeta))
 
 
 def _coo(rows, cols, vals, shape) -> sp.csc_matrix:
@@ -136,14 +91,10 @@ def killing_rotations(geo, tol: float = KILLING_TOLERANCE) -> np.ndarray:
     """
     _, rot = rigid_fields(geo)
     proj = np.einsum("nij,knj->kni", geo.tangent_projectors, rot)  # (3, N, 3)
-    cg = ChartGeometry.from_geometry(geo)
-    d = geo.derivatives(np.moveaxis(proj, 0, 1))  # (N, 6, 3, 3): field k last-but-one
-    vt = np.moveaxis(d, 2, 1)  # (N, 3, 6, 3)
-    vn = np.zeros(vt.shape[:3])
-    from cortex.forces import strain_rate
-
-    u, _ = strain_rate(cg, vt, vn)  # (N, 3, 2, 2)
-    u_mixed = np.einsum("nab,nkbc->nkac", cg.gi[:, 0], u)
+    grad = geo.derivatives(np.moveaxis(proj, 0, 1))[:, 1:3]  # (N, ν, k, 3): ∂_ν of field k
+    u = np.einsum("nmi,nvki->nkmv", geo.tangents, grad)
+    u = 0.5 * (u + np.swapaxes(u, 2, 3))  # strain sym(e_μ·∂_ν v) of each rotation k
+    u_mixed = np.einsum("nab,nkbc->nkac", geo.inv_metric, u)
     area = geo.mesh.node_areas
     energy = np.einsum("n,nkab,nlba->kl", area, u_mixed, u_mixed)
     norm = np.einsum("n,kni,lni->kl", area, proj, proj)
@@ -161,8 +112,8 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
     nodes (used with ``friction`` γ: force density −γ(v − u_ext)).
     """
     n = geo.n_nodes
-    cg = ChartGeometry.from_geometry(geo)
-    wt, wn, wm = force_coefficients(cg, n, eta_s, eta_b)
+    coeffs = force_coefficients(geo, eta_s, eta_b)
+    wt, wn, wm = coeffs.vt, coeffs.vn, coeffs.moment
     weights, stencil = geo.fit.weights, geo.fit.stencil  # (N,6,S), (N,S)
     basis = velocity_bases(geo, fixed_shape)  # (N,d,3)
     d = basis.shape[1]
@@ -199,7 +150,7 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
         cols_list.append(np.broadcast_to(size_v + stencil[:, :, None], mblock.shape))
         vals_list.append(mblock)
         # Definition rows: M_ν − η_cb DH/Dt = 0.
-        qt, qn = curvature_rate_coefficients(cg, n)
+        qt, qn = curvature_rate_coefficients(geo)
         rate = np.zeros((n, stencil.shape[1], d))
         rate[:, 0] = np.einsum("ni,ndi->nd", qt, tang)
         if not fixed_shape:
@@ -214,7 +165,7 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
     matrix = sp.csc_matrix((vals, (rows, cols)), shape=(size, size))
 
     # Right-hand side: the active force moved to the right, and the outer-fluid drag.
-    force = -active_force(geo, cg, zeta, eta_s, eta_b)
+    force = -active_force(geo, coeffs, zeta)
     if friction > 0 and external_flow is not None:
         force = force + friction * np.asarray(external_flow, dtype=float)
     rhs = np.zeros(size)
@@ -232,9 +183,16 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
     if has_moment:
         row_weights[size_v:] = area / geo.mesh.mean_edge_length**2
     return LinearSystem(
-        matrix, multipliers, constraints, rhs, names, n, d, has_moment, row_weights,
+        matrix, multipliers, constraints, rhs, names, n, d, has_moment, row_weights, node_order(geo.mesh),
         info={"nnz": matrix.nnz, "size": size + len(names)},
     )
+
+
+def node_order(mesh) -> np.ndarray:
+    """Fill-reducing ordering of the mesh nodes (nested dissection of the edge graph)."""
+    e = mesh.edges
+    adjacency = sp.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(mesh.n_nodes,) * 2)
+    return nested_dissection(mesh.points, adjacency + adjacency.T)
 
 
 def _multiplier_fields(geo, fixed_shape: bool, friction: float):

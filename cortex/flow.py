@@ -14,7 +14,7 @@ import numpy as np
 
 from cortex.assembly import assemble
 from cortex.fit import Geometry
-from cortex.forces import ChartGeometry, tension_divergence
+from cortex.forces import force_coefficients, force_density
 from cortex.solve import METHODS, solve_system
 
 
@@ -153,10 +153,7 @@ def solve_flow(
 
 def internal_force(geo, velocity, moment, zeta, eta_s, eta_b) -> np.ndarray:
     """div_s T of given nodal fields (N,3): velocity (N,3), moment (N,), zeta (N,)."""
-    cg = ChartGeometry.from_geometry(geo)
     vn = np.einsum("ni,ni->n", velocity, geo.normal)
     vt = velocity - vn[:, None] * geo.normal
     d = geo.derivatives
-    return tension_divergence(
-        cg, d(vt)[:, None], d(vn)[:, None], d(moment)[:, None], d(zeta)[:, None], eta_s, eta_b
-    )[:, 0]
+    return force_density(force_coefficients(geo, eta_s, eta_b), d(vt), d(vn), d(moment), d(zeta))

@@ -27,14 +27,93 @@ import scipy.sparse.linalg as spla
 METHODS = ("collocation", "least-squares")
 
 
-def _factorise(matrix: sp.spmatrix):
-    try:
-        return spla.splu(sp.csc_matrix(matrix), permc_spec="COLAMD")
-    except RuntimeError as exc:  # "Factor is exactly singular"
-        raise np.linalg.LinAlgError(f"the discrete force balance is singular ({exc})") from exc
+def nested_dissection(points: np.ndarray, adjacency: sp.spmatrix, leaf: int = 64) -> np.ndarray:
+    """Geometric nested-dissection ordering of mesh nodes, (N,) permutation.
+
+    Recursively splits the nodes at the median of their principal axis; the nodes of one half
+    that touch the other form the separator, numbered after both halves.  For a surface mesh
+    this keeps the LU fill near O(N log N) (SuperLU's own column orderings do not see the
+    node-block structure and fill 1.5–3× more).
+    """
+    adjacency = sp.csr_matrix(adjacency)
+    blocks = []
+
+    def split(idx):
+        if len(idx) <= leaf:
+            blocks.append(idx)
+            return
+        centred = points[idx] - points[idx].mean(axis=0)
+        axis = np.linalg.svd(centred, full_matrices=False)[2][0]
+        proj = centred @ axis
+        left = proj <= np.median(proj)
+        touches = adjacency[idx][:, idx] @ (~left).astype(float) > 0
+        sep = left & touches
+        split(idx[left & ~sep])
+        split(idx[~left])
+        blocks.append(idx[sep])
+
+    split(np.arange(len(points)))
+    return np.concatenate(blocks)
 
 
-def _bordered_solver(lu, g: np.ndarray, b: np.ndarray):
+def dof_permutation(node_order: np.ndarray, dofs_per_node: int, has_moment: bool) -> np.ndarray:
+    """Expand a node ordering to the unknowns: each node's velocity (and moment) unknowns together."""
+    n = len(node_order)
+    parts = [node_order[:, None] * dofs_per_node + np.arange(dofs_per_node)]
+    if has_moment:
+        parts.append(n * dofs_per_node + node_order[:, None])
+    return np.concatenate(parts, axis=1).ravel()
+
+
+class Factorisation:
+    """Sparse LU of a square matrix in a given symmetric permutation.
+
+    Diagonal pivots in the nested-dissection order are tried first (fast, little fill); if that
+    fails or loses accuracy the matrix is refactorised with SuperLU's COLAMD and partial pivoting.
+    """
+
+    def __init__(self, matrix: sp.spmatrix, perm: np.ndarray | None = None):
+        self.matrix = sp.csc_matrix(matrix)
+        self.perm = perm
+        self.pivoting = perm is None
+        self._lu = self._factor()
+
+    def _factor(self):
+        try:
+            if self.pivoting:
+                return spla.splu(self.matrix, permc_spec="COLAMD")
+            permuted = self.matrix[self.perm][:, self.perm].tocsc()
+            return spla.splu(
+                permuted, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
+            )
+        except RuntimeError as exc:  # "Factor is exactly singular"
+            if not self.pivoting:
+                self.pivoting = True
+                return self._factor()
+            raise np.linalg.LinAlgError(f"the discrete force balance is singular ({exc})") from exc
+
+    def refactor_with_pivoting(self):
+        """Fall back to the partial-pivoting factorisation (after an inaccurate solve)."""
+        if not self.pivoting:
+            self.pivoting = True
+            self._lu = self._factor()
+            return True
+        return False
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        if self.pivoting:
+            return self._lu.solve(rhs)
+        out = np.empty_like(rhs)
+        out[self.perm] = self._lu.solve(rhs[self.perm])
+        return out
+
+    @property
+    def fill(self) -> int:
+        """Non-zeros of L + U."""
+        return int(self._lu.L.nnz + self._lu.U.nnz)
+
+
+def _bordered_solver(lu: "Factorisation", g: np.ndarray, b: np.ndarray):
     """Solver of [[K, G], [B, 0]] [x; p] = [f; c] given an LU of K."""
     kg = lu.solve(g) if g.shape[1] else np.zeros_like(g)
     schur = b @ kg
@@ -53,61 +132,75 @@ def _bordered_solver(lu, g: np.ndarray, b: np.ndarray):
     return solve
 
 
-def solve_system(system, method: str = "collocation", refinements: int = 2):
+def _collocation_solver(system, perm):
+    lu = Factorisation(system.matrix, perm)
+    return lu, _bordered_solver(lu, system.multipliers, system.constraints)
+
+
+def _least_squares_solver(system, perm):
+    """Solver of the constrained least-squares normal equations (see module docstring).
+
+    KᵀWK x + KᵀWG p + Bᵀμ = KᵀW f,   GᵀWK x + GᵀWG p = GᵀW f,   B x = c.
+    """
+    k, g, b, w = system.matrix, system.multipliers, system.constraints, system.row_weights
+    kt_w = sp.csr_matrix(k.T.multiply(w))
+    lu = Factorisation(kt_w @ k, perm)
+    kt_w_g = kt_w @ g
+    m = g.shape[1]
+    border_cols = np.hstack([kt_w_g, b.T])  # (n, 2m)
+    border_rows = border_cols.T  # GᵀWK and B (KᵀWK is symmetric)
+    corner = np.zeros((2 * m, 2 * m))
+    corner[:m, :m] = (g.T * w) @ g
+    n_inv_c = lu.solve(border_cols) if m else border_cols
+    schur = border_rows @ n_inv_c - corner  # R N⁻¹ C − D
+
+    def solve(rf, rc):
+        y = lu.solve(kt_w @ rf)
+        if not m:
+            return y, np.zeros(0)
+        q = np.linalg.solve(schur, border_rows @ y - np.concatenate([(g.T * w) @ rf, rc]))
+        return y - n_inv_c @ q, q[:m]
+
+    return lu, solve
+
+
+def _refined_solution(system, solve, refinements: int):
+    k, g, b, rhs = system.matrix, system.multipliers, system.constraints, system.rhs
+    x, p = solve(rhs, np.zeros(b.shape[0]))
+    for _ in range(refinements):
+        dx, dp = solve(rhs - k @ x - g @ p, -(b @ x))
+        x, p = x + dx, p + dp
+    res = rhs - k @ x - g @ p
+    scale = max(np.linalg.norm(rhs), np.linalg.norm(k @ x), np.finfo(float).tiny)
+    return x, p, float(np.linalg.norm(res) / scale)
+
+
+def solve_system(system, method: str = "collocation", refinements: int = 2, tolerance: float = 1e-9):
     """Solve a :class:`cortex.assembly.LinearSystem`.
 
     Returns ``(x, p, info)``: unknowns (n,), multipliers (m,), and a dict with the relative
-    residual of the force balance, the constraint residual and the factorisation time.
+    residual of the force balance, the constraint residual, the LU fill and the factorisation
+    time.  An inaccurate solve (residual > ``tolerance`` after refinement) is repeated with a
+    partial-pivoting factorisation.
     """
-    k, g, b, rhs = system.matrix, system.multipliers, system.constraints, system.rhs
-    t0 = time.perf_counter()
-    if method == "collocation":
-        solve = _bordered_solver(_factorise(k), g, b)
-
-        def correction(rf, rc):
-            return solve(rf, rc)
-
-    elif method == "least-squares":
-        w = system.row_weights
-        kt_w = (k.T.multiply(w)).tocsc()
-        normal = (kt_w @ k).tocsc()
-        # Unknowns (x, p) with the multiplier columns in the residual; B x = 0 by multipliers μ.
-        # Normal equations:  KᵀWK x + KᵀWG p + Bᵀμ = KᵀW f,  GᵀWK x + GᵀWG p = GᵀW f,  B x = 0.
-        kt_w_g = kt_w @ g
-        m = g.shape[1]
-        lu = _factorise(normal)
-        border_cols = np.hstack([kt_w_g, b.T])  # (n, 2m)
-        border_rows = np.vstack([kt_w_g.T, b])  # (2m, n)
-        corner = np.zeros((2 * m, 2 * m))
-        corner[:m, :m] = -(g.T * w) @ g
-        # [[N, C], [R, D]] with D ≠ 0: Schur S = R N⁻¹ C − D.
-        n_inv_c = lu.solve(border_cols) if m else border_cols
-        schur = border_rows @ n_inv_c + corner
-
-        def correction(rf, rc):
-            top = kt_w @ rf
-            extra = np.concatenate([(g.T * w) @ rf, rc]) if m else np.zeros(0)
-            y = lu.solve(top)
-            if not m:
-                return y, np.zeros(0)
-            q = np.linalg.solve(schur, border_rows @ y - extra)
-            return y - n_inv_c @ q, q[:m]
-
-    else:
+    builders = {"collocation": _collocation_solver, "least-squares": _least_squares_solver}
+    if method not in builders:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    perm = dof_permutation(system.node_order, system.dofs_per_node, system.has_moment)
+    t0 = time.perf_counter()
+    lu, solve = builders[method](system, perm)
     t_factor = time.perf_counter() - t0
-
-    x, p = correction(rhs, np.zeros(b.shape[0]))
-    for _ in range(refinements):
-        rf = rhs - k @ x - g @ p
-        rc = -(b @ x)
-        dx, dp = correction(rf, rc)
-        x, p = x + dx, p + dp
-    res_force = rhs - k @ x - g @ p
-    scale = max(np.linalg.norm(rhs), np.linalg.norm(k @ x), np.finfo(float).tiny)
+    x, p, residual = _refined_solution(system, solve, refinements)
+    if not np.isfinite(residual) or residual > tolerance:
+        lu, solve = builders[method](system, None)
+        x, p, residual = _refined_solution(system, solve, refinements)
+    if not np.isfinite(residual):
+        raise np.linalg.LinAlgError("the linear solve produced non-finite velocities")
     info = {
-        "residual": float(np.linalg.norm(res_force) / scale),
-        "constraint_residual": float(np.max(np.abs(b @ x), initial=0.0)),
+        "residual": residual,
+        "constraint_residual": float(np.max(np.abs(system.constraints @ x), initial=0.0)),
         "factorisation": t_factor,
+        "lu_fill": lu.fill,
+        "pivoting": lu.pivoting,
     }
     return x, p, info

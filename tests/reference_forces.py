@@ -1,4 +1,4 @@
-"""Strain rate, tensions and the local force balance at every node (MODEL.md §2).
+"""Reference (test-only) implementation of the pointwise force balance, written as plain tensor calculus.
 
 Everything here is pointwise: given, at each node, the fitted value and derivatives of the
 nodal fields in the node's own chart (the output of :meth:`cortex.fit.Geometry.derivatives`,

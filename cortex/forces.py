@@ -1,0 +1,162 @@
+"""Tensions and the local force balance at every node, as linear coefficients (MODEL.md §2).
+
+At each node ν the fitted nodal fields give, in the node's chart, their value and derivatives
+(six entries k: value, ∂_ξ, ∂_η, ∂_ξξ, ∂_ηη, ∂_ξη; see :mod:`cortex.fit`).  The force density
+of the tensions is linear in those derivatives of
+
+* v_t, the Cartesian *tangential* velocity (each node's own normal removed),
+* v^n, the normal velocity,
+* M, the isotropic bending moment (M = η_cb DH/Dt),
+* ζ, the active tension,
+
+and this module computes the coefficients of that linear map from the local geometry alone.
+The equations behind them:
+
+    u_μν  = sym(e_μ·∂_ν v_t) + C_μν v^n                         (strain rate, v_t and v^n split)
+    t^αβ  = L^αβμν u_μν + ζ g^αβ + M C^αβ,  L^αβμν = η_s(g^αμg^βν + g^ανg^βμ) + (η_b−η_s) g^αβg^μν
+    t_n^α = g^αβ ∂_β M
+    f     = Σ_γ (∂_γ T^γ + Γ^δ_δγ T^γ),   T^γ = t^γβ e_β + t_n^γ n          (= div_s T)
+          = [(∂_γL^γβμν + Γ_γ L^γβμν) e_β + L^αβμν ∂_β∂_αX] u_μν + L^γβμν e_β ∂_γ u_μν + (ζ, M terms)
+    ∂_γ u_μν = sym(∂_μ∂_γX·∂_ν v_t + e_μ·∂_γ∂_ν v_t) + ∂_γC_μν v^n + C_μν ∂_γ v^n
+
+with the chart's tangents e_α, second derivatives ∂_α∂_βX, metric and Christoffel symbols from
+the fit, and ∂_γ C_μν from the stencil applied to the Cartesian curvature tensor.  The material
+rate of the mean curvature is DH/Dt = −Δ_s v^n − C_αβC^αβ v^n + v_t·∇_s H.
+
+``tests/reference_forces.py`` evaluates the same force balance as plain tensor calculus; the
+tests check that both agree.  Units: velocities R/t_a, tensions η_s/t_a, forces η_s/(R t_a).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cortex.fit import N_DERIV
+
+
+def _hessian_to_slots(c2: np.ndarray) -> np.ndarray:
+    """Coefficients on the symmetric Hessian f_αβ (…, 2, 2, *rest) → on the slots ξξ, ηη, ξη (…, 3, *rest)."""
+    return np.stack([c2[:, :, 0, 0], c2[:, :, 1, 1], c2[:, :, 0, 1] + c2[:, :, 1, 0]], axis=2)
+
+
+def _slots(value=None, gradient=None, hessian=None, shape=None) -> np.ndarray:
+    """Assemble (N, i, 6, …) coefficients from value (N,i,…), gradient (N,i,2,…), Hessian (N,i,2,2,…) parts."""
+    out = np.zeros(shape)
+    if value is not None:
+        out[:, :, 0] = value
+    if gradient is not None:
+        out[:, :, 1:3] = gradient
+    if hessian is not None:
+        out[:, :, 3:6] = _hessian_to_slots(hessian)
+    return out
+
+
+@dataclass(frozen=True)
+class ForceCoefficients:
+    """f_i(ν) = Σ_kl vt[ν,i,k,l] ∂_k v_t,l + Σ_k (vn ∂_k v^n + moment ∂_k M + zeta ∂_k ζ)[ν,i,k]."""
+
+    vt: np.ndarray  # (N, 3, 6, 3)
+    vn: np.ndarray  # (N, 3, 6)
+    moment: np.ndarray  # (N, 3, 6)
+    zeta: np.ndarray  # (N, 3, 6)
+
+
+def elasticity_tensor(gi: np.ndarray, dgi: np.ndarray, eta_s: float, eta_b: float):
+    """L^αβμν (N,2,2,2,2) and its chart derivative ∂_γ L^αβμν (N,γ,2,2,2,2) from g^αβ and ∂_γ g^αβ."""
+    lam = eta_b - eta_s
+    lt = eta_s * (np.einsum("nam,nbv->nabmv", gi, gi) + np.einsum("nav,nbm->nabmv", gi, gi))
+    lt += lam * np.einsum("nab,nmv->nabmv", gi, gi)
+    dl = eta_s * (
+        np.einsum("ngam,nbv->ngabmv", dgi, gi)
+        + np.einsum("nam,ngbv->ngabmv", gi, dgi)
+        + np.einsum("ngav,nbm->ngabmv", dgi, gi)
+        + np.einsum("nav,ngbm->ngabmv", gi, dgi)
+    )
+    dl += lam * (np.einsum("ngab,nmv->ngabmv", dgi, gi) + np.einsum("nab,ngmv->ngabmv", gi, dgi))
+    return lt, dl
+
+
+def raised_curvature(geo):
+    """C^αβ (N,2,2) and its chart derivative ∂_γ C^αβ (N,γ,2,2)."""
+    gi, dgi, c, dc = geo.inv_metric, geo.inv_metric_derivative, geo.curvature, geo.curvature_derivative
+    cup = np.einsum("nam,nmv,nvb->nab", gi, c, gi)
+    dcup = (
+        np.einsum("ngam,nmv,nvb->ngab", dgi, c, gi)
+        + np.einsum("nam,ngmv,nvb->ngab", gi, dc, gi)
+        + np.einsum("nam,nmv,ngvb->ngab", gi, c, dgi)
+    )
+    return cup, dcup
+
+
+def isotropic_tension_coefficients(geo, tensor, dtensor):
+    """Force of an isotropic-like tension s·A^αβ (A = g^αβ for ζ, C^αβ for M) per value and gradient of s.
+
+    Returns (value (N,3), gradient (N,2,3)):  f = [(∂_γA^γβ + Γ_γA^γβ) e_β + A^αβ ∂_α∂_βX] s + A^γβ e_β ∂_γ s.
+    """
+    e, x2, lg = geo.tangents, geo.second, geo.log_area_gradient
+    flux = np.einsum("nggb->nb", dtensor) + np.einsum("ng,ngb->nb", lg, tensor)
+    value = np.einsum("nb,nbi->ni", flux, e) + np.einsum("nab,nbai->ni", tensor, x2)
+    gradient = np.einsum("ngb,nbi->ngi", tensor, e)
+    return value, gradient
+
+
+def force_coefficients(geo, eta_s: float, eta_b: float) -> ForceCoefficients:
+    """Coefficients of the tension force density at every node (see module docstring)."""
+    n = geo.n_nodes
+    e, x2, n_vec = geo.tangents, geo.second, geo.normal
+    gi, dgi, lg = geo.inv_metric, geo.inv_metric_derivative, geo.log_area_gradient
+    c, dc = geo.curvature, geo.curvature_derivative
+
+    # Viscous part: f = Q1^{μν} u_μν + Q2^{γμν} ∂_γ u_μν.
+    lt, dl = elasticity_tensor(gi, dgi, eta_s, eta_b)
+    flux = np.einsum("nggbmv->nbmv", dl) + np.einsum("ng,ngbmv->nbmv", lg, lt)
+    q1 = np.einsum("nbmv,nbi->nimv", flux, e) + np.einsum("nabmv,nbai->nimv", lt, x2)
+    q2 = np.einsum("ngbmv,nbi->nigmv", lt, e)
+    vt_grad = np.einsum("nimv,nml->nivl", q1, e) + np.einsum("nigmv,nmgl->nivl", q2, x2)
+    vt_hess = np.einsum("nigmv,nml->nigvl", q2, e)
+    vt = _slots(gradient=vt_grad, hessian=vt_hess, shape=(n, 3, N_DERIV, 3))
+    vn_value = np.einsum("nimv,nmv->ni", q1, c) + np.einsum("nigmv,ngmv->ni", q2, dc)
+    vn_grad = np.einsum("nigmv,nmv->nig", q2, c)
+    vn = _slots(value=vn_value, gradient=vn_grad, shape=(n, 3, N_DERIV))
+
+    # Active tension ζ g^αβ.
+    z_value, z_grad = isotropic_tension_coefficients(geo, gi, dgi)
+    zeta = _slots(value=z_value, gradient=np.swapaxes(z_grad, 1, 2), shape=(n, 3, N_DERIV))
+
+    # Bending moment: tension M C^αβ plus the normal tension t_n^α = g^αβ ∂_β M.
+    cup, dcup = raised_curvature(geo)
+    m_value, m_grad = isotropic_tension_coefficients(geo, cup, dcup)
+    normal_flux = np.einsum("naag->ng", dgi) + np.einsum("na,nag->ng", lg, gi)  # ∂_α g^αγ + Γ_α g^αγ
+    m_grad = m_grad + normal_flux[:, :, None] * n_vec[:, None, :]
+    m_grad = m_grad + np.einsum("nag,nai->ngi", gi, geo.normal_derivative)
+    m_hess = gi[:, :, :, None] * n_vec[:, None, None, :]  # (N, α, β, 3)
+    moment = _slots(
+        value=m_value,
+        gradient=np.swapaxes(m_grad, 1, 2),
+        hessian=np.moveaxis(m_hess, 3, 1),
+        shape=(n, 3, N_DERIV),
+    )
+    return ForceCoefficients(vt, vn, moment, zeta)
+
+
+def curvature_rate_coefficients(geo):
+    """DH/Dt = qt·v_t(ν) + Σ_k qn[k] ∂_k v^n:  qt (N,3) = ∇_s H,  qn (N,6) from −Δ_s − C:C."""
+    n = geo.n_nodes
+    gi, c = geo.inv_metric, geo.curvature
+    cup, _ = raised_curvature(geo)
+    value = -np.einsum("nab,nab->n", cup, c)
+    gradient = np.einsum("nab,ngab->ng", gi, geo.christoffel)
+    qn = _slots(value=value[:, None], gradient=gradient[:, None], hessian=-gi[:, None], shape=(n, 1, N_DERIV))
+    return geo.mean_curvature_gradient, qn[:, 0]
+
+
+def force_density(coeffs: ForceCoefficients, dvt, dvn, dm, dz) -> np.ndarray:
+    """Evaluate the force density (N,3) from fitted derivatives: dvt (N,6,3), dvn, dm, dz (N,6)."""
+    return (
+        np.einsum("nikl,nkl->ni", coeffs.vt, dvt)
+        + np.einsum("nik,nk->ni", coeffs.vn, dvn)
+        + np.einsum("nik,nk->ni", coeffs.moment, dm)
+        + np.einsum("nik,nk->ni", coeffs.zeta, dz)
+    )
