@@ -23,7 +23,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import BSpline
 
 from .splines import EVEN, ODD, ParitySpline
 
@@ -91,24 +90,17 @@ class Shape:
         self.half_length = float(half_length)
         self.n_intervals = x.size - 1
         self.s = np.linspace(0.0, self.half_length, self.n_intervals + 1)
-        self._z_spline = ParitySpline(z, self.half_length, EVEN, ODD)
-        self._x_spline = ParitySpline(x, self.half_length, ODD, EVEN)
-        # x and z share the knots (both period 4 L_h): one vector-valued B-spline
-        # evaluates both derivatives at once; the parity part is taken per column
-        self._xz_bspline = _stacked_bspline(self._x_spline, self._z_spline)
+        # one vector-valued spline evaluates x, z and their derivatives at once
+        self._xz_spline = ParitySpline(np.stack([x, z], axis=-1), self.half_length,
+                                       np.array([ODD, EVEN]), np.array([EVEN, ODD]))
         self._pole_cutoff = 0.05 * self.half_length / self.n_intervals
 
     # ------------------------------------------------------------------ geometry
     def derivatives(self, s, order: int = 3) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """Derivatives 0..order of x and z with respect to the label at points s."""
-        xs, zs = [], []
-        pole_parity = np.array([self._x_spline.pole, self._z_spline.pole], dtype=float)
-        for nu in range(order + 1):
-            plus = self._xz_bspline(s, nu)
-            minus = self._xz_bspline(-s, nu)
-            both = 0.5 * (plus + (pole_parity * (-1) ** nu) * minus)
-            xs.append(both[..., 0])
-            zs.append(both[..., 1])
+        both = self._xz_spline.evaluate(s, order)  # (order + 1, m, 2)
+        xs = [both[nu, ..., 0] for nu in range(order + 1)]
+        zs = [both[nu, ..., 1] for nu in range(order + 1)]
         return xs, zs
 
     def geometry(self, s) -> Geometry:
@@ -141,8 +133,7 @@ class Shape:
         if not np.any(near):
             return c2
         sc = np.array([self._pole_cutoff])
-        (_, xp, xpp, _), (_, zp, zpp, _) = self.derivatives(sc, 3)
-        x_c = self._x_spline(sc)
+        (x_c, xp, xpp, _), (_, zp, zpp, _) = self.derivatives(sc, 3)
         jac = np.hypot(xp, zp)
         c1_c = (xp * zpp - zp * xpp) / jac**3
         c2_c = zp / jac / x_c
@@ -171,16 +162,15 @@ class Shape:
     def volume(self) -> float:
         """Enclosed volume 2 pi int_0^{L_h} x^2 z' ds (both halves; R^3)."""
         pts, wts = self._quadrature_points()
-        x = self._x_spline(pts)
-        zp = self._z_spline(pts, 1)
+        (x, _), (_, zp) = self.derivatives(pts, 1)
         return float(2.0 * np.pi * np.sum(wts * x**2 * zp))
 
     @property
     def area(self) -> float:
         """Surface area 4 pi int_0^{L_h} x J ds (both halves; R^2)."""
         pts, wts = self._quadrature_points()
-        x = self._x_spline(pts)
-        jac = np.hypot(self._x_spline(pts, 1), self._z_spline(pts, 1))
+        (x, xp), (_, zp) = self.derivatives(pts, 1)
+        jac = np.hypot(xp, zp)
         return float(4.0 * np.pi * np.sum(wts * x * jac))
 
     def sample_meridian(self, n_samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -192,22 +182,13 @@ class Shape:
         s_full = np.linspace(0.0, 2.0 * self.half_length, n_samples)
         s_half = np.minimum(s_full, 2.0 * self.half_length - s_full)
         upper = s_full > self.half_length
-        x = self._x_spline(s_half)
-        z = self._z_spline(s_half)
+        (x,), (z,) = self.derivatives(s_half, 0)
         z = np.where(upper, -z, z)
         return s_full, x, z
 
     def __repr__(self) -> str:
         return (f"Shape(n_intervals={self.n_intervals}, half_length={self.half_length:.6g}, "
                 f"furrow_radius={self.furrow_radius:.6g}, pole_distance={self.pole_distance:.6g})")
-
-
-def _stacked_bspline(spl_x: ParitySpline, spl_z: ParitySpline):
-    """One BSpline with the coefficients of two parity splines on the same knots as columns."""
-    bx, bz = spl_x._spline, spl_z._spline
-    if bx.t.shape != bz.t.shape or not np.array_equal(bx.t, bz.t):
-        raise AssertionError("x and z splines must share their knots")
-    return BSpline(bx.t, np.stack([bx.c, bz.c], axis=-1), bx.k, extrapolate="periodic")
 
 
 def _check_knots(x: np.ndarray, z: np.ndarray, half_length: float) -> None:

@@ -25,8 +25,9 @@ an asymmetry of 1e-14 in z'(0) is amplified into O(1) residuals of the BVP).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
-from scipy.interpolate import BSpline
 
 __all__ = ["ParitySpline", "EVEN", "ODD"]
 
@@ -35,15 +36,36 @@ ODD = -1
 
 # Values of the centred cardinal quintic B-spline at the integers -2..2.
 _B5_AT_INTEGERS = np.array([1.0, 26.0, 66.0, 26.0, 1.0]) / 120.0
+_DEGREE = 5
+_OFFSETS = np.arange(-2, 4)  # B-splines centred at j-2 .. j+3 are non-zero on [j, j+1]
 
 
-def _extend_by_reflections(values: np.ndarray, pole: int, equator: int) -> np.ndarray:
+def _piece_matrix() -> np.ndarray:
+    """M[q, p]: coefficient of t^p of the centred B5 at offset q = -2..3 on a unit interval.
+
+    B5(x) = (1/120) sum_k (-1)^k C(6, k) (x + 3 - k)_+^5; for x = t - q, t in (0, 1),
+    exactly the terms with k <= 3 - q are active.
+    """
+    M = np.zeros((_OFFSETS.size, _DEGREE + 1))
+    for iq, q in enumerate(_OFFSETS):
+        for k in range(0, 4 - q):
+            a = 3 - q - k  # (t + a)^5 = sum_p C(5, p) a^(5-p) t^p
+            for p in range(_DEGREE + 1):
+                M[iq, p] += (-1) ** k * math.comb(6, k) * math.comb(5, p) * a ** (5 - p)
+    return M / 120.0
+
+
+_PIECES = _piece_matrix()
+
+
+def _extend_by_reflections(values: np.ndarray, pole, equator, product: int) -> np.ndarray:
     """Extend knot values f_0..f_N on [0, L_h] to one full period.
 
     Parameters
     ----------
     values : array (N + 1, ...) of values at s_i = i L_h / N.
-    pole, equator : +1 (even) or -1 (odd) parity about s = 0 and s = L_h.
+    pole, equator : +1 (even) or -1 (odd) parity about s = 0 and s = L_h (or per column).
+    product : pole * equator (the same for all columns).
 
     Returns
     -------
@@ -54,7 +76,7 @@ def _extend_by_reflections(values: np.ndarray, pole: int, equator: int) -> np.nd
     # [0, 2 L_h): f(2 L_h - s) = equator * f(s)
     mirrored = equator * values[n - 1:0:-1]
     half_period = np.concatenate([values, mirrored], axis=0)  # 2N samples
-    if pole * equator == 1:
+    if product == 1:
         return half_period
     # f(s + 2 L_h) = pole * equator * f(s) = -f(s): anti-periodic over 2 L_h
     return np.concatenate([half_period, -half_period], axis=0)
@@ -82,16 +104,19 @@ class ParitySpline:
         Values at the knots s_i = i L_h / N, i = 0..N (N >= 4).
     half_length : float
         L_h, the knot interval end (arc length pole -> equator, units of R).
-    pole, equator : int
-        Parity about the pole and about the equator: ``EVEN`` (+1) or ``ODD`` (-1).
+    pole, equator : int or array (d,)
+        Parity about the pole and about the equator: ``EVEN`` (+1) or ``ODD`` (-1),
+        per column for vector values (the product pole * equator must be the same
+        for all columns).
 
-    Calling the spline, ``spl(s, nu=0)``, returns the nu-th derivative at the
-    points ``s`` (any shape; the trailing value dimension d is appended). The
-    result is exactly odd or even in s (evaluated as the parity part about the
-    pole); the parity about the equator holds to round-off.
+    ``spl(s, nu=0)`` returns the nu-th derivative at the points s (array (m,),
+    result (m,) or (m, d)); ``spl.evaluate(s, max_order)`` returns all derivatives
+    0..max_order at once, array (max_order + 1, m[, d]). Within three knot
+    spacings of the pole the result is the exact odd or even part,
+    ``(S(s) +/- S(-s)) / 2``; elsewhere the parity holds to round-off.
     """
 
-    def __init__(self, values, half_length: float, pole: int, equator: int):
+    def __init__(self, values, half_length: float, pole, equator):
         values = np.asarray(values, dtype=float)
         if values.ndim < 1 or values.shape[0] < 5:
             raise ValueError(f"values: need at least 5 knot values, got shape {values.shape}")
@@ -99,29 +124,64 @@ class ParitySpline:
             raise ValueError("values: knot values must be finite")
         if not (np.isfinite(half_length) and half_length > 0):
             raise ValueError(f"half_length: must be positive, got {half_length!r}")
+        pole = np.asarray(pole, dtype=float)
+        equator = np.asarray(equator, dtype=float)
+        product = np.unique(pole * equator)
+        if product.size != 1:
+            raise ValueError("pole, equator: the parity product must be the same for all columns")
         self.values = values
         self.half_length = float(half_length)
-        self.pole = int(pole)
-        self.equator = int(equator)
+        self.pole = pole if pole.ndim else int(pole)
+        self.equator = equator if equator.ndim else int(equator)
         n = values.shape[0] - 1
         self.spacing = self.half_length / n
-        samples = _extend_by_reflections(values, self.pole, self.equator)
-        period = samples.shape[0]
-        coef = _periodic_quintic_coefficients(samples)
-        # basis functions centred at j = -2 .. P + 2 cover the base interval [0, P h]
-        centres = np.arange(-2, period + 3)
-        coef = coef[centres % period]
-        knots = self.spacing * np.arange(-5, period + 6, dtype=float)
-        self._spline = BSpline(knots, coef, 5, extrapolate="periodic")
+        samples = _extend_by_reflections(values, pole, equator, int(product[0]))
+        self.period_intervals = samples.shape[0]
+        self.coefficients = _periodic_quintic_coefficients(samples)  # (P, ...) centred at the knots
+        # power-basis coefficients per interval [j h, (j + 1) h]: (6, P, ...), t = s/h - j
+        neighbours = (np.arange(self.period_intervals)[:, None] + _OFFSETS[None, :]) % self.period_intervals
+        self._polynomials = np.ascontiguousarray(
+            np.tensordot(_PIECES, self.coefficients[neighbours], axes=([0], [1])))
+        self._pole_zone = 3.0 * self.spacing
+
+    def _evaluate_raw(self, s: np.ndarray, max_order: int) -> np.ndarray:
+        """Derivatives 0..max_order of the periodic spline S at s (no parity symmetrisation)."""
+        u = s / self.spacing
+        j = np.floor(u)
+        t = u - j
+        poly = self._polynomials[:, j.astype(np.int64) % self.period_intervals]  # (6, m, ...)
+        if poly.ndim == 3:
+            t = t[:, None]
+        out = np.empty(poly.shape[1:], dtype=float)[None].repeat(max_order + 1, axis=0)
+        for nu in range(max_order + 1):
+            # Horner on the coefficients of t^p of the nu-th derivative
+            acc = poly[_DEGREE] * (math.perm(_DEGREE, nu) / self.spacing ** nu)
+            for p in range(_DEGREE - 1, nu - 1, -1):
+                acc *= t
+                acc += poly[p] * (math.perm(p, nu) / self.spacing ** nu)
+            out[nu] = acc
+        return out
+
+    def evaluate(self, s, max_order: int = 0) -> np.ndarray:
+        """All derivatives 0..max_order at the points s: array (max_order + 1, m[, d])."""
+        s = np.asarray(s, dtype=float)
+        flat = s.reshape(-1)
+        out = self._evaluate_raw(flat, max_order)
+        near = np.abs(flat) < self._pole_zone
+        if np.any(near):
+            sn = flat[near]
+            both = self._evaluate_raw(np.concatenate([sn, -sn]), max_order)
+            plus, minus = both[:, :sn.size], both[:, sn.size:]
+            for nu in range(max_order + 1):
+                # d^nu/ds^nu of f(-s) is (-1)^nu f^(nu)(-s)
+                sign = self.pole * (-1) ** nu
+                out[nu][near] = 0.5 * (plus[nu] + sign * minus[nu])
+        return out.reshape((max_order + 1,) + s.shape + out.shape[2:])
 
     def __call__(self, s, nu: int = 0) -> np.ndarray:
-        s = np.asarray(s, dtype=float)
-        plus = self._spline(s, nu)
-        minus = self._spline(-s, nu)
-        # d^nu/ds^nu of f(-s) is (-1)^nu f^(nu)(-s)
-        sign = self.pole * (-1) ** nu
-        return 0.5 * (plus + sign * minus)
+        return self.evaluate(s, nu)[nu]
 
     def derivatives(self, s, orders=(0, 1, 2, 3)) -> list[np.ndarray]:
-        """The listed derivatives at the points s (one evaluation per order)."""
-        return [self(s, nu) for nu in orders]
+        """The listed derivatives at the points s."""
+        all_orders = self.evaluate(s, max(orders))
+        return [all_orders[nu] for nu in orders]

@@ -25,18 +25,24 @@ from .shape import GL_NODES, GL_WEIGHTS, Shape
 from .solve import FlowSolution
 from .splines import EVEN, ODD, ParitySpline
 
-__all__ = ["advance_shape", "cumulative_arc_length", "invert_arc_length"]
+__all__ = ["advance_shape", "curve_spline", "cumulative_arc_length", "invert_arc_length"]
 
 
-def _curve_splines(x: np.ndarray, z: np.ndarray, half_length: float) -> tuple[ParitySpline, ParitySpline]:
-    return ParitySpline(x, half_length, ODD, EVEN), ParitySpline(z, half_length, EVEN, ODD)
+_CURVE_POLE = np.array([ODD, EVEN])
+_CURVE_EQUATOR = np.array([EVEN, ODD])
 
 
-def cumulative_arc_length(spl_x: ParitySpline, spl_z: ParitySpline, label: np.ndarray) -> np.ndarray:
-    """Arc length S(label_i) from the pole of the curve (x(l), z(l)) at uniform labels (N + 1,)."""
+def curve_spline(x: np.ndarray, z: np.ndarray, half_length: float) -> ParitySpline:
+    """Vector parity spline of a meridian curve (x odd/even, z even/odd) in a uniform label."""
+    return ParitySpline(np.stack([x, z], axis=-1), half_length, _CURVE_POLE, _CURVE_EQUATOR)
+
+
+def cumulative_arc_length(curve: ParitySpline, label: np.ndarray) -> np.ndarray:
+    """Arc length S(label_i) from the pole of a curve spline at uniform labels (N + 1,)."""
     h = label[1] - label[0]
     pts = (label[:-1, None] + h * GL_NODES[None, :]).ravel()
-    speed = np.hypot(spl_x(pts, 1), spl_z(pts, 1)).reshape(label.size - 1, GL_NODES.size)
+    tangent = curve(pts, 1)
+    speed = np.hypot(tangent[:, 0], tangent[:, 1]).reshape(label.size - 1, GL_NODES.size)
     return np.concatenate([[0.0], np.cumsum(h * (speed @ GL_WEIGHTS))])
 
 
@@ -90,15 +96,15 @@ def advance_shape(shape: Shape, zeta: np.ndarray, flow: FlowSolution, dt: float)
     if np.any(x_l[1:] <= 0):
         raise ValueError(f"the meridian crossed the symmetry axis (min x = {np.min(x_l[1:]):.3g})")
     label = shape.s
-    lx, lz = _curve_splines(x_l, z_l, shape.half_length)
-    ex, ez = _curve_splines(x_e, z_e, shape.half_length)
-    arc_l = cumulative_arc_length(lx, lz, label)
-    arc_e = cumulative_arc_length(ex, ez, label)
+    lagrangian = curve_spline(x_l, z_l, shape.half_length)
+    arc_l = cumulative_arc_length(lagrangian, label)
+    arc_e = cumulative_arc_length(curve_spline(x_e, z_e, shape.half_length), label)
     new_half_length = float(arc_l[-1])
     arc_e *= new_half_length / arc_e[-1]
     targets = np.linspace(0.0, new_half_length, label.size)
     label_l = invert_arc_length(arc_l, label, targets)
     label_e = invert_arc_length(arc_e, label, targets)
     zeta_spline = ParitySpline(zeta, shape.half_length, EVEN, EVEN)
-    new_shape = Shape(lx(label_l), lz(label_l), new_half_length)
+    new_xz = lagrangian(label_l)
+    new_shape = Shape(new_xz[:, 0], new_xz[:, 1], new_half_length)
     return new_shape, zeta_spline(label_e)
