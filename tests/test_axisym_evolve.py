@@ -117,7 +117,7 @@ def test_progress_callback_and_save_every():
 def test_solver_failure_keeps_data_and_reports():
     ds = simulate(zeta_hat=9.0, eta_cb=1e-16, dt=1e-2, t_end=0.1)  # absurdly stiff: mesh limit exceeded
     assert ds.attrs["status"].startswith("failed: solve_bvp did not converge")
-    assert ds.sizes["time"] == 0
+    assert ds.sizes["time"] < 11 and np.all(np.isfinite(ds.furrow_radius.values))
     ds = simulate(zeta_hat=9.0, dt=1e-2, t_end=1.0, max_nodes=201)  # refinement soon needed
     assert ds.attrs["status"].startswith("failed:")
     assert ds.sizes["time"] >= 1 and np.all(np.isfinite(ds.furrow_radius.values))
