@@ -101,8 +101,9 @@ def killing_rotations(geo, tol: float = KILLING_TOLERANCE) -> np.ndarray:
     h2 = np.average(geo.mean_curvature**2, weights=area) / 4.0
     from scipy.linalg import eigh
 
-    val, vec = eigh(energy, norm * h2 + 1e-300 * np.eye(3))
-    return vec[:, val < tol].T
+    val, vec = eigh(energy, norm * h2)
+    axes = vec[:, val < tol].T
+    return axes / np.linalg.norm(axes, axis=1, keepdims=True)
 
 
 def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, external_flow=None) -> LinearSystem:

@@ -1,0 +1,55 @@
+"""Shared, cached test cases for the 3D solver (meshes and solves are reused across tests)."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+import cortex
+from cortex import exact
+from cortex.mesh import ellipsoid, icosphere, irregular_sphere
+
+#: The l = 2…4 mixtures the accuracy targets are checked on: every (l, m), N(0, 1) coefficients.
+MIXTURE_SEEDS = (1, 2, 3)
+ZETA0 = 1.0
+
+
+@functools.lru_cache(maxsize=None)
+def mesh(kind: str, n_nodes: int):
+    if kind == "ico":
+        return icosphere(n_nodes)
+    if kind == "irregular":
+        return irregular_sphere(n_nodes, seed=0)
+    if kind == "ellipsoid":
+        return ellipsoid(n_nodes, axes=(1.0, 0.9, 1.15))
+    raise KeyError(kind)
+
+
+def mixture(seed: int):
+    return exact.random_modes((2, 3, 4), seed=seed)
+
+
+@functools.lru_cache(maxsize=None)
+def sphere_case(kind, n_nodes, seed=1, fixed=False, eta_b=1.0, eta_cb=0.0, method="collocation", reference_neighbour=0):
+    """Solve the sphere with ζ = ζ0 + mixture; returns (flow, exact velocity, (E2, Einf))."""
+    m = mesh(kind, n_nodes)
+    modes = mixture(seed)
+    zeta = exact.zeta_from_modes(modes, m.points, zeta0=ZETA0)
+    flow = cortex.solve_flow(
+        m, zeta, eta_s=1.0, eta_b=eta_b, eta_cb=eta_cb, fixed_shape=fixed, method=method,
+        reference_neighbour=reference_neighbour,
+    )
+    if fixed:
+        v_exact = exact.fixed_sphere_velocity(m.points, modes, 1.0, eta_b)
+    else:
+        v_exact = exact.deformable_sphere_velocity(m.points, modes, 1.0, eta_b, eta_cb)
+    return flow, v_exact, exact.error_norms(flow.velocity, v_exact, m.node_areas)
+
+
+def convergence_order(kind, sizes, **case) -> tuple[float, list[float]]:
+    """Slope of log E2 against log mean edge length, fitted over ``sizes``."""
+    errors = [sphere_case(kind, n, **case)[2][0] for n in sizes]
+    h = [mesh(kind, n).mean_edge_length for n in sizes]
+    slope = np.polyfit(np.log(h), np.log(errors), 1)[0]
+    return float(slope), errors
