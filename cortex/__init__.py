@@ -9,20 +9,26 @@ __version__ = "0.1.0"
 _LAZY = {
     "Mesh": "cortex.mesh",
     "icosphere": "cortex.mesh",
+    "irregular_sphere": "cortex.mesh",
+    "ellipsoid": "cortex.mesh",
     "read_mesh": "cortex.mesh",
+    "Geometry": "cortex.fit",
     "solve_flow": "cortex.flow",
     "Flow": "cortex.flow",
 }
+_SUBMODULES = ("exact", "axisym", "io", "mesh", "fit", "forces", "assembly", "solve", "flow")
 
 
 def __getattr__(name):
     """Import the public API lazily, so that `import cortex` stays cheap."""
+    import importlib
+
+    if name in _SUBMODULES:
+        return importlib.import_module(f"cortex.{name}")
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'cortex' has no attribute {name!r}")
-    import importlib
-
     return getattr(importlib.import_module(module), name)
 
 
-__all__ = sorted(_LAZY)
+__all__ = sorted(_LAZY) + list(_SUBMODULES)
