@@ -52,6 +52,7 @@ class LinearSystem:
     has_moment: bool
     row_weights: np.ndarray  # (n,) weights of the least-squares residual
     node_order: np.ndarray  # (N,) fill-reducing node ordering for the factorisation
+    coefficients: ForceCoefficients  # the local force-balance coefficients the matrix was built from
     info: dict = field(default_factory=dict)
 
 
@@ -184,16 +185,14 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
     if has_moment:
         row_weights[size_v:] = area / geo.mesh.mean_edge_length**2
     return LinearSystem(
-        matrix, multipliers, constraints, rhs, names, n, d, has_moment, row_weights, node_order(geo.mesh),
+        matrix, multipliers, constraints, rhs, names, n, d, has_moment, row_weights, node_order(geo.mesh), coeffs,
         info={"nnz": matrix.nnz, "size": size + len(names)},
     )
 
 
 def node_order(mesh) -> np.ndarray:
     """Fill-reducing ordering of the mesh nodes (nested dissection of the edge graph)."""
-    e = mesh.edges
-    adjacency = sp.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(mesh.n_nodes,) * 2)
-    return nested_dissection(mesh.points, adjacency + adjacency.T)
+    return nested_dissection(mesh.points, mesh.edges)
 
 
 def _multiplier_fields(geo, fixed_shape: bool, friction: float):

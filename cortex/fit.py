@@ -267,6 +267,18 @@ class Geometry:
         return t1 + t2 + np.swapaxes(t1, 2, 3)
 
     @cached_property
+    def raised_curvature(self) -> tuple[np.ndarray, np.ndarray]:
+        """C^αβ (N,2,2) and its chart derivative ∂_γ C^αβ (N,γ,2,2)."""
+        gi, dgi, c, dc = self.inv_metric, self.inv_metric_derivative, self.curvature, self.curvature_derivative
+        cup = np.einsum("nam,nmv,nvb->nab", gi, c, gi)
+        dcup = (
+            np.einsum("ngam,nmv,nvb->ngab", dgi, c, gi)
+            + np.einsum("nam,ngmv,nvb->ngab", gi, dc, gi)
+            + np.einsum("nam,nmv,ngvb->ngab", gi, c, dgi)
+        )
+        return cup, dcup
+
+    @cached_property
     def mean_curvature_gradient(self) -> np.ndarray:
         """Cartesian surface gradient ∇_s H = g^αβ ∂_β H e_α, (N, 3)."""
         dh = self.derivatives(self.mean_curvature)[:, D_XI : D_ETA + 1]

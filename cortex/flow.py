@@ -14,7 +14,7 @@ import numpy as np
 
 from cortex.assembly import assemble
 from cortex.fit import Geometry
-from cortex.forces import force_coefficients, force_density
+from cortex.forces import force_density
 from cortex.solve import METHODS, solve_system
 
 
@@ -145,15 +145,19 @@ def solve_flow(
     if "pressure" in multipliers:
         pressure = multipliers["pressure"]
     else:
-        normal_force = np.einsum("ni,ni->n", internal_force(geo, velocity, moment, zeta, eta_s, eta_b), geo.normal)
+        force = internal_force(geo, system.coefficients, velocity, moment, zeta)
+        normal_force = np.einsum("ni,ni->n", force, geo.normal)
         pressure = float(-np.average(normal_force, weights=mesh.node_areas))
     info.update(system.info)
     return Flow(velocity, float(pressure), info["residual"], timings, moment, multipliers, geo, info)
 
 
-def internal_force(geo, velocity, moment, zeta, eta_s, eta_b) -> np.ndarray:
-    """div_s T of given nodal fields (N,3): velocity (N,3), moment (N,), zeta (N,)."""
+def internal_force(geo, coefficients, velocity, moment, zeta) -> np.ndarray:
+    """div_s T (N,3) of given nodal fields: velocity (N,3), moment (N,), zeta (N,).
+
+    ``coefficients``: :func:`cortex.forces.force_coefficients` of ``geo`` (viscosities included).
+    """
     vn = np.einsum("ni,ni->n", velocity, geo.normal)
     vt = velocity - vn[:, None] * geo.normal
     d = geo.derivatives
-    return force_density(force_coefficients(geo, eta_s, eta_b), d(vt), d(vn), d(moment), d(zeta))
+    return force_density(coefficients, d(vt), d(vn), d(moment), d(zeta))

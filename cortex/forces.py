@@ -78,18 +78,6 @@ def elasticity_tensor(gi: np.ndarray, dgi: np.ndarray, eta_s: float, eta_b: floa
     return lt, dl
 
 
-def raised_curvature(geo):
-    """C^αβ (N,2,2) and its chart derivative ∂_γ C^αβ (N,γ,2,2)."""
-    gi, dgi, c, dc = geo.inv_metric, geo.inv_metric_derivative, geo.curvature, geo.curvature_derivative
-    cup = np.einsum("nam,nmv,nvb->nab", gi, c, gi)
-    dcup = (
-        np.einsum("ngam,nmv,nvb->ngab", dgi, c, gi)
-        + np.einsum("nam,ngmv,nvb->ngab", gi, dc, gi)
-        + np.einsum("nam,nmv,ngvb->ngab", gi, c, dgi)
-    )
-    return cup, dcup
-
-
 def isotropic_tension_coefficients(geo, tensor, dtensor):
     """Force of an isotropic-like tension s·A^αβ (A = g^αβ for ζ, C^αβ for M) per value and gradient of s.
 
@@ -126,7 +114,7 @@ def force_coefficients(geo, eta_s: float, eta_b: float) -> ForceCoefficients:
     zeta = _slots(value=z_value, gradient=np.swapaxes(z_grad, 1, 2), shape=(n, 3, N_DERIV))
 
     # Bending moment: tension M C^αβ plus the normal tension t_n^α = g^αβ ∂_β M.
-    cup, dcup = raised_curvature(geo)
+    cup, dcup = geo.raised_curvature
     m_value, m_grad = isotropic_tension_coefficients(geo, cup, dcup)
     normal_flux = np.einsum("naag->ng", dgi) + np.einsum("na,nag->ng", lg, gi)  # ∂_α g^αγ + Γ_α g^αγ
     m_grad = m_grad + normal_flux[:, :, None] * n_vec[:, None, :]
@@ -145,7 +133,7 @@ def curvature_rate_coefficients(geo):
     """DH/Dt = qt·v_t(ν) + Σ_k qn[k] ∂_k v^n:  qt (N,3) = ∇_s H,  qn (N,6) from −Δ_s − C:C."""
     n = geo.n_nodes
     gi, c = geo.inv_metric, geo.curvature
-    cup, _ = raised_curvature(geo)
+    cup, _ = geo.raised_curvature
     value = -np.einsum("nab,nab->n", cup, c)
     gradient = np.einsum("nab,ngab->ng", gi, geo.christoffel)
     qn = _slots(value=value[:, None], gradient=gradient[:, None], hessian=-gi[:, None], shape=(n, 1, N_DERIV))

@@ -27,32 +27,42 @@ import scipy.sparse.linalg as spla
 METHODS = ("collocation", "least-squares")
 
 
-def nested_dissection(points: np.ndarray, adjacency: sp.spmatrix, leaf: int = 64) -> np.ndarray:
+def nested_dissection(points: np.ndarray, edges: np.ndarray, leaf: int = 64) -> np.ndarray:
     """Geometric nested-dissection ordering of mesh nodes, (N,) permutation.
 
-    Recursively splits the nodes at the median of their principal axis; the nodes of one half
-    that touch the other form the separator, numbered after both halves.  For a surface mesh
-    this keeps the LU fill near O(N log N) (SuperLU's own column orderings do not see the
-    node-block structure and fill 1.5–3× more).
+    ``points`` (N, 3) node positions, ``edges`` (E, 2) the node graph.  Recursively splits the
+    nodes at the median of their principal axis; the nodes of one half that touch the other
+    form the separator, numbered after both halves.  For a surface mesh this keeps the LU fill
+    near O(N log N) (SuperLU's own column orderings do not see the node-block structure and
+    fill 1.5–3× more).
     """
-    adjacency = sp.csr_matrix(adjacency)
+    side = np.zeros(len(points), dtype=bool)
     blocks = []
 
-    def split(idx):
+    def split(idx, sub_edges):
         if len(idx) <= leaf:
             blocks.append(idx)
             return
         centred = points[idx] - points[idx].mean(axis=0)
-        axis = np.linalg.svd(centred, full_matrices=False)[2][0]
-        proj = centred @ axis
+        proj = centred @ np.linalg.svd(centred, full_matrices=False)[2][0]
         left = proj <= np.median(proj)
-        touches = adjacency[idx][:, idx] @ (~left).astype(float) > 0
-        sep = left & touches
-        split(idx[left & ~sep])
-        split(idx[~left])
-        blocks.append(idx[sep])
+        side[idx] = left
+        a, b = side[sub_edges[:, 0]], side[sub_edges[:, 1]]
+        cross = a != b
+        separator = np.unique(np.where(a[cross], sub_edges[cross, 0], sub_edges[cross, 1]))
+        side[separator] = False  # separator nodes leave the left half
+        in_sep = np.zeros(len(points), dtype=bool)
+        in_sep[separator] = True
+        keep = ~(in_sep[sub_edges[:, 0]] | in_sep[sub_edges[:, 1]])
+        e = sub_edges[keep]
+        lft = side[e[:, 0]] & side[e[:, 1]]
+        left_nodes = idx[left & ~in_sep[idx]]
+        right_nodes = idx[~left]
+        split(left_nodes, e[lft])
+        split(right_nodes, e[~lft & ~side[e[:, 0]] & ~side[e[:, 1]]])
+        blocks.append(separator)
 
-    split(np.arange(len(points)))
+    split(np.arange(len(points)), np.asarray(edges))
     return np.concatenate(blocks)
 
 
@@ -110,7 +120,7 @@ class Factorisation:
     @property
     def fill(self) -> int:
         """Non-zeros of L + U."""
-        return int(self._lu.L.nnz + self._lu.U.nnz)
+        return int(self._lu.nnz)
 
 
 def _bordered_solver(lu: "Factorisation", g: np.ndarray, b: np.ndarray):
@@ -164,15 +174,20 @@ def _least_squares_solver(system, perm):
     return lu, solve
 
 
-def _refined_solution(system, solve, refinements: int):
+def _refined_solution(system, solve, refinements: int, converged: float = 1e-13):
+    """Solve, then refine on the full bordered system until the relative residual is below
+    ``converged`` or ``refinements`` steps are spent; returns (x, p, relative residual)."""
     k, g, b, rhs = system.matrix, system.multipliers, system.constraints, system.rhs
     x, p = solve(rhs, np.zeros(b.shape[0]))
-    for _ in range(refinements):
-        dx, dp = solve(rhs - k @ x - g @ p, -(b @ x))
+    rhs_norm = np.linalg.norm(rhs)
+    for step in range(refinements + 1):
+        res_force, res_constraint = rhs - k @ x - g @ p, -(b @ x)
+        scale = max(rhs_norm, np.linalg.norm(k @ x), np.finfo(float).tiny)
+        residual = float(np.linalg.norm(res_force) / scale)
+        if step == refinements or residual <= converged:
+            return x, p, residual
+        dx, dp = solve(res_force, res_constraint)
         x, p = x + dx, p + dp
-    res = rhs - k @ x - g @ p
-    scale = max(np.linalg.norm(rhs), np.linalg.norm(k @ x), np.finfo(float).tiny)
-    return x, p, float(np.linalg.norm(res) / scale)
 
 
 def solve_system(system, method: str = "collocation", refinements: int = 2, tolerance: float = 1e-9):
