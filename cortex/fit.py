@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from math import factorial
 
 import numpy as np
 import scipy.sparse as sp
@@ -38,14 +39,27 @@ N_DERIV = 6
 MIN_STENCIL = 5  # the quadratic has 5 coefficients
 
 
-def select_stencils(mesh) -> tuple[np.ndarray, np.ndarray]:
-    """Fit stencil of every node: its 1-ring, widened to the 2-ring where the 1-ring is too small.
+def n_coefficients(degree: int) -> int:
+    """Number of fitted coefficients of a bivariate polynomial of ``degree`` without constant."""
+    return (degree + 1) * (degree + 2) // 2 - 1
+
+
+def monomial_exponents(degree: int) -> list[tuple[int, int]]:
+    """Exponents (i, j) of ξ^i η^j / (i! j!), 1 ≤ i+j ≤ degree; the first five are ξ, η, ξ², η², ξη."""
+    first = [(1, 0), (0, 1), (2, 0), (0, 2), (1, 1)]
+    rest = [(t - j, j) for t in range(3, degree + 1) for j in range(t + 1)]
+    return first + rest
+
+
+def select_stencils(mesh, rings: int = 1, min_size: int = MIN_STENCIL) -> tuple[np.ndarray, np.ndarray]:
+    """Fit stencil of every node: its ``rings``-ring (1 or 2), widened to the 2-ring where the
+    1-ring has fewer than ``min_size`` nodes.
 
     Returns ``(stencil, mask)`` with ``stencil`` (N, K+1) int: column 0 the node itself, then
     its neighbours (padding entries repeat the node itself and have ``mask`` False).
     """
     ring1, mask1 = mesh.padded_rings(order=1)
-    small = mesh.valence < MIN_STENCIL
+    small = mesh.valence < min_size if rings == 1 else np.ones(mesh.n_nodes, dtype=bool)
     if np.any(small):
         ring2, mask2 = mesh.padded_rings(order=2)
         width = max(ring1.shape[1], ring2.shape[1])
@@ -85,23 +99,26 @@ def local_frames(normals: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return np.stack([xi, eta, n], axis=1)
 
 
-def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray):
-    """Least-squares quadratic-fit weights from local in-plane coordinates.
+def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: int = 2):
+    """Least-squares polynomial-fit weights from local in-plane coordinates.
 
     Parameters
     ----------
     local : (N, K+1, 2) in-plane coordinates (ξ, η) of the stencil nodes (column 0: the node, 0).
     mask : (N, K+1) bool, valid stencil entries (column 0 is excluded from the fit itself).
     scale : (N,) a length of the stencil size, used to keep the normal matrix well scaled.
+    degree : polynomial degree (2: the seed's quadratic; 3, 4 need 2-ring stencils).
 
     Returns
     -------
     weights : (N, 6, K+1) derivative weights (see module docstring).
-    condition : (N,) condition number of the (scaled) 5×5 normal matrix α of S1.7.
+    condition : (N,) condition number of the (scaled) normal matrix α of S1.7.
     """
     u = local[..., 0] / scale[:, None]
     w = local[..., 1] / scale[:, None]
-    basis = np.stack([u, w, 0.5 * u * u, 0.5 * w * w, u * w], axis=-1)  # (N, K+1, 5)
+    basis = np.stack(
+        [u**i * w**j / (factorial(i) * factorial(j)) for i, j in monomial_exponents(degree)], axis=-1
+    )  # (N, K+1, n_coeff): S1.4 for degree 2
     fit_mask = mask.copy()
     fit_mask[:, 0] = False
     basis = basis * fit_mask[..., None]
@@ -111,10 +128,10 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray):
     if np.any(eig[:, 0] <= 1e-12 * eig[:, -1]):
         bad = np.flatnonzero(eig[:, 0] <= 1e-12 * eig[:, -1])
         raise ValueError(
-            f"quadratic fit is singular at nodes {bad[:10].tolist()}: their stencils do not "
-            "determine the 5 coefficients (degenerate or collinear neighbourhood)"
+            f"degree-{degree} fit is singular at nodes {bad[:10].tolist()}: their stencils do not "
+            f"determine the {basis.shape[-1]} coefficients (degenerate or too small neighbourhood)"
         )
-    coeff = np.linalg.solve(alpha, np.swapaxes(basis, 1, 2))  # (N, 5, K+1): β·Φᵀ, S1.8
+    coeff = np.linalg.solve(alpha, np.swapaxes(basis, 1, 2))[:, :5]  # (N, 5, K+1): β·Φᵀ, S1.8
     coeff[:, 0, 0] = 0.0
     # f_ν enters through (f_a − f_ν): its weight is minus the sum of the others (S1.14).
     coeff[:, :, 0] = -coeff[:, :, 1:].sum(axis=2)
@@ -138,26 +155,36 @@ class LocalFit:
     shape: np.ndarray  # (N, 6) height h and its fitted derivatives (h, A, B, C, D, E)
 
 
-def _fit_in_frame(points, stencil, mask, frame, scale) -> LocalFit:
+def _fit_in_frame(points, stencil, mask, frame, scale, degree) -> LocalFit:
     offsets = points[stencil] - points[:, None, :]  # (N, K+1, 3)
     local = np.einsum("nai,nji->naj", offsets, frame)  # (N, K+1, 3): ξ, η, h
-    weights, condition = fit_weights(local[..., :2], mask, scale)
+    weights, condition = fit_weights(local[..., :2], mask, scale, degree)
     shape = np.einsum("nka,na->nk", weights, local[..., 2] * mask)
     return LocalFit(stencil, mask, frame, weights, condition, shape)
 
 
-def fit_surface(mesh, reference_neighbour: int = 0, realign: bool = True) -> LocalFit:
-    """Fit the surface at every node; optionally re-align the frame with the fitted normal and refit."""
+def fit_surface(mesh, reference_neighbour: int = 0, realign: bool = True, degree: int = 2, rings: int = 1) -> LocalFit:
+    """Fit the surface at every node; optionally re-align the frame with the fitted normal and refit.
+
+    ``degree`` 2 with ``rings`` 1 is the seed's method (1-ring quadratic, 2-ring where the
+    valence is below 5); higher degrees need ``rings=2``.
+    """
     if isinstance(reference_neighbour, bool) or not isinstance(reference_neighbour, (int, np.integer)):
         raise ValueError(f"reference_neighbour must be an integer, got {reference_neighbour!r}")
-    stencil, mask = select_stencils(mesh)
+    if degree not in (2, 3, 4):
+        raise ValueError(f"degree must be 2, 3 or 4, got {degree!r}")
+    if rings not in (1, 2):
+        raise ValueError(f"rings must be 1 or 2, got {rings!r}")
+    if degree > 2 and rings == 1:
+        raise ValueError(f"a degree-{degree} fit needs rings=2 ({n_coefficients(degree)} coefficients), got rings=1")
+    stencil, mask = select_stencils(mesh, rings)
     reference = reference_directions(mesh, int(reference_neighbour))
     dist = np.linalg.norm(mesh.points[stencil] - mesh.points[:, None, :], axis=2)
     scale = np.where(mask, dist, 0.0).max(axis=1)
-    fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(mesh.vertex_normals, reference), scale)
+    fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(mesh.vertex_normals, reference), scale, degree)
     if realign:
         normal = chart_normals(fit.frame, fit.shape)
-        fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(normal, reference), scale)
+        fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(normal, reference), scale, degree)
     return fit
 
 
@@ -181,9 +208,9 @@ class Geometry:
     (2/R on a sphere); ``curvature_tensor`` the Cartesian tensor C_αβ e^α⊗e^β (N,3,3).
     """
 
-    def __init__(self, mesh, reference_neighbour: int = 0):
+    def __init__(self, mesh, reference_neighbour: int = 0, degree: int = 2, rings: int = 1):
         self.mesh = mesh
-        self.fit = fit_surface(mesh, reference_neighbour)
+        self.fit = fit_surface(mesh, reference_neighbour, degree=degree, rings=rings)
         frame, shape = self.fit.frame, self.fit.shape
         n0 = frame[:, 2]
         self.tangents = frame[:, :2] + shape[:, [D_XI, D_ETA], None] * n0[:, None, :]

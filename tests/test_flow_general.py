@@ -152,3 +152,37 @@ def test_bad_zeta(small):
         cortex.solve_flow(small, bad)
     with pytest.raises(ValueError, match="mesh"):
         cortex.solve_flow(np.zeros((42, 3)), np.ones(42))
+
+
+def test_quartic_two_ring_fit_is_fourth_order():
+    """The fit degree and stencil are options: a quartic 2-ring fit converges at ~4th order.
+
+    Measured E2 (fixed / deformable): 1.2e-3 / 5.1e-4 at 642, 8.5e-5 / 3.3e-5 at 2562 nodes.
+    """
+    modes = mixture(1)
+    errors = {}
+    for n in (642, 2562):
+        m = mesh("ico", n)
+        geo = Geometry(m, degree=4, rings=2)
+        zeta = exact.zeta_from_modes(modes, m.points, zeta0=1.0)
+        for fixed in (True, False):
+            flow = cortex.solve_flow(m, zeta, fixed_shape=fixed, geometry=geo)
+            v_exact = (exact.fixed_sphere_velocity if fixed else exact.deformable_sphere_velocity)(m.points, modes)
+            errors[n, fixed] = exact.error_norms(flow.velocity, v_exact, m.node_areas)[0]
+    for fixed in (True, False):
+        assert errors[642, fixed] / errors[2562, fixed] >= 2**3.5, errors
+    assert errors[2562, True] <= 2e-4 and errors[2562, False] <= 1e-4
+
+
+def test_quartic_fit_reference_neighbour_independence():
+    m = mesh("irregular", 600)
+    zeta = _zeta(m)
+    a = cortex.solve_flow(m, zeta, geometry=Geometry(m, reference_neighbour=0, degree=4, rings=2))
+    b = cortex.solve_flow(m, zeta, geometry=Geometry(m, reference_neighbour=3, degree=4, rings=2))
+    assert np.abs(a.velocity - b.velocity).max() <= 1e-10
+
+
+@pytest.mark.parametrize("kwargs, word", [(dict(degree=5), "degree"), (dict(rings=3), "rings"), (dict(degree=4), "rings")])
+def test_bad_fit_options(kwargs, word):
+    with pytest.raises(ValueError, match=word):
+        Geometry(mesh("ico", 42), **kwargs)
