@@ -124,6 +124,8 @@ def solve_flow(
     zeta, eta_s, eta_b, eta_cb, friction, external_flow = validate_flow_arguments(
         mesh, zeta, eta_s, eta_b, eta_cb, method, friction, external_flow, reference_neighbour
     )
+    if geometry is not None and geometry.mesh is not mesh:
+        raise ValueError("geometry was computed for a different mesh (pass geometry=Geometry(mesh))")
     timings = {}
     t0 = time.perf_counter()
     geo = geometry if geometry is not None else Geometry(mesh, int(reference_neighbour))

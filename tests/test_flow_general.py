@@ -186,3 +186,8 @@ def test_quartic_fit_reference_neighbour_independence():
 def test_bad_fit_options(kwargs, word):
     with pytest.raises(ValueError, match=word):
         Geometry(mesh("ico", 42), **kwargs)
+
+
+def test_geometry_of_another_mesh_is_refused(small):
+    with pytest.raises(ValueError, match="geometry"):
+        cortex.solve_flow(small, np.ones(42), geometry=Geometry(mesh("ico", 42).__class__(small.points, small.faces)))
