@@ -17,6 +17,7 @@ solves, and their difference ``rss_solve_mib`` (the memory the solve needed on t
 from __future__ import annotations
 
 import csv
+import gc
 import math
 import numbers
 import os
@@ -76,7 +77,8 @@ def _run_cell(n_nodes: int, method: str, mode: str, repeats: int, eta_cb: float)
     flow = None
     for _ in range(repeats):
         mesh = Mesh(base.points, base.faces)  # fresh object: no cached rings/areas, geometry recomputed
-        del flow  # free the previous result before the next solve, so the peak is one solve's
+        del flow  # free the previous result (and its reference cycles) before the next solve,
+        gc.collect()  # so that the high-water mark is one solve's, not several
         t0 = time.perf_counter()
         flow = solve_flow(mesh, zeta, eta_s=1.0, eta_b=1.0, eta_cb=eta_cb,
                           fixed_shape=(mode == "fixed"), method=method)
