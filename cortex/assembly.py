@@ -124,9 +124,11 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
     # v_t and v^n at each stencil node as linear maps of that node's unknowns.
     tang = np.einsum("nij,ndj->ndi", geo.tangent_projectors, basis)  # (N,d,3)
     tang_s, normal_s = tang[stencil], np.einsum("ndi,ni->nd", basis, geo.normal)[stencil]
-    block = np.einsum("nikl,nka,nadl->naid", wt, weights, tang_s)
+    # Contract in two steps (coefficients × fit weights, then × node projectors): far cheaper
+    # than one three-operand einsum.
+    block = np.einsum("nial,nadl->naid", np.einsum("nikl,nka->nial", wt, weights), tang_s)
     if not fixed_shape:
-        block = block + np.einsum("nik,nka,nad->naid", wn, weights, normal_s)
+        block = block + np.einsum("nia,nad->naid", np.einsum("nik,nka->nia", wn, weights), normal_s)
     if fixed_shape:
         block = np.einsum("nri,naid->nard", rows_basis, block)
     r = block.shape[2]
@@ -156,7 +158,7 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
         rate = np.zeros((n, stencil.shape[1], d))
         rate[:, 0] = np.einsum("ni,ndi->nd", qt, tang)
         if not fixed_shape:
-            rate += np.einsum("nk,nka,nad->nad", qn, weights, normal_s)
+            rate += np.einsum("na,nad->nad", np.einsum("nk,nka->na", qn, weights), normal_s)
         mrow = size_v + np.arange(n)
         rows_list += [np.broadcast_to(mrow[:, None, None], rate.shape), mrow]
         cols_list += [stencil[:, :, None] * d + np.arange(d), mrow]

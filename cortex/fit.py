@@ -297,12 +297,10 @@ class Geometry:
     def raised_curvature(self) -> tuple[np.ndarray, np.ndarray]:
         """C^αβ (N,2,2) and its chart derivative ∂_γ C^αβ (N,γ,2,2)."""
         gi, dgi, c, dc = self.inv_metric, self.inv_metric_derivative, self.curvature, self.curvature_derivative
-        cup = np.einsum("nam,nmv,nvb->nab", gi, c, gi)
-        dcup = (
-            np.einsum("ngam,nmv,nvb->ngab", dgi, c, gi)
-            + np.einsum("nam,ngmv,nvb->ngab", gi, dc, gi)
-            + np.einsum("nam,nmv,ngvb->ngab", gi, c, dgi)
-        )
+        c_gi = np.einsum("nmv,nvb->nmb", c, gi)
+        cup = np.einsum("nam,nmb->nab", gi, c_gi)
+        half = np.einsum("ngam,nmb->ngab", dgi, c_gi)  # ∂g^αμ C_μν g^νβ; its transpose is the third term
+        dcup = half + np.swapaxes(half, 2, 3) + np.einsum("nam,ngmv,nvb->ngab", gi, dc, gi)
         return cup, dcup
 
     @cached_property
