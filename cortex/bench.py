@@ -243,6 +243,9 @@ def write_csv(rows: list[dict], csv_path) -> None:
             writer.writeheader()
             for row in rows:
                 writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the CSV ordinary permissions
         os.replace(tmp, path)
     except BaseException:
         try:
