@@ -3,9 +3,10 @@
 The system is K x + G p = b, B x = 0, with K sparse (1-ring stencil) and a handful of dense
 multiplier columns G and constraint rows B.  Factorising the bordered matrix in one sparse LU
 would ruin the fill-in, so K alone is factorised and the multipliers come from the small
-Schur complement S = B K⁻¹ G.  K itself is non-singular but has near-null rigid modes (the
+Schur complement S = B K⁻¹ G.  K is normally non-singular but has near-null rigid modes (the
 multipliers pin them), so each solve is followed by iterative refinement on the full bordered
-system.
+system.  Where K is exactly singular (rigid modes that are exact discrete null modes, as on
+the very symmetric 42-node icosphere) the bordered matrix is factorised as a whole instead.
 
 Two methods:
 
@@ -79,7 +80,7 @@ class Factorisation:
     """Sparse LU of a square matrix in a given symmetric permutation.
 
     Diagonal pivots in the nested-dissection order are tried first (fast, little fill); if that
-    fails or loses accuracy the matrix is refactorised with SuperLU's COLAMD and partial pivoting.
+    fails the matrix is refactorised with SuperLU's COLAMD and partial pivoting.
     """
 
     def __init__(self, matrix: sp.spmatrix, perm: np.ndarray | None = None):
@@ -100,15 +101,7 @@ class Factorisation:
             if not self.pivoting:
                 self.pivoting = True
                 return self._factor()
-            raise np.linalg.LinAlgError(f"the discrete force balance is singular ({exc})") from exc
-
-    def refactor_with_pivoting(self):
-        """Fall back to the partial-pivoting factorisation (after an inaccurate solve)."""
-        if not self.pivoting:
-            self.pivoting = True
-            self._lu = self._factor()
-            return True
-        return False
+            raise SingularSystem(f"the matrix is singular ({exc})") from exc
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         if self.pivoting:
@@ -123,55 +116,81 @@ class Factorisation:
         return int(self._lu.nnz)
 
 
-def _bordered_solver(lu: "Factorisation", g: np.ndarray, b: np.ndarray):
-    """Solver of [[K, G], [B, 0]] [x; p] = [f; c] given an LU of K."""
-    kg = lu.solve(g) if g.shape[1] else np.zeros_like(g)
-    schur = b @ kg
-    if g.shape[1]:
-        cond = np.linalg.cond(schur)
-        if not np.isfinite(cond) or cond > 1e14:
-            raise np.linalg.LinAlgError(f"constraint Schur complement is singular (cond {cond:.2e})")
+class SingularSystem(np.linalg.LinAlgError):
+    """A factorisation or Schur complement is (numerically) singular."""
 
-    def solve(f, c):
-        y = lu.solve(f)
-        if not g.shape[1]:
+
+#: Condition number of the multiplier Schur complement above which the block elimination is
+#: abandoned (the sparse block is then singular itself, e.g. exact rigid null modes on very
+#: symmetric coarse meshes) in favour of one LU of the whole bordered matrix.
+SCHUR_CONDITION_LIMIT = 1e10
+
+
+class BorderedSolver:
+    """Solver of [[N, C], [R, D]] [x; q] = [a; b]: N (n×n) sparse, C (n×m), R (m×n), D (m×m) dense, m small.
+
+    Block elimination with an LU of N and the Schur complement S = R N⁻¹ C − D; when N is
+    singular (S then blows up) the whole bordered matrix is factorised with pivoting instead.
+    """
+
+    def __init__(self, n_mat, c, r, d, perm=None):
+        self.n, self.m = n_mat.shape[0], c.shape[1]
+        self.direct = None
+        try:
+            self.lu = Factorisation(n_mat, perm)
+            self.n_inv_c = self.lu.solve(c) if self.m else c
+            self.schur = r @ self.n_inv_c - d
+            if self.m and np.linalg.cond(self.schur) > SCHUR_CONDITION_LIMIT:
+                raise SingularSystem("ill-conditioned Schur complement")
+            self.r = r
+        except SingularSystem:
+            full = sp.bmat([[n_mat, sp.csc_matrix(c)], [sp.csc_matrix(r), sp.csc_matrix(d)]], format="csc")
+            self.lu = self.direct = Factorisation(full, None)
+
+    @property
+    def fill(self) -> int:
+        return self.lu.fill
+
+    @property
+    def pivoting(self) -> bool:
+        return self.lu.pivoting
+
+    def solve(self, a: np.ndarray, b: np.ndarray):
+        if self.direct is not None:
+            z = self.direct.solve(np.concatenate([a, b]))
+            return z[: self.n], z[self.n :]
+        y = self.lu.solve(a)
+        if not self.m:
             return y, np.zeros(0)
-        p = np.linalg.solve(schur, b @ y - c)
-        return y - kg @ p, p
-
-    return solve
+        q = np.linalg.solve(self.schur, self.r @ y - b)
+        return y - self.n_inv_c @ q, q
 
 
 def _collocation_solver(system, perm):
-    lu = Factorisation(system.matrix, perm)
-    return lu, _bordered_solver(lu, system.multipliers, system.constraints)
+    """K x + G p = f, B x = c."""
+    g, b = system.multipliers, system.constraints
+    solver = BorderedSolver(system.matrix, g, b, np.zeros((g.shape[1],) * 2), perm)
+    return solver, solver.solve
 
 
 def _least_squares_solver(system, perm):
-    """Solver of the constrained least-squares normal equations (see module docstring).
+    """Constrained least squares of the force residual, through its normal equations:
 
     KᵀWK x + KᵀWG p + Bᵀμ = KᵀW f,   GᵀWK x + GᵀWG p = GᵀW f,   B x = c.
     """
     k, g, b, w = system.matrix, system.multipliers, system.constraints, system.row_weights
-    kt_w = sp.csr_matrix(k.T.multiply(w))
-    lu = Factorisation(kt_w @ k, perm)
-    kt_w_g = kt_w @ g
     m = g.shape[1]
-    border_cols = np.hstack([kt_w_g, b.T])  # (n, 2m)
-    border_rows = border_cols.T  # GᵀWK and B (KᵀWK is symmetric)
+    kt_w = sp.csr_matrix(k.T.multiply(w))
+    border = np.hstack([kt_w @ g, b.T])  # (n, 2m): columns of (p, μ); KᵀWK is symmetric
     corner = np.zeros((2 * m, 2 * m))
     corner[:m, :m] = (g.T * w) @ g
-    n_inv_c = lu.solve(border_cols) if m else border_cols
-    schur = border_rows @ n_inv_c - corner  # R N⁻¹ C − D
+    solver = BorderedSolver(kt_w @ k, border, border.T, corner, perm)
 
     def solve(rf, rc):
-        y = lu.solve(kt_w @ rf)
-        if not m:
-            return y, np.zeros(0)
-        q = np.linalg.solve(schur, border_rows @ y - np.concatenate([(g.T * w) @ rf, rc]))
-        return y - n_inv_c @ q, q[:m]
+        x, q = solver.solve(kt_w @ rf, np.concatenate([(g.T * w) @ rf, rc]))
+        return x, q[:m]
 
-    return lu, solve
+    return solver, solve
 
 
 def _refined_solution(system, solve, refinements: int, converged: float = 1e-13):
@@ -210,12 +229,13 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
         lu, solve = builders[method](system, None)
         x, p, residual = _refined_solution(system, solve, refinements)
     if not np.isfinite(residual):
-        raise np.linalg.LinAlgError("the linear solve produced non-finite velocities")
+        raise SingularSystem("the linear solve produced non-finite velocities")
     info = {
         "residual": residual,
         "constraint_residual": float(np.max(np.abs(system.constraints @ x), initial=0.0)),
         "factorisation": t_factor,
         "lu_fill": lu.fill,
         "pivoting": lu.pivoting,
+        "elimination": "bordered" if lu.direct is not None else "schur",
     }
     return x, p, info

@@ -85,9 +85,8 @@ def test_bench_flow_small(tmp_path, capsys):
         assert set(FIELDS) <= set(row)
         assert row["method"] == "collocation" and row["repeats"] == 1
     ok = [r for r in rows if not r["error"]]
-    # every cell at 162 solves; (42, deformable, collocation) is known to hit a singular
-    # constraint Schur complement, and a failed cell must be reported, not abort the run
-    assert {(r["n_nodes"], r["mode"]) for r in ok} >= {(42, "fixed"), (162, "fixed"), (162, "deformable")}
+    # every cell solves, including the 42-node deformable sphere whose K block is singular
+    assert len(ok) == len(rows), [r["error"] for r in rows]
     for row in ok:
         for key in ("geometry_s", "assembly_s", "solve_s", "total_s", "rss_peak_mib"):
             assert math.isfinite(row[key]) and row[key] > 0, (key, row)

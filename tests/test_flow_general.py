@@ -191,3 +191,16 @@ def test_bad_fit_options(kwargs, word):
 def test_geometry_of_another_mesh_is_refused(small):
     with pytest.raises(ValueError, match="geometry"):
         cortex.solve_flow(small, np.ones(42), geometry=Geometry(mesh("ico", 42).__class__(small.points, small.faces)))
+
+
+@pytest.mark.parametrize("method", ["collocation", "least-squares"])
+def test_exact_rigid_null_modes_on_coarse_symmetric_mesh(method):
+    """On the 42-node icosphere the rotations are exact null modes of K (singular block):
+    the solver falls back to factorising the bordered system and still meets the constraints."""
+    m = mesh("ico", 42)
+    flow = cortex.solve_flow(m, _zeta(m), method=method)
+    assert flow.info["elimination"] == "bordered"
+    assert flow.residual <= 1e-12
+    a, v = m.node_areas, flow.velocity
+    assert np.abs(np.cross(m.points - m.centroid, v).T @ a).max() <= 1e-12
+    assert np.abs(v.T @ a).max() <= 1e-12
