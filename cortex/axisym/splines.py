@@ -25,6 +25,7 @@ an asymmetry of 1e-14 in z'(0) is amplified into O(1) residuals of the BVP).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -82,14 +83,44 @@ def _extend_by_reflections(values: np.ndarray, pole, equator, product: int) -> n
     return np.concatenate([half_period, -half_period], axis=0)
 
 
-def _periodic_quintic_coefficients(samples: np.ndarray) -> np.ndarray:
-    """B-spline coefficients c_j (centred at sample j) interpolating periodic samples."""
-    period = samples.shape[0]
+@functools.lru_cache(maxsize=16)
+def _interpolation_symbol(period: int) -> np.ndarray:
+    """rfft of the circulant interpolation kernel (B5 at the integers), real and >= 16/120."""
     kernel = np.zeros(period)
     kernel[0] = _B5_AT_INTEGERS[2]
     kernel[1] = kernel[-1] = _B5_AT_INTEGERS[3]
     kernel[2] = kernel[-2] = _B5_AT_INTEGERS[4]
-    symbol = np.fft.rfft(kernel).real  # symmetric kernel: real, >= 16/120 > 0
+    symbol = np.fft.rfft(kernel).real
+    symbol.flags.writeable = False
+    return symbol
+
+
+@functools.lru_cache(maxsize=16)
+def _neighbour_index(period: int) -> np.ndarray:
+    """Indices (P, 6) of the B-splines centred at j-2 .. j+3 (periodic)."""
+    index = (np.arange(period)[:, None] + _OFFSETS[None, :]) % period
+    index.flags.writeable = False
+    return index
+
+
+@functools.lru_cache(maxsize=16)
+def _derivative_weights(spacing: float, max_order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Power index and factor: d^nu/ds^nu of sum_p a_p t^p is sum_p a_p F[nu, p] t^I[nu, p]."""
+    power = np.zeros((max_order + 1, _DEGREE + 1), dtype=np.intp)
+    factor = np.zeros((max_order + 1, _DEGREE + 1))
+    for nu in range(max_order + 1):
+        for p in range(nu, _DEGREE + 1):
+            power[nu, p] = p - nu
+            factor[nu, p] = math.perm(p, nu) / spacing ** nu
+    power.flags.writeable = False
+    factor.flags.writeable = False
+    return power, factor
+
+
+def _periodic_quintic_coefficients(samples: np.ndarray) -> np.ndarray:
+    """B-spline coefficients c_j (centred at sample j) interpolating periodic samples."""
+    period = samples.shape[0]
+    symbol = _interpolation_symbol(period)  # symmetric kernel: real, >= 16/120 > 0
     shape = (-1,) + (1,) * (samples.ndim - 1)
     spectrum = np.fft.rfft(samples, axis=0) / symbol.reshape(shape)
     return np.fft.irfft(spectrum, n=period, axis=0)
@@ -126,8 +157,8 @@ class ParitySpline:
             raise ValueError(f"half_length: must be positive, got {half_length!r}")
         pole = np.asarray(pole, dtype=float)
         equator = np.asarray(equator, dtype=float)
-        product = np.unique(pole * equator)
-        if product.size != 1:
+        product = (pole * equator).reshape(-1)
+        if np.any(product != product[0]):
             raise ValueError("pole, equator: the parity product must be the same for all columns")
         self.values = values
         self.half_length = float(half_length)
@@ -138,10 +169,12 @@ class ParitySpline:
         samples = _extend_by_reflections(values, pole, equator, int(product[0]))
         self.period_intervals = samples.shape[0]
         self.coefficients = _periodic_quintic_coefficients(samples)  # (P, ...) centred at the knots
-        # power-basis coefficients per interval [j h, (j + 1) h]: (6, P, ...), t = s/h - j
-        neighbours = (np.arange(self.period_intervals)[:, None] + _OFFSETS[None, :]) % self.period_intervals
-        self._polynomials = np.ascontiguousarray(
-            np.tensordot(_PIECES, self.coefficients[neighbours], axes=([0], [1])))
+        # power-basis coefficients per interval [j h, (j + 1) h]: (P, 6, ...), t = s/h - j
+        neighbours = self.coefficients[_neighbour_index(self.period_intervals)]  # (P, 6 offsets, ...)
+        if neighbours.ndim == 2:
+            self._polynomials = neighbours @ _PIECES  # (P, 6 powers)
+        else:
+            self._polynomials = np.ascontiguousarray(np.swapaxes(_PIECES, 0, 1) @ neighbours)  # (P, 6 powers, d)
         self._pole_zone = 3.0 * self.spacing
 
     def _evaluate_raw(self, s: np.ndarray, max_order: int) -> np.ndarray:
@@ -149,29 +182,30 @@ class ParitySpline:
         u = s / self.spacing
         j = np.floor(u)
         t = u - j
-        poly = self._polynomials[:, j.astype(np.int64) % self.period_intervals]  # (6, m, ...)
-        if poly.ndim == 3:
-            t = t[:, None]
-        out = np.empty(poly.shape[1:], dtype=float)[None].repeat(max_order + 1, axis=0)
-        for nu in range(max_order + 1):
-            # Horner on the coefficients of t^p of the nu-th derivative
-            acc = poly[_DEGREE] * (math.perm(_DEGREE, nu) / self.spacing ** nu)
-            for p in range(_DEGREE - 1, nu - 1, -1):
-                acc *= t
-                acc += poly[p] * (math.perm(p, nu) / self.spacing ** nu)
-            out[nu] = acc
-        return out
+        poly = self._polynomials.take(j.astype(np.intp) % self.period_intervals, axis=0)  # (m, 6, ...)
+        powers = np.empty((s.size, _DEGREE + 1))
+        powers[:, 0] = 1.0
+        powers[:, 1] = t
+        for p in range(2, _DEGREE + 1):
+            np.multiply(powers[:, p - 1], t, out=powers[:, p])
+        index, factor = _derivative_weights(self.spacing, max_order)
+        weights = powers[:, index] * factor  # (m, max_order + 1, 6)
+        if poly.ndim == 2:
+            return (weights @ poly[:, :, None])[:, :, 0].T  # (max_order + 1, m)
+        return np.moveaxis(weights @ poly, 0, 1)  # (max_order + 1, m, d)
 
     def evaluate(self, s, max_order: int = 0) -> np.ndarray:
         """All derivatives 0..max_order at the points s: array (max_order + 1, m[, d])."""
         s = np.asarray(s, dtype=float)
         flat = s.reshape(-1)
-        out = self._evaluate_raw(flat, max_order)
         near = np.abs(flat) < self._pole_zone
-        if np.any(near):
+        if not np.any(near):
+            out = self._evaluate_raw(flat, max_order)
+        else:
             sn = flat[near]
-            both = self._evaluate_raw(np.concatenate([sn, -sn]), max_order)
-            plus, minus = both[:, :sn.size], both[:, sn.size:]
+            both = self._evaluate_raw(np.concatenate([flat, -sn]), max_order)
+            out, minus = both[:, :flat.size], both[:, flat.size:]
+            plus = out[:, near]
             for nu in range(max_order + 1):
                 # d^nu/ds^nu of f(-s) is (-1)^nu f^(nu)(-s)
                 sign = self.pole * (-1) ** nu
