@@ -58,6 +58,7 @@ class FlowSolution:
     max_rms_residual : largest relative rms residual over the mesh intervals
     solve_time : wall time of the solve (seconds)
     message : solve_bvp's message
+    rms_residuals : solve_bvp's relative rms residual per final mesh interval
     """
 
     shape: Shape
@@ -79,6 +80,7 @@ class FlowSolution:
     viscosities: Viscosities = field(repr=False)
     interpolant: Callable = field(repr=False)
     mesh: np.ndarray = field(repr=False)
+    rms_residuals: np.ndarray | None = field(default=None, repr=False)
 
     def state(self, s) -> np.ndarray:
         """The state vector at points s: array (7, m) (fixed: (2, m)), rows as in ode.STATE_NAMES."""
@@ -209,11 +211,39 @@ class _ScaledInterpolant:
         return self.scale * self.sol(s, nu)
 
 
+# A warm-start mesh drops a node where both neighbouring intervals of the previous solve
+# had an rms residual below COARSEN_FRACTION * rtol (solve_bvp only ever adds nodes, so
+# without this the mesh ratchets up as the refined region moves: 558 nodes at the end of
+# the furrow run against 413 from the knots). 1/10 keeps the extra refinement passes rare.
+COARSEN_FRACTION = 0.1
+
+
+def _coarsened(mesh: np.ndarray, rms: np.ndarray, rtol: float, spacing: float) -> np.ndarray:
+    """Remove every other node between two intervals with residual < COARSEN_FRACTION rtol.
+
+    Merged intervals never exceed the knot spacing (the shape knots are the coarsest mesh).
+    """
+    h = np.diff(mesh)
+    quiet = rms < COARSEN_FRACTION * rtol
+    candidates = np.flatnonzero(quiet[:-1] & quiet[1:] & (h[:-1] + h[1:] <= spacing * (1.0 + 1e-9))) + 1
+    if candidates.size == 0:
+        return mesh
+    keep = np.ones(mesh.size, dtype=bool)
+    last = -2
+    for i in candidates.tolist():  # no two neighbouring nodes: merged intervals stay adjacent pairs
+        if i > last + 1:
+            keep[i] = False
+            last = i
+    return mesh[keep]
+
+
 def _initial_mesh(shape: Shape, guess: FlowSolution | None) -> np.ndarray:
     if guess is None:
         return shape.s.copy()
     mesh = guess.mesh * (shape.half_length / guess.shape.half_length)
     mesh[0], mesh[-1] = 0.0, shape.half_length
+    if guess.rms_residuals is not None and guess.rms_residuals.size == mesh.size - 1:
+        mesh = _coarsened(mesh, guess.rms_residuals, guess.rtol, shape.half_length / shape.n_intervals)
     return mesh
 
 
@@ -271,7 +301,8 @@ def solve_flow(shape: Shape, zeta, *, eta_s: float = 1.0, eta_b: float = 1.0, et
     mesh : array, optional
         Initial collocation mesh on [0, L_h]. Default: the mesh of ``guess``
         rescaled to the new half length (its refinement is usually still needed),
-        else the shape knots.
+        without nodes where the previous residual was far below rtol (never
+        coarser than the knots), else the shape knots.
 
     Returns
     -------
@@ -321,6 +352,7 @@ def solve_flow(shape: Shape, zeta, *, eta_s: float = 1.0, eta_b: float = 1.0, et
         n_nodes=int(result.x.size), max_rms_residual=float(np.max(result.rms_residuals)),
         solve_time=elapsed, message=str(result.message), viscosities=visc,
         interpolant=_ScaledInterpolant(result.sol, scale), mesh=result.x,
+        rms_residuals=result.rms_residuals,
     )
 
 
