@@ -126,29 +126,55 @@ def active_tension_spline(shape: Shape, zeta) -> ParitySpline:
 
 
 class _CoefficientCache:
-    """Geometry and ODE coefficients at the last few point sets solve_bvp asks for."""
+    """Geometry and ODE coefficients at the last few point sets solve_bvp asks for.
 
-    def __init__(self, shape: Shape, zeta: ParitySpline, visc: Viscosities, fixed: bool, size: int = 6):
+    For a new mesh x solve_bvp asks, per pass, for the nodes, the interval midpoints
+    and the two inner 5-point Lobatto points of each interval (its residual
+    estimate). When the nodes arrive, the coefficients at all four point sets are
+    computed in one vectorised evaluation and stored under the exact bytes of the
+    points solve_bvp will pass (the same arithmetic as scipy's); any other point
+    set is computed on demand.
+    """
+
+    def __init__(self, shape: Shape, zeta: ParitySpline, visc: Viscosities, fixed: bool, size: int = 8):
         self.shape, self.zeta, self.visc, self.fixed = shape, zeta, visc, fixed
         self.size = size
         self.entries: dict = {}
 
-    def __call__(self, s: np.ndarray):
-        key = (s.size, s.tobytes())
-        hit = self.entries.get(key)
-        if hit is not None:
-            return hit
+    def _compute(self, s: np.ndarray):
         geom = self.shape.geometry(s)
         zeta = self.zeta(s)
         if self.fixed:
             A, b = fixed_coefficients(geom, zeta, self.visc)
-            coeffs = (A, b, None)
-        else:
-            coeffs = deformable_coefficients(geom, zeta, self.visc)
-        if len(self.entries) >= self.size:
+            return A, b, None
+        return deformable_coefficients(geom, zeta, self.visc)
+
+    def _store(self, s: np.ndarray, coeffs) -> None:
+        while len(self.entries) >= self.size:
             self.entries.pop(next(iter(self.entries)))
-        self.entries[key] = coeffs
-        return coeffs
+        self.entries[(s.size, s.tobytes())] = coeffs
+
+    def __call__(self, s: np.ndarray):
+        hit = self.entries.get((s.size, s.tobytes()))
+        if hit is not None:
+            return hit
+        if s.size < 2 or s[0] != 0.0 or not np.all(np.diff(s) > 0):
+            coeffs = self._compute(s)
+            self._store(s, coeffs)
+            return coeffs
+        # the nodes of a (new) mesh: also the midpoints and the Lobatto points
+        h = np.diff(s)
+        middle = s[:-1] + 0.5 * h
+        offset = 0.5 * h * (3 / 7) ** 0.5  # as scipy.integrate._bvp.estimate_rms_residuals
+        sets = (s, middle, middle + offset, middle - offset)
+        batch = self._compute(np.concatenate(sets))
+        start = 0
+        for points in sets:
+            stop = start + points.size
+            part = tuple(None if c is None else np.ascontiguousarray(c[..., start:stop]) for c in batch)
+            self._store(points, part)
+            start = stop
+        return self.entries[(s.size, s.tobytes())]
 
 
 def _deformable_problem(cache: _CoefficientCache, scale: float):
