@@ -14,7 +14,10 @@ tension at the knots and the flow:
    along the normal only, as in the 3D rule (MODEL.md section 4).
 
 The inversion uses d(s) = S(s) - s S_N/s_N, smooth and odd about both ends, and
-the fixed-point iteration s = (sigma - d(s)) s_N / S_N.
+Newton's iteration on S(s) = sigma with S' = S_N/s_N + d'(s) (started from
+s = sigma s_N / S_N; quadratic convergence, 2-3 iterations at dt = 1e-3).
+Both moved curves are splined together (one 4-column parity spline) so their
+arc lengths come from one evaluation.
 """
 
 from __future__ import annotations
@@ -38,12 +41,18 @@ def curve_spline(x: np.ndarray, z: np.ndarray, half_length: float) -> ParitySpli
 
 
 def cumulative_arc_length(curve: ParitySpline, label: np.ndarray) -> np.ndarray:
-    """Arc length S(label_i) from the pole of a curve spline at uniform labels (N + 1,)."""
+    """Arc length S(label_i) from the pole of a curve spline at uniform labels (N + 1,).
+
+    ``curve`` has columns (x, z) — or several curves (x1, z1, x2, z2, ...), then the
+    result is (N + 1, n_curves).
+    """
     h = label[1] - label[0]
     pts = (label[:-1, None] + h * GL_NODES[None, :]).ravel()
     tangent = curve(pts, 1)
-    speed = np.hypot(tangent[:, 0], tangent[:, 1]).reshape(label.size - 1, GL_NODES.size)
-    return np.concatenate([[0.0], np.cumsum(h * (speed @ GL_WEIGHTS))])
+    speed = np.hypot(tangent[:, 0::2], tangent[:, 1::2]).reshape(label.size - 1, GL_NODES.size, -1)
+    arc = np.concatenate([np.zeros((1, speed.shape[2])),
+                          np.cumsum(h * np.einsum("ikc,k->ic", speed, GL_WEIGHTS), axis=0)])
+    return arc[:, 0] if curve.values.shape[1] == 2 else arc
 
 
 def invert_arc_length(arc: np.ndarray, label: np.ndarray, targets: np.ndarray,
@@ -51,7 +60,7 @@ def invert_arc_length(arc: np.ndarray, label: np.ndarray, targets: np.ndarray,
     """Labels l with S(l) = targets, for S given at the uniform labels (both (N + 1,)).
 
     S(l) = l S_N / l_N + d(l) with d odd about both ends (interpolated by a parity
-    spline); solved by the fixed-point iteration l = (target - d(l)) l_N / S_N.
+    spline); solved by Newton's iteration l -> l - (S(l) - target) / S'(l).
     """
     ratio = label[-1] / arc[-1]
     deviation = arc - label / ratio
@@ -59,15 +68,16 @@ def invert_arc_length(arc: np.ndarray, label: np.ndarray, targets: np.ndarray,
     spl_d = ParitySpline(deviation, label[-1], ODD, ODD)
     lab = targets * ratio
     for _ in range(max_iter):
-        new = (targets - spl_d(lab)) * ratio
+        d, dd = spl_d.evaluate(lab, 1)
+        new = lab - (lab / ratio + d - targets) / (1.0 / ratio + dd)
         change = np.max(np.abs(new - lab))
         lab = new
-        if change <= tol * label[-1]:
+        if not np.isfinite(change):
             break
-    else:
-        raise ValueError("arc-length inversion did not converge (the time step moves points too far)")
-    lab[0], lab[-1] = 0.0, label[-1]
-    return lab
+        if change <= tol * label[-1]:
+            lab[0], lab[-1] = 0.0, label[-1]
+            return lab
+    raise ValueError("arc-length inversion did not converge (the time step moves points too far)")
 
 
 def advance_shape(shape: Shape, zeta: np.ndarray, flow: FlowSolution, dt: float) -> tuple[Shape, np.ndarray]:
@@ -83,10 +93,12 @@ def advance_shape(shape: Shape, zeta: np.ndarray, flow: FlowSolution, dt: float)
     Raises ValueError when the moved meridian is not a valid shape (e.g. the neck
     crossed the axis).
     """
-    geom = shape.geometry(shape.s)
-    normal_x, normal_z = geom.sin_psi, -geom.cos_psi
-    x_l = shape.x + dt * (flow.v_s * geom.cos_psi + flow.v_n * normal_x)
-    z_l = shape.z + dt * (flow.v_s * geom.sin_psi + flow.v_n * normal_z)
+    (_, xp), (_, zp) = shape.derivatives(shape.s, 1)
+    jac = np.hypot(xp, zp)
+    cos_psi, sin_psi = xp / jac, zp / jac
+    normal_x, normal_z = sin_psi, -cos_psi
+    x_l = shape.x + dt * (flow.v_s * cos_psi + flow.v_n * normal_x)
+    z_l = shape.z + dt * (flow.v_s * sin_psi + flow.v_n * normal_z)
     x_e = shape.x + dt * flow.v_n * normal_x
     z_e = shape.z + dt * flow.v_n * normal_z
     for xs, zs in ((x_l, z_l), (x_e, z_e)):
@@ -96,15 +108,17 @@ def advance_shape(shape: Shape, zeta: np.ndarray, flow: FlowSolution, dt: float)
     if np.any(x_l[1:] <= 0):
         raise ValueError(f"the meridian crossed the symmetry axis (min x = {np.min(x_l[1:]):.3g})")
     label = shape.s
-    lagrangian = curve_spline(x_l, z_l, shape.half_length)
-    arc_l = cumulative_arc_length(lagrangian, label)
-    arc_e = cumulative_arc_length(curve_spline(x_e, z_e, shape.half_length), label)
+    # the Lagrangian (columns 0, 1) and the Euler (2, 3) curve in one spline
+    curves = ParitySpline(np.stack([x_l, z_l, x_e, z_e], axis=-1), shape.half_length,
+                          np.tile(_CURVE_POLE, 2), np.tile(_CURVE_EQUATOR, 2))
+    arcs = cumulative_arc_length(curves, label)
+    arc_l, arc_e = arcs[:, 0], arcs[:, 1]
     new_half_length = float(arc_l[-1])
     arc_e *= new_half_length / arc_e[-1]
     targets = np.linspace(0.0, new_half_length, label.size)
     label_l = invert_arc_length(arc_l, label, targets)
     label_e = invert_arc_length(arc_e, label, targets)
     zeta_spline = ParitySpline(zeta, shape.half_length, EVEN, EVEN)
-    new_xz = lagrangian(label_l)
+    new_xz = curves(label_l)
     new_shape = Shape(new_xz[:, 0], new_xz[:, 1], new_half_length)
     return new_shape, zeta_spline(label_e)
