@@ -138,3 +138,21 @@ def test_blow_up_keeps_data_and_reports():
 def test_bad_simulation_input_is_refused(kwargs, name):
     with pytest.raises(ValueError, match=name):
         simulate(**kwargs)
+
+
+def test_warm_started_mesh_does_not_ratchet_and_keeps_accuracy():
+    """Warm starts coarsen the previous mesh where its residual was far below rtol (never below the knots)."""
+    shape = sphere(1.0, 200)
+    zeta = furrow_tension(shape.s, zeta_hat=9.0)
+    flow = solve_flow(shape, zeta)
+    for _ in range(150):
+        shape, zeta = advance_shape(shape, zeta, flow, 1e-3)
+        flow = solve_flow(shape, zeta, guess=flow)
+    cold = solve_flow(shape, zeta)
+    tight = solve_flow(shape, zeta, rtol=1e-6, atol=1e-8, max_nodes=20000)
+    assert flow.max_rms_residual <= flow.rtol
+    assert np.max(np.diff(flow.mesh)) <= shape.half_length / shape.n_intervals * (1 + 1e-9)
+    assert flow.n_nodes <= 1.1 * cold.n_nodes
+    for name in ("v_n", "v_s"):
+        assert np.max(np.abs(getattr(flow, name) - getattr(tight, name))) <= 1e-7, name
+    assert flow.pressure == pytest.approx(tight.pressure, rel=1e-6)
