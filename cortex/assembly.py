@@ -32,10 +32,13 @@ import scipy.sparse as sp
 
 from cortex.forces import ForceCoefficients, curvature_rate_coefficients, force_coefficients
 from cortex.fit import N_DERIV
-from cortex.solve import nested_dissection
 
-#: Relative strain energy below which a rotation counts as a rigid (Killing) motion of a fixed shape.
-KILLING_TOLERANCE = 1e-6
+#: A rotation counts as a rigid (Killing) motion of a fixed shape when its relative strain
+#: energy is below KILLING_FACTOR·(h̄H/2)⁴.  Measured: true rigid rotations give ~(h̄H/2)^6
+#: (5e-8 on the 162-node icosphere, 1e-6 on a 100-node irregular sphere), a rotation of a
+#: spheroid of aspect 1+ε gives ≈ 0.7ε² (independent of the mesh).  So near-spheres within the
+#: discretisation error count as spheres (a tiny spurious force), and no rigid mode is missed.
+KILLING_FACTOR = 1e-3
 
 
 @dataclass
@@ -51,7 +54,7 @@ class LinearSystem:
     dofs_per_node: int  # 3 (deformable) or 2 (fixed shape)
     has_moment: bool
     row_weights: np.ndarray  # (n,) weights of the least-squares residual
-    node_order: np.ndarray  # (N,) fill-reducing node ordering for the factorisation
+    mesh: object  # the cortex.Mesh (node positions and graph, for the fill-reducing ordering)
     coefficients: ForceCoefficients  # the local force-balance coefficients the matrix was built from
     info: dict = field(default_factory=dict)
 
@@ -81,14 +84,14 @@ def rigid_fields(geo) -> tuple[np.ndarray, np.ndarray]:
     return trans, rot
 
 
-def killing_rotations(geo, tol: float = KILLING_TOLERANCE) -> np.ndarray:
+def killing_rotations(geo, factor: float = KILLING_FACTOR) -> np.ndarray:
     """Rotation axes (k, 3) whose tangential projection is a rigid motion of the fixed shape.
 
     For a shape that cannot deform only rotations that slide the surface over itself (3 for a
     sphere, 1 for a body of revolution, 0 in general) are null modes of the tangential
     problem; constraining any other rotation would add a spurious force.  The strain energy
     of each projected rotation, relative to its kinetic norm times the mean curvature², is
-    diagonalised and directions below ``tol`` are returned.
+    diagonalised and directions below ``factor``·(h̄H/2)⁴ are returned (see KILLING_FACTOR).
     """
     _, rot = rigid_fields(geo)
     proj = np.einsum("nij,knj->kni", geo.tangent_projectors, rot)  # (3, N, 3)
@@ -103,6 +106,7 @@ def killing_rotations(geo, tol: float = KILLING_TOLERANCE) -> np.ndarray:
     from scipy.linalg import eigh
 
     val, vec = eigh(energy, norm * h2)
+    tol = factor * (geo.mesh.mean_edge_length**2 * h2) ** 2
     axes = vec[:, val < tol].T
     return axes / np.linalg.norm(axes, axis=1, keepdims=True)
 
@@ -145,7 +149,7 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
         diag = np.arange(size_v)
         rows_list.append(diag)
         cols_list.append(diag)
-        vals_list.append(np.full(size_v, float(friction)))
+        vals_list.append(np.full(size_v, -float(friction)))  # drag −γv on the left
     if has_moment:
         mblock = np.einsum("nik,nka->nai", wm, weights)  # (N,S,3)
         if fixed_shape:
@@ -171,7 +175,7 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
     # Right-hand side: the active force moved to the right, and the outer-fluid drag.
     force = -active_force(geo, coeffs, zeta)
     if friction > 0 and external_flow is not None:
-        force = force + friction * np.asarray(external_flow, dtype=float)
+        force = force - friction * np.asarray(external_flow, dtype=float)  # +γu_ext moved right
     rhs = np.zeros(size)
     rhs[:size_v] = np.einsum("ndi,ni->nd", basis, force).ravel()
 
@@ -187,14 +191,9 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
     if has_moment:
         row_weights[size_v:] = area / geo.mesh.mean_edge_length**2
     return LinearSystem(
-        matrix, multipliers, constraints, rhs, names, n, d, has_moment, row_weights, node_order(geo.mesh), coeffs,
+        matrix, multipliers, constraints, rhs, names, n, d, has_moment, row_weights, geo.mesh, coeffs,
         info={"nnz": matrix.nnz, "size": size + len(names)},
     )
-
-
-def node_order(mesh) -> np.ndarray:
-    """Fill-reducing ordering of the mesh nodes (nested dissection of the edge graph)."""
-    return nested_dissection(mesh.points, mesh.edges)
 
 
 def _multiplier_fields(geo, fixed_shape: bool, friction: float):

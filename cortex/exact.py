@@ -291,7 +291,7 @@ def zeta_from_modes(modes, points, zeta0=0.0, center=(0.0, 0.0, 0.0)):
 # --------------------------------------------------------------------------- flows
 
 
-def sphere_mode_response(l, eta_s, eta_b, eta_cb=0.0, radius=1.0, fixed=False):
+def sphere_mode_response(l, eta_s, eta_b, eta_cb=0.0, radius=1.0, fixed=False, friction=0.0):
     """Velocity of one harmonic per unit coefficient: ``v = v1 R grad_s Y_lm + vn Y_lm n``.
 
     Deformable sphere (volume conserved; MODEL.md §3, AXISYM.md §9), a = l(l+1),
@@ -305,6 +305,15 @@ def sphere_mode_response(l, eta_s, eta_b, eta_cb=0.0, radius=1.0, fixed=False):
 
         v1 = R / ((eta_s + eta_b) a - 2 eta_s),   vn = 0
 
+    With friction γ against a fluid at rest (force density −γ v; the rigid-mode constraints
+    are then absent), k = (eta_s + eta_b) a − 2 eta_s, the tangential and normal projections
+    of the force balance read (per unit zeta_lm)::
+
+        (k + γR²) v1 − (2 eta_b + 2 eps) vn = R
+        eta_b a v1 − (2 eta_b + γR²/2 + (a + 2) eps / 2) vn = R
+
+    (fixed sphere: v1 = R / (k + γR²)); with γ > 0 the l = 1 modes are determined too.
+
     Parameters
     ----------
     l : int
@@ -316,6 +325,8 @@ def sphere_mode_response(l, eta_s, eta_b, eta_cb=0.0, radius=1.0, fixed=False):
         Bending (curvature-rate) viscosity, units eta_s R^2.
     radius : float > 0
     fixed : bool
+    friction : float >= 0
+        Friction coefficient γ with the outer fluid (at rest), units eta_s / R^2.
 
     Returns
     -------
@@ -327,40 +338,47 @@ def sphere_mode_response(l, eta_s, eta_b, eta_cb=0.0, radius=1.0, fixed=False):
     eta_b = _check_positive("eta_b", eta_b)
     eta_cb = _check_nonnegative("eta_cb", eta_cb)
     R = _check_positive("radius", radius)
-    if l == 1:
+    gamma = _check_nonnegative("friction", friction) * R**2
+    if l == 1 and gamma == 0:
         raise ValueError("l=1 is fixed by the rigid-mode constraints, not a flow (got l=1)")
     if l == 0:
         return 0.0, 0.0
     a = l * (l + 1.0)
+    k = (eta_s + eta_b) * a - 2.0 * eta_s
     if fixed:
-        return R / ((eta_s + eta_b) * a - 2.0 * eta_s), 0.0
+        return R / (k + gamma), 0.0
     eps = eta_cb * (a - 2.0) / R**2
-    vn = -R / (2.0 * eta_b + eps * (a * eta_b / (2.0 * eta_s) + (a + 2.0) / 2.0))
-    v1 = -eps * vn / (2.0 * eta_s)
-    return v1, vn
+    if gamma == 0:
+        vn = -R / (2.0 * eta_b + eps * (a * eta_b / (2.0 * eta_s) + (a + 2.0) / 2.0))
+        return -eps * vn / (2.0 * eta_s), vn
+    matrix = np.array([[k + gamma, -(2.0 * eta_b + 2.0 * eps)],
+                       [eta_b * a, -(2.0 * eta_b + gamma / 2.0 + (a + 2.0) * eps / 2.0)]])
+    v1, vn = np.linalg.solve(matrix, [R, R])
+    return float(v1), float(vn)
 
 
-def _sphere_velocity(points, modes, eta_s, eta_b, eta_cb, radius, center, fixed):
+def _sphere_velocity(points, modes, eta_s, eta_b, eta_cb, radius, center, fixed, friction=0.0):
     terms = _check_modes(modes)
     eta_s = _check_positive("eta_s", eta_s)
     eta_b = _check_positive("eta_b", eta_b)
     eta_cb = _check_nonnegative("eta_cb", eta_cb)
     R = _check_positive("radius", radius)
+    friction = _check_nonnegative("friction", friction)
     u = _unit_directions(points, center)
     for l, _m, _c in terms:
-        if l == 1:
+        if l == 1 and friction == 0:
             raise ValueError("modes with l=1 are fixed by the rigid-mode constraints, not a flow (got l=1)")
     v = np.zeros_like(u)
     for l, m, c in terms:
         if l == 0 or c == 0.0:
             continue
-        v1, vn = sphere_mode_response(l, eta_s, eta_b, eta_cb, R, fixed=fixed)
+        v1, vn = sphere_mode_response(l, eta_s, eta_b, eta_cb, R, fixed=fixed, friction=friction)
         Y, G = _harm_and_grad(l, m, u, True)
         v += c * (v1 * G + vn * Y[:, None] * u)
     return v
 
 
-def fixed_sphere_velocity(points, modes, eta_s=1.0, eta_b=1.0, radius=1.0, center=(0.0, 0.0, 0.0)):
+def fixed_sphere_velocity(points, modes, eta_s=1.0, eta_b=1.0, radius=1.0, center=(0.0, 0.0, 0.0), friction=0.0):
     """Exact tangential flow on a fixed (rigid, v^n = 0) sphere, S2.28.
 
     ``v = sum c_lm R / ((eta_s + eta_b) l(l+1) - 2 eta_s) * R grad_s Y_lm``.
@@ -377,11 +395,11 @@ def fixed_sphere_velocity(points, modes, eta_s=1.0, eta_b=1.0, radius=1.0, cente
     -------
     ndarray, shape (N, 3)   Cartesian velocity (R zeta / eta_s units).
     """
-    return _sphere_velocity(points, modes, eta_s, eta_b, 0.0, radius, center, True)
+    return _sphere_velocity(points, modes, eta_s, eta_b, 0.0, radius, center, True, friction)
 
 
 def deformable_sphere_velocity(points, modes, eta_s=1.0, eta_b=1.0, eta_cb=0.0, radius=1.0,
-                               center=(0.0, 0.0, 0.0)):
+                               center=(0.0, 0.0, 0.0), friction=0.0):
     """Exact flow on a deformable, volume-conserving sphere (S2.27 with the eta_cb correction).
 
     ``v = sum c_lm (v1_l R grad_s Y_lm + vn_l Y_lm n)`` with (v1_l, vn_l) from
@@ -400,7 +418,7 @@ def deformable_sphere_velocity(points, modes, eta_s=1.0, eta_b=1.0, eta_cb=0.0, 
     -------
     ndarray, shape (N, 3)   Cartesian velocity (R zeta / eta_s units).
     """
-    return _sphere_velocity(points, modes, eta_s, eta_b, eta_cb, radius, center, False)
+    return _sphere_velocity(points, modes, eta_s, eta_b, eta_cb, radius, center, False, friction)
 
 
 def sphere_pressure(modes, zeta0=0.0, radius=1.0):

@@ -132,7 +132,6 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
             f"determine the {basis.shape[-1]} coefficients (degenerate or too small neighbourhood)"
         )
     coeff = np.linalg.solve(alpha, np.swapaxes(basis, 1, 2))[:, :5]  # (N, 5, K+1): β·Φᵀ, S1.8
-    coeff[:, 0, 0] = 0.0
     # f_ν enters through (f_a − f_ν): its weight is minus the sum of the others (S1.14).
     coeff[:, :, 0] = -coeff[:, :, 1:].sum(axis=2)
     inv = 1.0 / scale[:, None]
@@ -196,6 +195,18 @@ def chart_normals(frame: np.ndarray, shape: np.ndarray) -> np.ndarray:
     return n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
+def check_not_folded(mesh) -> None:
+    """Refuse a mesh with folded faces: a face whose normal points against the normals of its
+    nodes (a local fold or self-overlap, which no local fit can represent)."""
+    node_normals = mesh.vertex_normals[mesh.faces].sum(axis=1)  # (F, 3)
+    folded = np.flatnonzero(np.einsum("fi,fi->f", node_normals, mesh.face_normals) <= 0)
+    if folded.size:
+        raise ValueError(
+            f"mesh is folded at faces {folded[:10].tolist()} ({folded.size} in all): their normals "
+            "point against the normals of their nodes"
+        )
+
+
 class Geometry:
     """Differential geometry of the surface at every node, from the local fits.
 
@@ -210,6 +221,7 @@ class Geometry:
 
     def __init__(self, mesh, reference_neighbour: int = 0, degree: int = 2, rings: int = 1):
         self.mesh = mesh
+        check_not_folded(mesh)
         self.fit = fit_surface(mesh, reference_neighbour, degree=degree, rings=rings)
         frame, shape = self.fit.frame, self.fit.shape
         n0 = frame[:, 2]

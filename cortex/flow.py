@@ -61,7 +61,12 @@ def _check_positive(name, value, allow_zero=False):
 
 
 def _check_nodal(name, value, n, width=None):
-    arr = np.asarray(value, dtype=float) if value is not None else None
+    if value is not None and np.iscomplexobj(value):
+        raise ValueError(f"{name} must be real, got a complex array")
+    try:
+        arr = np.asarray(value, dtype=float) if value is not None else None
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a numeric array, got {type(value).__name__}") from None
     expect = (n,) if width is None else (n, width)
     if arr is None or arr.shape != expect:
         got = None if arr is None else arr.shape
@@ -72,12 +77,20 @@ def _check_nodal(name, value, n, width=None):
     return arr
 
 
-def validate_flow_arguments(mesh, zeta, eta_s, eta_b, eta_cb, method, friction, external_flow, reference_neighbour):
+def validate_flow_arguments(mesh, zeta, eta_s, eta_b, eta_cb, method, friction, external_flow,
+                            reference_neighbour, fixed_shape=False, geometry=None):
     """Check the arguments of :func:`solve_flow`; returns the normalised values or raises ValueError."""
     from cortex.mesh import Mesh
 
     if not isinstance(mesh, Mesh):
         raise ValueError(f"mesh must be a cortex.Mesh, got {type(mesh).__name__}")
+    if not isinstance(fixed_shape, (bool, np.bool_)):
+        raise ValueError(f"fixed_shape must be True or False, got {fixed_shape!r}")
+    if geometry is not None:
+        if not isinstance(geometry, Geometry):
+            raise ValueError(f"geometry must be a cortex.fit.Geometry, got {type(geometry).__name__}")
+        if geometry.mesh is not mesh:
+            raise ValueError("geometry was computed for a different mesh (pass geometry=Geometry(mesh))")
     zeta = _check_nodal("zeta", zeta, mesh.n_nodes)
     eta_s = _check_positive("eta_s", eta_s)
     eta_b = _check_positive("eta_b", eta_b)
@@ -119,13 +132,13 @@ def solve_flow(
     friction : γ ≥ 0 [η_s/R²]; with γ > 0 the rigid-mode constraints are dropped.
     external_flow : (N,3) outer-fluid velocity for the friction force −γ(v − u_ext).
     reference_neighbour : which 1-ring neighbour fixes each local frame (result independent).
-    geometry : a precomputed :class:`cortex.fit.Geometry` of this mesh (reused between solves).
+    geometry : a precomputed :class:`cortex.fit.Geometry` of this mesh (reused between solves);
+        its own reference neighbour, fit degree and stencil are used.
     """
     zeta, eta_s, eta_b, eta_cb, friction, external_flow = validate_flow_arguments(
-        mesh, zeta, eta_s, eta_b, eta_cb, method, friction, external_flow, reference_neighbour
+        mesh, zeta, eta_s, eta_b, eta_cb, method, friction, external_flow, reference_neighbour,
+        fixed_shape, geometry,
     )
-    if geometry is not None and geometry.mesh is not mesh:
-        raise ValueError("geometry was computed for a different mesh (pass geometry=Geometry(mesh))")
     timings = {}
     t0 = time.perf_counter()
     geo = geometry if geometry is not None else Geometry(mesh, int(reference_neighbour))

@@ -67,6 +67,17 @@ def nested_dissection(points: np.ndarray, edges: np.ndarray, leaf: int = 64) -> 
     return np.concatenate(blocks)
 
 
+def node_order(mesh, reach: int = 1) -> np.ndarray:
+    """Fill-reducing ordering of the mesh nodes: nested dissection of the graph that couples
+    nodes up to ``reach`` edges apart (1: the collocation matrix; 2: its normal equations KᵀWK,
+    whose 2-ring coupling 1-ring separators would not separate)."""
+    if reach == 1:
+        return nested_dissection(mesh.points, mesh.edges)
+    ring, mask = mesh.padded_rings(order=2)
+    rows = np.broadcast_to(np.arange(mesh.n_nodes)[:, None], ring.shape)
+    return nested_dissection(mesh.points, np.stack([rows[mask], ring[mask]], axis=1))
+
+
 def dof_permutation(node_order: np.ndarray, dofs_per_node: int, has_moment: bool) -> np.ndarray:
     """Expand a node ordering to the unknowns: each node's velocity (and moment) unknowns together."""
     n = len(node_order)
@@ -120,32 +131,29 @@ class SingularSystem(np.linalg.LinAlgError):
     """A factorisation or Schur complement is (numerically) singular."""
 
 
-#: Condition number of the multiplier Schur complement above which the block elimination is
-#: abandoned (the sparse block is then singular itself, e.g. exact rigid null modes on very
-#: symmetric coarse meshes) in favour of one LU of the whole bordered matrix.
-SCHUR_CONDITION_LIMIT = 1e10
-
-
 class BorderedSolver:
     """Solver of [[N, C], [R, D]] [x; q] = [a; b]: N (n×n) sparse, C (n×m), R (m×n), D (m×m) dense, m small.
 
-    Block elimination with an LU of N and the Schur complement S = R N⁻¹ C − D; when N is
-    singular (S then blows up) the whole bordered matrix is factorised with pivoting instead.
+    ``whole=False``: block elimination with an LU of N (in the permutation ``perm``) and the
+    Schur complement S = R N⁻¹ C − D.  N may be nearly (or, on very symmetric coarse meshes,
+    exactly) singular along the rigid modes; the iterative refinement of the caller repairs
+    the resulting loss of accuracy, and judges it.  ``whole=True``: one LU with partial
+    pivoting of the whole bordered matrix (the dense border costs fill; the fallback).
     """
 
-    def __init__(self, n_mat, c, r, d, perm=None):
+    def __init__(self, n_mat, c, r, d, perm=None, whole=False):
         self.n, self.m = n_mat.shape[0], c.shape[1]
-        self.direct = None
-        try:
-            self.lu = Factorisation(n_mat, perm)
-            self.n_inv_c = self.lu.solve(c) if self.m else c
-            self.schur = r @ self.n_inv_c - d
-            if self.m and np.linalg.cond(self.schur) > SCHUR_CONDITION_LIMIT:
-                raise SingularSystem("ill-conditioned Schur complement")
-            self.r = r
-        except SingularSystem:
+        self.whole = whole
+        if whole:
             full = sp.bmat([[n_mat, sp.csc_matrix(c)], [sp.csc_matrix(r), sp.csc_matrix(d)]], format="csc")
-            self.lu = self.direct = Factorisation(full, None)
+            self.lu = Factorisation(full, None)
+            return
+        self.lu = Factorisation(n_mat, perm)
+        self.n_inv_c = self.lu.solve(c) if self.m else c
+        self.schur = r @ self.n_inv_c - d
+        self.r = r
+        if not np.all(np.isfinite(self.schur)):
+            raise SingularSystem("non-finite Schur complement")
 
     @property
     def fill(self) -> int:
@@ -156,24 +164,24 @@ class BorderedSolver:
         return self.lu.pivoting
 
     def solve(self, a: np.ndarray, b: np.ndarray):
-        if self.direct is not None:
-            z = self.direct.solve(np.concatenate([a, b]))
+        if self.whole:
+            z = self.lu.solve(np.concatenate([a, b]))
             return z[: self.n], z[self.n :]
         y = self.lu.solve(a)
         if not self.m:
             return y, np.zeros(0)
-        q = np.linalg.solve(self.schur, self.r @ y - b)
+        q = np.linalg.lstsq(self.schur, self.r @ y - b, rcond=None)[0]
         return y - self.n_inv_c @ q, q
 
 
-def _collocation_solver(system, perm):
+def _collocation_solver(system, perm, whole=False):
     """K x + G p = f, B x = c."""
     g, b = system.multipliers, system.constraints
-    solver = BorderedSolver(system.matrix, g, b, np.zeros((g.shape[1],) * 2), perm)
+    solver = BorderedSolver(system.matrix, g, b, np.zeros((g.shape[1],) * 2), perm, whole)
     return solver, solver.solve
 
 
-def _least_squares_solver(system, perm):
+def _least_squares_solver(system, perm, whole=False):
     """Constrained least squares of the force residual, through its normal equations:
 
     KᵀWK x + KᵀWG p + Bᵀμ = KᵀW f,   GᵀWK x + GᵀWG p = GᵀW f,   B x = c.
@@ -184,7 +192,7 @@ def _least_squares_solver(system, perm):
     border = np.hstack([kt_w @ g, b.T])  # (n, 2m): columns of (p, μ); KᵀWK is symmetric
     corner = np.zeros((2 * m, 2 * m))
     corner[:m, :m] = (g.T * w) @ g
-    solver = BorderedSolver(kt_w @ k, border, border.T, corner, perm)
+    solver = BorderedSolver(kt_w @ k, border, border.T, corner, perm, whole)
 
     def solve(rf, rc):
         x, q = solver.solve(kt_w @ rf, np.concatenate([(g.T * w) @ rf, rc]))
@@ -193,18 +201,29 @@ def _least_squares_solver(system, perm):
     return solver, solve
 
 
-def _refined_solution(system, solve, refinements: int, converged: float = 1e-13):
-    """Solve, then refine on the full bordered system until the relative residual is below
-    ``converged`` or ``refinements`` steps are spent; returns (x, p, relative residual)."""
+def _relative_residuals(system, x, p):
+    """Force-balance and constraint residuals, each relative to the size of its terms."""
     k, g, b, rhs = system.matrix, system.multipliers, system.constraints, system.rhs
-    x, p = solve(rhs, np.zeros(b.shape[0]))
-    rhs_norm = np.linalg.norm(rhs)
+    kx = k @ x
+    res_force = rhs - kx - g @ p
+    res_constraint = -(b @ x)
+    scale_f = max(np.linalg.norm(rhs), np.linalg.norm(kx), np.finfo(float).tiny)
+    scale_c = max(float(np.max(np.abs(b) @ np.abs(x), initial=0.0)), np.finfo(float).tiny)
+    rel = max(np.linalg.norm(res_force) / scale_f, float(np.max(np.abs(res_constraint), initial=0.0)) / scale_c)
+    return res_force, res_constraint, float(np.linalg.norm(res_force) / scale_f), float(rel)
+
+
+def _refined_solution(system, solve, refinements: int, converged: float = 1e-13):
+    """Solve, then refine on the full bordered system until the relative residuals are below
+    ``converged`` or ``refinements`` steps are spent.
+
+    Returns (x, p, force residual, worst of the force and constraint residuals), all relative.
+    """
+    x, p = solve(system.rhs, np.zeros(system.constraints.shape[0]))
     for step in range(refinements + 1):
-        res_force, res_constraint = rhs - k @ x - g @ p, -(b @ x)
-        scale = max(rhs_norm, np.linalg.norm(k @ x), np.finfo(float).tiny)
-        residual = float(np.linalg.norm(res_force) / scale)
-        if step == refinements or residual <= converged:
-            return x, p, residual
+        res_force, res_constraint, force_rel, worst = _relative_residuals(system, x, p)
+        if step == refinements or worst <= converged:
+            return x, p, force_rel, worst
         dx, dp = solve(res_force, res_constraint)
         x, p = x + dx, p + dp
 
@@ -213,29 +232,34 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     """Solve a :class:`cortex.assembly.LinearSystem`.
 
     Returns ``(x, p, info)``: unknowns (n,), multipliers (m,), and a dict with the relative
-    residual of the force balance, the constraint residual, the LU fill and the factorisation
-    time.  An inaccurate solve (residual > ``tolerance`` after refinement) is repeated with a
-    partial-pivoting factorisation.
+    residual of the force balance, the constraint residual, the LU fill and how the system was
+    eliminated.  A solve that stays inaccurate after refinement (residual > ``tolerance``) is
+    repeated with one pivoting LU of the whole bordered matrix; if that fails too,
+    :class:`SingularSystem` (a ValueError) is raised.
     """
     builders = {"collocation": _collocation_solver, "least-squares": _least_squares_solver}
     if method not in builders:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    perm = dof_permutation(system.node_order, system.dofs_per_node, system.has_moment)
+    reach = 1 if method == "collocation" else 2
+    perm = dof_permutation(node_order(system.mesh, reach), system.dofs_per_node, system.has_moment)
     t0 = time.perf_counter()
-    lu, solve = builders[method](system, perm)
-    t_factor = time.perf_counter() - t0
-    x, p, residual = _refined_solution(system, solve, refinements)
-    if not np.isfinite(residual) or residual > tolerance:
-        lu, solve = builders[method](system, None)
-        x, p, residual = _refined_solution(system, solve, refinements)
-    if not np.isfinite(residual):
-        raise SingularSystem("the linear solve produced non-finite velocities")
+    try:
+        lu, solve = builders[method](system, perm)
+        x, p, residual, worst = _refined_solution(system, solve, refinements)
+    except SingularSystem:
+        worst = np.inf
+    if not np.isfinite(worst) or worst > tolerance:
+        lu, solve = builders[method](system, None, whole=True)
+        x, p, residual, worst = _refined_solution(system, solve, refinements)
+    t_solve = time.perf_counter() - t0
+    if not np.isfinite(worst) or worst > tolerance:
+        raise SingularSystem(f"the linear solve did not converge (relative residual {worst:.2e})")
     info = {
         "residual": residual,
         "constraint_residual": float(np.max(np.abs(system.constraints @ x), initial=0.0)),
-        "factorisation": t_factor,
+        "linear_solve": t_solve,
         "lu_fill": lu.fill,
         "pivoting": lu.pivoting,
-        "elimination": "bordered" if lu.direct is not None else "schur",
+        "elimination": "bordered" if lu.whole else "schur",
     }
     return x, p, info

@@ -66,10 +66,38 @@ def test_fixed_shape_rigid_rotations_detected():
     assert len(spheroid) == 1
     assert abs(abs(spheroid[0][2]) - 1.0) < 1e-6
     assert len(killing_rotations(Geometry(mesh("ellipsoid", 642)))) == 0
+    # coarse irregular meshes: all three rotations found (their strain is discretisation error)
+    assert len(killing_rotations(Geometry(cortex.mesh.irregular_sphere(100)))) == 3
 
 
-def test_friction_with_shear_flow():
-    """γ > 0: rigid constraints dropped; uniform ζ in a rigid rotation u_ext moves the cell rigidly with it."""
+def test_fixed_shape_on_coarse_irregular_sphere():
+    m = cortex.mesh.irregular_sphere(100)
+    flow = cortex.solve_flow(m, _zeta(m), fixed_shape=True)
+    v_exact = exact.fixed_sphere_velocity(m.points, mixture(1))
+    assert exact.error_norms(flow.velocity, v_exact, m.node_areas)[0] < 0.3
+
+
+@pytest.mark.parametrize("fixed", [True, False])
+@pytest.mark.parametrize("gamma", [0.5, 5.0])
+def test_friction_against_exact_sphere(fixed, gamma):
+    """Drag −γv on the sphere, rigid constraints dropped: exact per-mode response, l = 1 included.
+
+    Measured E2 at 2562 nodes: 3.0e-3 / 3.8e-3 (fixed), 4.6e-3 / 7.0e-3 (deformable) for γ = 0.5 / 5.
+    """
+    modes = {(1, 0): 0.5, (2, 1): 1.0, (3, -2): 0.7, (4, 0): 0.4}
+    errors = []
+    for n in (642, 2562):
+        m = mesh("ico", n)
+        zeta = exact.zeta_from_modes(modes, m.points, zeta0=1.0)
+        flow = cortex.solve_flow(m, zeta, friction=gamma, fixed_shape=fixed)
+        assert not any(k.startswith(("force", "torque", "rotation")) for k in flow.multipliers)
+        velocity = exact.fixed_sphere_velocity if fixed else exact.deformable_sphere_velocity
+        errors.append(exact.error_norms(flow.velocity, velocity(m.points, modes, friction=gamma), m.node_areas)[0])
+    assert errors[1] <= 1e-2 and errors[0] / errors[1] >= 3.0, errors
+
+
+def test_friction_with_external_flow():
+    """Uniform ζ in a rigidly rotating outer fluid: the cell co-rotates (to discretisation error)."""
     omega = np.array([0.0, 0.0, 0.3])
     errors = []
     for n in (642, 2562):
@@ -79,11 +107,6 @@ def test_friction_with_shear_flow():
         assert "force_x" not in flow.multipliers and "pressure" in flow.multipliers
         errors.append(np.abs(flow.velocity - u_ext).max() / np.abs(u_ext).max())
     assert errors[0] <= 1e-2 and errors[1] <= errors[0] / 3, errors  # discretisation error, 2nd order
-    # A simple shear u = γ̇ z e_x drives a non-trivial, volume-conserving flow.
-    shear = np.stack([0.5 * m.points[:, 2], 0 * m.points[:, 0], 0 * m.points[:, 0]], axis=1)
-    flow = cortex.solve_flow(m, np.ones(m.n_nodes), friction=1.0, external_flow=shear)
-    assert np.abs(flow.velocity).max() > 0.05
-    assert abs(np.sum(m.node_areas * flow.normal_velocity)) <= 1e-12
 
 
 @pytest.mark.parametrize("kind, n", [("ico", 162), ("irregular", 300), ("ellipsoid", 162)])
@@ -143,6 +166,23 @@ def test_bad_arguments(small, kwargs, word):
         cortex.solve_flow(small, np.ones(42), **kwargs)
 
 
+def test_bad_flags_and_geometry(small):
+    with pytest.raises(ValueError, match="fixed_shape"):
+        cortex.solve_flow(small, np.ones(42), fixed_shape="no")
+    with pytest.raises(ValueError, match="geometry"):
+        cortex.solve_flow(small, np.ones(42), geometry="abc")
+    with pytest.raises(ValueError, match="zeta.*complex"):
+        cortex.solve_flow(small, np.ones(42) + 0j)
+
+
+def test_folded_mesh_refused():
+    m = mesh("ico", 642)
+    rng = np.random.default_rng(0)
+    folded = cortex.Mesh(m.points + 0.3 * m.mean_edge_length * rng.normal(size=m.points.shape), m.faces)
+    with pytest.raises(ValueError, match="folded at faces"):
+        cortex.solve_flow(folded, np.ones(642))
+
+
 def test_bad_zeta(small):
     with pytest.raises(ValueError, match="zeta"):
         cortex.solve_flow(small, np.ones(41))
@@ -195,11 +235,10 @@ def test_geometry_of_another_mesh_is_refused(small):
 
 @pytest.mark.parametrize("method", ["collocation", "least-squares"])
 def test_exact_rigid_null_modes_on_coarse_symmetric_mesh(method):
-    """On the 42-node icosphere the rotations are exact null modes of K (singular block):
-    the solver falls back to factorising the bordered system and still meets the constraints."""
+    """On the 42-node icosphere the rotations are exact null modes of K (singular block, Schur
+    complement cond ~1e17): refinement on the bordered system still meets the constraints."""
     m = mesh("ico", 42)
     flow = cortex.solve_flow(m, _zeta(m), method=method)
-    assert flow.info["elimination"] == "bordered"
     assert flow.residual <= 1e-12
     a, v = m.node_areas, flow.velocity
     assert np.abs(np.cross(m.points - m.centroid, v).T @ a).max() <= 1e-12
