@@ -31,7 +31,6 @@ import numpy as np
 import scipy.sparse as sp
 
 from cortex.forces import ForceCoefficients, curvature_rate_coefficients, force_coefficients
-from cortex.fit import N_DERIV
 
 #: A rotation counts as a rigid (Killing) motion of a fixed shape when its relative strain
 #: energy is below KILLING_FACTOR·(h̄H/2)⁴.  Measured: true rigid rotations give ~(h̄H/2)^6

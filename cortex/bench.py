@@ -20,12 +20,12 @@ import csv
 import gc
 import math
 import numbers
-import os
 import statistics
 import sys
-import tempfile
 import time
-from pathlib import Path
+
+from cortex import checks
+from cortex.io import atomic_output
 
 __all__ = ["bench_flow", "DEFAULT_SIZES", "LARGE_SIZE", "MODES", "FIELDS", "format_table"]
 
@@ -142,12 +142,7 @@ def _check_args(sizes, repeats, methods, modes, eta_cb):
             raise ValueError(f"mode must be one of {MODES}, got {m!r}")
     if not methods or not modes:
         raise ValueError("methods and modes must not be empty")
-    try:
-        eta_cb = float(eta_cb)
-    except (TypeError, ValueError):
-        raise ValueError(f"eta_cb must be a finite number >= 0, got {eta_cb!r}") from None
-    if not math.isfinite(eta_cb) or eta_cb < 0:
-        raise ValueError(f"eta_cb must be a finite number >= 0, got {eta_cb!r}")
+    eta_cb = checks.nonnegative("eta_cb", eta_cb)
     return tuple(int(n) for n in sizes), methods, modes, eta_cb
 
 
@@ -234,22 +229,9 @@ def format_table(rows: list[dict]) -> str:
 
 def write_csv(rows: list[dict], csv_path) -> None:
     """Write rows as CSV atomically (temporary file in the same directory, then os.replace)."""
-    path = Path(csv_path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=FIELDS, extrasaction="ignore")
-            writer.writeheader()
-            for row in rows:
-                writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the CSV ordinary permissions
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    with atomic_output(csv_path) as tmp, open(tmp, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=FIELDS, extrasaction="ignore")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+

@@ -45,6 +45,11 @@ import numbers
 
 import numpy as np
 
+from cortex.checks import finite as _check_finite
+from cortex.checks import integer as _check_int
+from cortex.checks import nonnegative as _check_nonnegative
+from cortex.checks import positive as _check_positive
+
 __all__ = [
     "real_sph_harm",
     "real_sph_harm_grad",
@@ -61,51 +66,12 @@ __all__ = [
 # --------------------------------------------------------------------------- validation
 
 
-def _check_int(name, value, minimum=None):
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    value = int(value)
-    if minimum is not None and value < minimum:
-        raise ValueError(f"{name} must be >= {minimum}, got {value!r}")
-    return value
-
-
 def _check_lm(l, m):
     l = _check_int("l", l, 0)
     m = _check_int("m", m)
     if abs(m) > l:
         raise ValueError(f"m must satisfy |m| <= l (l={l}), got m={m!r}")
     return l, m
-
-
-def _check_positive(name, value):
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}") from None
-    if not math.isfinite(x) or x <= 0.0:
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return x
-
-
-def _check_nonnegative(name, value):
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a non-negative finite number, got {value!r}") from None
-    if not math.isfinite(x) or x < 0.0:
-        raise ValueError(f"{name} must be a non-negative finite number, got {value!r}")
-    return x
-
-
-def _check_finite(name, value):
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}")
-    return x
 
 
 def _check_center(center):

@@ -6,12 +6,12 @@ constrained solve (:mod:`cortex.solve`), after checking every argument.
 
 from __future__ import annotations
 
-import numbers
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from cortex import checks
 from cortex.assembly import assemble
 from cortex.fit import Geometry
 from cortex.forces import force_density
@@ -51,15 +51,6 @@ class Flow:
         return self.velocity - self.normal_velocity[:, None] * self.geometry.normal
 
 
-def _check_positive(name, value, allow_zero=False):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    if value < 0 or (value == 0 and not allow_zero):
-        bound = "≥ 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be {bound}, got {value!r}")
-    return float(value)
-
-
 def _check_nodal(name, value, n, width=None):
     if value is not None and np.iscomplexobj(value):
         raise ValueError(f"{name} must be real, got a complex array")
@@ -92,18 +83,17 @@ def validate_flow_arguments(mesh, zeta, eta_s, eta_b, eta_cb, method, friction, 
         if geometry.mesh is not mesh:
             raise ValueError("geometry was computed for a different mesh (pass geometry=Geometry(mesh))")
     zeta = _check_nodal("zeta", zeta, mesh.n_nodes)
-    eta_s = _check_positive("eta_s", eta_s)
-    eta_b = _check_positive("eta_b", eta_b)
-    eta_cb = _check_positive("eta_cb", eta_cb, allow_zero=True)
-    friction = _check_positive("friction", friction, allow_zero=True)
+    eta_s = checks.positive("eta_s", eta_s)
+    eta_b = checks.positive("eta_b", eta_b)
+    eta_cb = checks.nonnegative("eta_cb", eta_cb)
+    friction = checks.nonnegative("friction", friction)
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if external_flow is not None:
         if friction == 0:
             raise ValueError("external_flow needs friction > 0 to act on the cortex, got friction=0")
         external_flow = _check_nodal("external_flow", external_flow, mesh.n_nodes, 3)
-    if isinstance(reference_neighbour, bool) or not isinstance(reference_neighbour, numbers.Integral):
-        raise ValueError(f"reference_neighbour must be an integer, got {reference_neighbour!r}")
+    checks.integer("reference_neighbour", reference_neighbour)
     return zeta, eta_s, eta_b, eta_cb, friction, external_flow
 
 

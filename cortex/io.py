@@ -17,11 +17,35 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["save_dataset", "load_dataset", "netcdf_safe_attrs"]
+__all__ = ["save_dataset", "load_dataset", "netcdf_safe_attrs", "atomic_output"]
+
+
+@contextmanager
+def atomic_output(path):
+    """Context manager yielding a temporary path beside ``path``; on success the file is
+    given ordinary permissions (0666 & ~umask) and renamed over ``path`` with ``os.replace``,
+    on any error it is removed and ``path`` is left untouched.  Parents are created."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
 
 
 def _safe_value(value):
@@ -56,17 +80,8 @@ def save_dataset(ds, path, *, engine: str | None = None) -> Path:
     out.attrs = netcdf_safe_attrs(ds.attrs)
     for name in out.variables:
         out[name].attrs = netcdf_safe_attrs(ds[name].attrs)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_output(path) as tmp:
         out.to_netcdf(tmp, engine=engine)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
     return path
 
 

@@ -14,9 +14,11 @@ six entries: value, ∂_ξ, ∂_η, ∂_ξξ, ∂_ηη, ∂_ξη), it evaluates
 * the material rate of the mean curvature  DH/Dt = −Δ_s v^n − C:C v^n + v_t·∇_s H.
 
 The functions are linear in the fields and broadcast over a batch axis: field arrays have
-shape (N, P, 6, …) and geometry arrays are expanded to (N, 1, …).  The assembly
-(:mod:`cortex.assembly`) uses that to read off the coefficients of the linear map by probing
-it with unit inputs, so the equations exist in one place only.
+shape (N, P, 6, …) and geometry arrays are expanded to (N, 1, …).  The tests probe them with
+random inputs and compare with the analytic coefficients of :mod:`cortex.forces` (which the
+assembly uses).  Both take the chart geometry from :class:`cortex.fit.Geometry`, so this
+checks the force algebra, not the fits; the fits are checked against exact sphere and
+ellipsoid geometry in the tests.
 
 Units: velocities in R/t_a, tensions in η_s/t_a, force densities in η_s/(R t_a).
 """

@@ -21,6 +21,8 @@ from typing import Callable
 
 import numpy as np
 
+from cortex import checks
+
 from .shape import Shape, sphere
 from .solve import DEFAULT_ATOL, DEFAULT_MAX_NODES, DEFAULT_RTOL, FlowSolution, SolveError, active_tension_spline, check_viscosities, solve_flow
 from .update import advance_shape
@@ -39,16 +41,11 @@ def furrow_tension(s, zeta0: float = 1.0, zeta_hat: float = 3.0, sigma: float = 
 
 
 def _check_number(name: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name}: must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name}: must be finite, got {value!r}")
-    if positive and value <= 0:
-        raise ValueError(f"{name}: must be positive, got {value!r}")
-    if nonnegative and value < 0:
-        raise ValueError(f"{name}: must be non-negative, got {value!r}")
-    return value
+    if positive:
+        return checks.positive(name, value)
+    if nonnegative:
+        return checks.nonnegative(name, value)
+    return checks.finite(name, value)
 
 
 def _check_count(name: str, value, minimum: int) -> int:

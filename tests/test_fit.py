@@ -1,0 +1,103 @@
+"""Local fits and chart geometry against exact sphere and ellipsoid geometry (independent of the forces)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cortex import exact
+from cortex.fit import Geometry
+from cortex.mesh import ellipsoid, icosphere, irregular_sphere
+
+AXES = np.array([1.0, 0.7, 1.5])
+
+
+def _ellipsoid_normal(x):
+    g = x / AXES**2
+    return g / np.linalg.norm(g, axis=-1, keepdims=True)
+
+
+def _ellipsoid_mean_curvature(x, h=1e-5):
+    """Sum of principal curvatures = 3D divergence of the extended unit normal (central differences)."""
+    return sum(
+        (_ellipsoid_normal(x + h * e)[:, i] - _ellipsoid_normal(x - h * e)[:, i]) / (2 * h)
+        for i, e in enumerate(np.eye(3))
+    )
+
+
+@pytest.mark.parametrize("radius", [1.0, 3.0])
+def test_sphere_normals_and_curvature(radius):
+    errors = []
+    for n in (642, 2562):
+        m = icosphere(n, radius=radius)
+        geo = Geometry(m)
+        np.testing.assert_allclose(geo.normal, m.points / radius, atol=1e-4)
+        errors.append(np.abs(geo.mean_curvature * radius - 2.0).max())
+        np.testing.assert_allclose(np.einsum("nii->n", geo.curvature_tensor) * radius, geo.mean_curvature * radius)
+    assert errors[1] <= 5e-3 and errors[0] / errors[1] >= 3.5, errors
+
+
+def test_linear_fields_are_differentiated_exactly():
+    """f = c·X is reproduced by the fit: ∂_α f = c·e_α at every node (also on irregular meshes)."""
+    m = irregular_sphere(500)
+    geo = Geometry(m, reference_neighbour=2)
+    c = np.array([0.3, -1.2, 0.7])
+    grad = geo.derivatives(m.points @ c)[:, 1:3]
+    np.testing.assert_allclose(grad, geo.tangents @ c, atol=1e-12)
+
+
+def test_ellipsoid_geometry_converges():
+    """Normals and H on an ellipsoid (no symmetry to help): H is second order in the L2 norm."""
+    l2, worst = [], []
+    for n in (642, 2562, 10242):
+        m = ellipsoid(n, axes=tuple(AXES))
+        geo = Geometry(m)
+        assert np.abs(1 - np.einsum("ni,ni->n", geo.normal, _ellipsoid_normal(m.points))).max() <= 1e-4
+        err = geo.mean_curvature - _ellipsoid_mean_curvature(m.points)
+        l2.append(np.sqrt(np.average(err**2, weights=m.node_areas)))
+        worst.append(np.abs(err).max())
+    # measured L2: 1.7e-2, 4.6e-3, 1.3e-3 (order 1.9, 1.8); max 5.1e-2, 1.8e-2, 7.5e-3 (order ~1.3)
+    assert l2[0] / l2[1] >= 3.2 and l2[1] / l2[2] >= 3.2, l2
+    assert worst[1] / worst[2] >= 2.0, worst
+
+
+def test_quartic_fit_geometry_is_fourth_order_on_ellipsoid():
+    errors = []
+    for n in (642, 2562):
+        m = ellipsoid(n, axes=tuple(AXES))
+        err = Geometry(m, degree=4, rings=2).mean_curvature - _ellipsoid_mean_curvature(m.points)
+        errors.append(np.sqrt(np.average(err**2, weights=m.node_areas)))
+    assert errors[0] / errors[1] >= 8.0, errors  # measured 2.5e-3 → 2.5e-4
+
+
+def test_geometry_independent_of_reference_neighbour():
+    m = irregular_sphere(600)
+    a, b = Geometry(m, 0), Geometry(m, 4)
+    np.testing.assert_allclose(a.normal, b.normal, atol=1e-13)
+    np.testing.assert_allclose(a.mean_curvature, b.mean_curvature, atol=1e-11)
+    np.testing.assert_allclose(a.curvature_tensor, b.curvature_tensor, atol=1e-11)
+
+
+def test_laplacian_of_harmonics():
+    """Δ_s Y_lm = −l(l+1) Y_lm from the fitted Hessian and Christoffel symbols.
+
+    Measured relative error (Y_31): L2 3.4e-3, 1.1e-3, 3.7e-4 and max 8.2e-3, 4.2e-3, 2.3e-3 at
+    642, 2562, 10242 nodes: the 1-ring quadratic fit's second derivatives are only first order
+    at nodes whose stencil is not centrally symmetric (the solution still converges at second
+    order: those errors alternate from node to node and are smoothed by the solve).
+    """
+    l2, worst = [], []
+    for n in (642, 2562):
+        m = icosphere(n)
+        geo = Geometry(m)
+        y = exact.real_sph_harm(3, 1, m.points)
+        d = geo.derivatives(y)
+        hess = d[:, [[3, 5], [5, 4]]]
+        lap = np.einsum("nab,nab->n", geo.inv_metric, hess) - np.einsum(
+            "nab,ngab,ng->n", geo.inv_metric, geo.christoffel, d[:, 1:3]
+        )
+        err = np.abs(lap + 12 * y) / 12
+        l2.append(np.sqrt(np.average(err**2, weights=m.node_areas)))
+        worst.append(err.max())
+    assert l2[1] <= 1.5e-3 and l2[0] / l2[1] >= 2.8, l2
+    assert worst[1] <= 5e-3 and worst[0] / worst[1] >= 1.8, worst
