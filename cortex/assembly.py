@@ -110,66 +110,83 @@ def killing_rotations(geo, factor: float = KILLING_FACTOR) -> np.ndarray:
     return axes / np.linalg.norm(axes, axis=1, keepdims=True)
 
 
+def _stencil_maps(geo, basis):
+    """v_t and v^n at every stencil node as linear maps of that node's unknowns.
+
+    Returns ``tang`` (N,d,3) (P_ν applied to the basis at each node), ``tang_s`` (N,S,d,3) and
+    ``normal_s`` (N,S,d), gathered over each node's stencil.
+    """
+    tang = np.einsum("nij,ndj->ndi", geo.tangent_projectors, basis)
+    normal = np.einsum("ndi,ni->nd", basis, geo.normal)
+    return tang, tang[geo.fit.stencil], normal[geo.fit.stencil]
+
+
+def velocity_block(geo, coeffs, basis, fixed_shape):
+    """Per-node blocks (N, S, r, d) of the force rows on the velocity unknowns of the stencil."""
+    weights = geo.fit.weights
+    _, tang_s, normal_s = _stencil_maps(geo, basis)
+    # Two-step contractions (coefficients × fit weights, then × node maps): far cheaper than
+    # one three-operand einsum.
+    block = np.einsum("nial,nadl->naid", np.einsum("nikl,nka->nial", coeffs.vt, weights), tang_s)
+    if fixed_shape:
+        return np.einsum("nri,naid->nard", basis, block)  # rows: tangential projections
+    return block + np.einsum("nia,nad->naid", np.einsum("nik,nka->nia", coeffs.vn, weights), normal_s)
+
+
+def moment_blocks(geo, coeffs, basis, fixed_shape, eta_cb):
+    """Blocks of the bending moment: force rows on M (N,S,r) and the definition rows
+    M_ν − η_cb DH/Dt = 0 on the velocity unknowns (N,S,d)."""
+    weights = geo.fit.weights
+    force_on_m = np.einsum("nik,nka->nai", coeffs.moment, weights)
+    if fixed_shape:
+        force_on_m = np.einsum("nri,nai->nar", basis, force_on_m)
+    qt, qn = curvature_rate_coefficients(geo)
+    tang, _, normal_s = _stencil_maps(geo, basis)
+    rate = np.zeros(normal_s.shape)
+    rate[:, 0] = np.einsum("ni,ndi->nd", qt, tang)
+    if not fixed_shape:
+        rate += np.einsum("na,nad->nad", np.einsum("nk,nka->na", qn, weights), normal_s)
+    return force_on_m, -eta_cb * rate
+
+
+def _sparse(blocks, size) -> sp.csc_matrix:
+    """CSC matrix from (rows, cols, values) triplets of broadcastable arrays (duplicates summed)."""
+    rows = np.concatenate([np.broadcast_to(r, v.shape).ravel() for r, _, v in blocks])
+    cols = np.concatenate([np.broadcast_to(c, v.shape).ravel() for _, c, v in blocks])
+    vals = np.concatenate([v.ravel() for _, _, v in blocks])
+    return sp.csc_matrix((vals, (rows, cols)), shape=(size, size))
+
+
 def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, external_flow=None) -> LinearSystem:
     """Assemble the constrained linear system of one instantaneous flow problem.
 
     ``zeta`` (N,) active tension; ``external_flow`` (N,3) imposed outer-fluid velocity at the
     nodes (used with ``friction`` γ: force density −γ(v − u_ext)).
     """
-    n = geo.n_nodes
+    n, stencil = geo.n_nodes, geo.fit.stencil
     coeffs = force_coefficients(geo, eta_s, eta_b)
-    wt, wn, wm = coeffs.vt, coeffs.vn, coeffs.moment
-    weights, stencil = geo.fit.weights, geo.fit.stencil  # (N,6,S), (N,S)
-    basis = velocity_bases(geo, fixed_shape)  # (N,d,3)
+    basis = velocity_bases(geo, fixed_shape)  # (N,d,3): unknowns → Cartesian velocity
     d = basis.shape[1]
-    # Row space: Cartesian for the deformable shell, tangent basis for the fixed shape.
-    rows_basis = basis if fixed_shape else None
-    # v_t and v^n at each stencil node as linear maps of that node's unknowns.
-    tang = np.einsum("nij,ndj->ndi", geo.tangent_projectors, basis)  # (N,d,3)
-    tang_s, normal_s = tang[stencil], np.einsum("ndi,ni->nd", basis, geo.normal)[stencil]
-    # Contract in two steps (coefficients × fit weights, then × node projectors): far cheaper
-    # than one three-operand einsum.
-    block = np.einsum("nial,nadl->naid", np.einsum("nikl,nka->nial", wt, weights), tang_s)
-    if not fixed_shape:
-        block = block + np.einsum("nia,nad->naid", np.einsum("nik,nka->nia", wn, weights), normal_s)
-    if fixed_shape:
-        block = np.einsum("nri,naid->nard", rows_basis, block)
-    r = block.shape[2]
+    r = d  # force rows per node: Cartesian (3) or tangential (2)
     size_v = n * d
     has_moment = eta_cb > 0
     size = size_v + (n if has_moment else 0)
-    node_rows = np.arange(n)[:, None, None, None] * r + np.arange(r)[None, None, :, None]
-    node_cols = stencil[:, :, None, None] * d + np.arange(d)[None, None, None, :]
-    shape4 = block.shape
-    rows_list = [np.broadcast_to(node_rows, shape4)]
-    cols_list = [np.broadcast_to(node_cols, shape4)]
-    vals_list = [block]
+    node_rows = np.arange(n)[:, None, None] * r + np.arange(r)  # (N,1,r)
+    stencil_cols = stencil[:, :, None] * d + np.arange(d)  # (N,S,d)
+
+    blocks = [(node_rows[..., None], stencil_cols[:, :, None, :], velocity_block(geo, coeffs, basis, fixed_shape))]
     if friction > 0:
         diag = np.arange(size_v)
-        rows_list.append(diag)
-        cols_list.append(diag)
-        vals_list.append(np.full(size_v, -float(friction)))  # drag −γv on the left
+        blocks.append((diag, diag, np.full(size_v, -float(friction))))  # drag −γv on the left
     if has_moment:
-        mblock = np.einsum("nik,nka->nai", wm, weights)  # (N,S,3)
-        if fixed_shape:
-            mblock = np.einsum("nri,nai->nar", rows_basis, mblock)
-        rows_list.append(np.broadcast_to(np.arange(n)[:, None, None] * r + np.arange(r), mblock.shape))
-        cols_list.append(np.broadcast_to(size_v + stencil[:, :, None], mblock.shape))
-        vals_list.append(mblock)
-        # Definition rows: M_ν − η_cb DH/Dt = 0.
-        qt, qn = curvature_rate_coefficients(geo)
-        rate = np.zeros((n, stencil.shape[1], d))
-        rate[:, 0] = np.einsum("ni,ndi->nd", qt, tang)
-        if not fixed_shape:
-            rate += np.einsum("na,nad->nad", np.einsum("nk,nka->na", qn, weights), normal_s)
+        force_on_m, rate = moment_blocks(geo, coeffs, basis, fixed_shape, eta_cb)
         mrow = size_v + np.arange(n)
-        rows_list += [np.broadcast_to(mrow[:, None, None], rate.shape), mrow]
-        cols_list += [stencil[:, :, None] * d + np.arange(d), mrow]
-        vals_list += [-eta_cb * rate, np.ones(n)]
-    rows = np.concatenate([a.ravel() for a in rows_list])
-    cols = np.concatenate([a.ravel() for a in cols_list])
-    vals = np.concatenate([a.ravel() for a in vals_list])
-    matrix = sp.csc_matrix((vals, (rows, cols)), shape=(size, size))
+        blocks += [
+            (node_rows, size_v + stencil[:, :, None], force_on_m),
+            (mrow[:, None, None], stencil_cols, rate),
+            (mrow, mrow, np.ones(n)),
+        ]
+    matrix = _sparse(blocks, size)
 
     # Right-hand side: the active force moved to the right, and the outer-fluid drag.
     force = -active_force(geo, coeffs, zeta)
@@ -178,13 +195,12 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
     rhs = np.zeros(size)
     rhs[:size_v] = np.einsum("ndi,ni->nd", basis, force).ravel()
 
-    g_cols, names = _multiplier_fields(geo, fixed_shape, friction)
-    area = geo.mesh.node_areas
+    fields, names = _multiplier_fields(geo, fixed_shape, friction)
     multipliers = np.zeros((size, len(names)))
-    constraints = np.zeros((len(names), size))
-    for j, fld in enumerate(g_cols):
+    for j, fld in enumerate(fields):
         multipliers[:size_v, j] = np.einsum("ndi,ni->nd", basis, fld).ravel()
-        constraints[j, :size_v] = (area[:, None] * np.einsum("ndi,ni->nd", basis, fld)).ravel()
+    area = geo.mesh.node_areas
+    constraints = (multipliers * np.concatenate([np.repeat(area, d), np.zeros(size - size_v)])[:, None]).T
     row_weights = np.ones(size)
     row_weights[:size_v] = np.repeat(area, d)
     if has_moment:

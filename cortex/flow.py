@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cortex import checks
-from cortex.assembly import assemble
+from cortex.assembly import assemble, velocity_bases
 from cortex.fit import Geometry
 from cortex.forces import force_density
 from cortex.solve import METHODS, solve_system
@@ -141,8 +141,6 @@ def solve_flow(
     timings["solve"] = time.perf_counter() - t0
 
     n, d = system.n_nodes, system.dofs_per_node
-    from cortex.assembly import velocity_bases
-
     coeffs = x[: n * d].reshape(n, d)
     velocity = np.einsum("nd,ndi->ni", coeffs, velocity_bases(geo, bool(fixed_shape)))
     moment = x[n * d :] if system.has_moment else np.zeros(n)
