@@ -1,0 +1,267 @@
+"""The sphere validation sweep: one solve per (N, method, mode, η_b/η_s), aggregated and fitted.
+
+The test case is the one of :mod:`cortex.bench` and ``cortex validate`` (MODEL.md §3): an
+icosphere of radius R = 1, ζ = ζ0 + the l = 2..4 mode mixture
+``exact.random_modes((2, 3, 4), seed)`` with ζ0 = 1, η_s = 1, η_b = ``eta_b_ratio`` · η_s, on a
+fixed (v^n = 0) or a deformable (volume-conserving) sphere, compared with the exact
+spherical-harmonic flow.
+
+* :func:`validate_case` solves one case and returns a small labelled ``xarray.Dataset``
+  (node fields, error norms, pressures, timings; CF-style ``units`` / ``long_name``);
+* :func:`aggregate_validation` combines many saved cases into one Dataset whose coordinates
+  are the swept parameters ``(n_nodes, method, mode, eta_b_ratio)``;
+* :func:`convergence_table` fits the order of convergence (slope of log E2 against log mean
+  edge length) per ``(method, mode, eta_b_ratio)``; :func:`write_convergence_csv` writes it.
+
+Units: lengths in R, viscosities in η_s, times in t_a = η_s/ζ0 (so tensions in ζ0 = η_s/t_a,
+velocities in R/t_a, pressures in ζ0/R).
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime
+import math
+
+import numpy as np
+
+from cortex import checks
+from cortex.io import atomic_output
+
+__all__ = [
+    "MODES", "PARAMETERS", "SCALARS", "validate_case", "aggregate_validation",
+    "convergence_table", "write_convergence_csv",
+]
+
+MODES = ("fixed", "deformable")
+L_VALUES = (2, 3, 4)
+ZETA0 = 1.0
+ETA_S = 1.0
+
+#: The swept parameters: the coordinates of the aggregated Dataset, in this order.
+PARAMETERS = ("n_nodes", "method", "mode", "eta_b_ratio")
+
+#: Scalar results of one case: name -> (units, long_name).
+SCALARS = {
+    "E2": ("1", "relative node-area-weighted L2 error of the velocity"),
+    "Einf": ("1", "relative maximum-norm error of the velocity"),
+    "pressure": ("zeta0/R", "pressure difference inside - outside (fixed shape: mean normal reaction)"),
+    "pressure_exact": ("zeta0/R", "exact pressure difference 2 zeta_mean / R"),
+    "residual": ("1", "relative 2-norm of the discrete force-balance residual"),
+    "mean_edge_length": ("R", "mean edge length of the mesh"),
+    "geometry_time": ("s", "wall time of the geometry (local fits, derivative operators)"),
+    "assembly_time": ("s", "wall time of the sparse assembly"),
+    "solve_time": ("s", "wall time of the constrained sparse solve"),
+    "n_unknowns": ("1", "number of unknowns of the sparse system"),
+}
+
+_NODE_FIELDS = {
+    "position": ("R", "node position"),
+    "velocity": ("R/t_a", "computed cortex velocity"),
+    "velocity_exact": ("R/t_a", "exact spherical-harmonic velocity"),
+    "zeta": ("zeta0", "active tension"),
+    "node_area": ("R^2", "node (barycentric dual) area"),
+}
+
+
+def _check_case(n_nodes, method, mode, eta_b_ratio, seed, eta_cb):
+    """Normalised arguments of :func:`validate_case`, or ValueError naming the bad one."""
+    from cortex.solve import METHODS
+
+    n_nodes = checks.integer("n_nodes", n_nodes, 4)
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    eta_b_ratio = checks.positive("eta_b_ratio", eta_b_ratio)
+    seed = checks.integer("seed", seed, 0)
+    eta_cb = checks.nonnegative("eta_cb", eta_cb)
+    return n_nodes, method, mode, eta_b_ratio, seed, eta_cb
+
+
+def _exact_case(mesh, mode, eta_b, eta_cb, seed):
+    """ζ (N,), exact velocity (N, 3) and exact pressure (float) of the sphere test case."""
+    from cortex import exact
+
+    modes = exact.random_modes(L_VALUES, seed=seed)
+    zeta = exact.zeta_from_modes(modes, mesh.points, ZETA0)
+    if mode == "fixed":
+        v_exact = exact.fixed_sphere_velocity(mesh.points, modes, ETA_S, eta_b)
+    else:
+        v_exact = exact.deformable_sphere_velocity(mesh.points, modes, ETA_S, eta_b, eta_cb)
+    return zeta, v_exact, exact.sphere_pressure(modes, ZETA0)
+
+
+def _labelled(data, dims, name, table):
+    import xarray as xr
+
+    units, long_name = table[name]
+    return xr.Variable(dims, data, attrs={"units": units, "long_name": long_name})
+
+
+def validate_case(n_nodes: int, method: str, mode: str, eta_b_ratio: float, seed: int = 1,
+                  eta_cb: float = 0.0):
+    """Solve the icosphere validation case and compare it with the exact flow.
+
+    Parameters
+    ----------
+    n_nodes : icosphere size 10·4^k + 2 (42, 162, 642, 2562, ...).
+    method : "collocation" or "least-squares" (:data:`cortex.solve.METHODS`).
+    mode : "fixed" (v^n ≡ 0) or "deformable" (volume-conserving sphere).
+    eta_b_ratio : η_b/η_s > 0 (η_s = 1).
+    seed : seed of the l = 2..4 mode mixture (``exact.random_modes``).
+    eta_cb : bending viscosity ≥ 0 [η_s R²].
+
+    Returns
+    -------
+    xarray.Dataset with node fields ``position``, ``velocity``, ``velocity_exact`` (node, xyz),
+    ``zeta``, ``node_area`` (node); the 0-d results of :data:`SCALARS`; every variable with
+    ``units`` and ``long_name``; the parameters, cortex version and creation time as attributes.
+    """
+    import xarray as xr
+
+    from cortex import __version__, exact
+    from cortex.flow import solve_flow
+    from cortex.mesh import icosphere
+
+    n_nodes, method, mode, eta_b_ratio, seed, eta_cb = _check_case(
+        n_nodes, method, mode, eta_b_ratio, seed, eta_cb)
+    mesh = icosphere(n_nodes)
+    eta_b = eta_b_ratio * ETA_S
+    zeta, v_exact, p_exact = _exact_case(mesh, mode, eta_b, eta_cb, seed)
+    flow = solve_flow(mesh, zeta, eta_s=ETA_S, eta_b=eta_b, eta_cb=eta_cb,
+                      fixed_shape=(mode == "fixed"), method=method)
+    e2, einf = exact.error_norms(flow.velocity, v_exact, mesh.node_areas)
+    scalars = dict(E2=e2, Einf=einf, pressure=flow.pressure, pressure_exact=p_exact,
+                   residual=flow.residual, mean_edge_length=mesh.mean_edge_length,
+                   geometry_time=flow.timings["geometry"], assembly_time=flow.timings["assembly"],
+                   solve_time=flow.timings["solve"])
+    data = {name: _labelled(float(value), (), name, SCALARS) for name, value in scalars.items()}
+    data["n_unknowns"] = _labelled(int(flow.info["size"]), (), "n_unknowns", SCALARS)
+    nodal = dict(position=mesh.points, velocity=flow.velocity, velocity_exact=v_exact, zeta=zeta,
+                 node_area=mesh.node_areas)
+    for name, value in nodal.items():
+        dims = ("node", "xyz") if np.ndim(value) == 2 else ("node",)
+        data[name] = _labelled(np.array(value, dtype=float), dims, name, _NODE_FIELDS)
+    coords = {"node": np.arange(n_nodes), "xyz": ["x", "y", "z"]}
+    attrs = dict(
+        Conventions="CF-1.11",
+        title=f"cortex sphere validation: N={n_nodes} {method} {mode} eta_b/eta_s={eta_b_ratio:g}",
+        n_nodes=n_nodes, method=method, mode=mode, eta_b_ratio=eta_b_ratio, seed=seed,
+        eta_s=ETA_S, eta_b=eta_b, eta_cb=eta_cb, zeta0=ZETA0, l_values=list(L_VALUES), radius=1.0,
+        cortex_version=__version__, created=_now(),
+    )
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def _now() -> str:
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
+# --------------------------------------------------------------------------- aggregation
+
+
+def _case_row(ds) -> dict:
+    """The parameters (attrs) and scalar results of one :func:`validate_case` Dataset."""
+    row = {name: ds.attrs[name] for name in PARAMETERS}
+    row["n_nodes"] = int(row["n_nodes"])
+    row["eta_b_ratio"] = float(row["eta_b_ratio"])
+    row.update({name: ds[name].item() for name in SCALARS})
+    return row
+
+
+def _common_attrs(datasets, paths) -> dict:
+    """Attributes shared by all runs (seed, eta_cb, ...); ValueError if they differ."""
+    keys = ("seed", "eta_s", "eta_cb", "zeta0", "cortex_version")
+    first = {k: datasets[0].attrs.get(k) for k in keys}
+    for ds, path in zip(datasets[1:], paths[1:]):
+        for k in keys:
+            if np.any(ds.attrs.get(k) != first[k]):
+                raise ValueError(f"aggregate_validation: {path} has {k}={ds.attrs.get(k)!r}, "
+                                 f"but {paths[0]} has {k}={first[k]!r}")
+    return first
+
+
+def aggregate_validation(paths):
+    """Combine saved :func:`validate_case` files into one Dataset over the swept parameters.
+
+    Parameters
+    ----------
+    paths : iterable of NetCDF paths, one case each (any order; no duplicated parameter set).
+
+    Returns
+    -------
+    xarray.Dataset with coordinates ``n_nodes``, ``method``, ``mode``, ``eta_b_ratio`` (sorted)
+    and the scalar results of :data:`SCALARS` as 4-d variables (NaN for cases not run), with
+    their ``units`` / ``long_name``; the shared parameters (seed, eta_cb, ...) as attributes.
+    """
+    import pandas as pd
+
+    from cortex.io import load_dataset
+
+    paths = [str(p) for p in paths]
+    if not paths:
+        raise ValueError("aggregate_validation: paths must not be empty")
+    datasets = [load_dataset(p) for p in paths]
+    frame = pd.DataFrame([_case_row(ds) for ds in datasets]).set_index(list(PARAMETERS))
+    dup = frame.index[frame.index.duplicated()]
+    if len(dup):
+        raise ValueError(f"aggregate_validation: parameter set {tuple(dup[0])} occurs more than once")
+    out = frame.sort_index().to_xarray()
+    for name, (units, long_name) in SCALARS.items():
+        out[name].attrs = {"units": units, "long_name": long_name}
+    out["n_nodes"].attrs = {"units": "1", "long_name": "number of icosphere nodes"}
+    out["eta_b_ratio"].attrs = {"units": "1", "long_name": "bulk to shear viscosity ratio eta_b/eta_s"}
+    out["method"].attrs = {"long_name": "discretisation method"}
+    out["mode"].attrs = {"long_name": "fixed (v^n = 0) or deformable sphere"}
+    out.attrs = dict(Conventions="CF-1.11", title="cortex sphere validation sweep",
+                     **_common_attrs(datasets, paths), n_runs=len(paths), created=_now())
+    return out
+
+
+# --------------------------------------------------------------------------- convergence
+
+
+def _fitted_order(h, e2) -> float:
+    """Slope of log E2 against log h over the finite, positive points (NaN if fewer than 2)."""
+    h, e2 = np.asarray(h, dtype=float), np.asarray(e2, dtype=float)
+    ok = np.isfinite(h) & np.isfinite(e2) & (h > 0) & (e2 > 0)
+    if np.count_nonzero(ok) < 2:
+        return math.nan
+    return float(np.polyfit(np.log(h[ok]), np.log(e2[ok]), 1)[0])
+
+
+def convergence_table(ds) -> list[dict]:
+    """Fitted order of convergence per (method, mode, eta_b_ratio) of an aggregated Dataset.
+
+    Returns one dict per combination with ``method``, ``mode``, ``eta_b_ratio``, ``order`` (slope
+    of log E2 vs log mean edge length over the sizes run; NaN with fewer than 2 sizes),
+    ``n_sizes``, ``sizes`` (space-separated N), ``E2_coarsest`` and ``E2_finest``.
+    """
+    rows = []
+    for method in ds["method"].values:
+        for mode in ds["mode"].values:
+            for ratio in ds["eta_b_ratio"].values:
+                cell = ds.sel({"method": method, "mode": mode, "eta_b_ratio": ratio})  # `method` is a sel() keyword
+                ok = np.isfinite(cell["E2"].values)
+                sizes = cell["n_nodes"].values[ok]
+                if sizes.size == 0:
+                    continue
+                e2 = cell["E2"].values[ok]
+                rows.append(dict(
+                    method=str(method), mode=str(mode), eta_b_ratio=float(ratio),
+                    order=_fitted_order(cell["mean_edge_length"].values[ok], e2),
+                    n_sizes=int(sizes.size), sizes=" ".join(str(int(n)) for n in sizes),
+                    E2_coarsest=float(e2[0]), E2_finest=float(e2[-1]),
+                ))
+    return rows
+
+
+def write_convergence_csv(rows: list[dict], path) -> None:
+    """Write :func:`convergence_table` rows as CSV, atomically."""
+    fields = ["method", "mode", "eta_b_ratio", "order", "n_sizes", "sizes", "E2_coarsest", "E2_finest"]
+    with atomic_output(path) as tmp, open(tmp, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=fields)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
