@@ -6,6 +6,8 @@
 # `snakemake --snakefile /path/to/Snakefile --directory OUT` also works (results go to OUT).
 # `--configfile` / `--config` override the defaults; the result is validated below.
 
+import os
+
 from snakemake.utils import validate
 
 configfile: os.path.join(workflow.basedir, "config", "config.yaml")
