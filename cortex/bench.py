@@ -55,13 +55,7 @@ def sphere_case(mesh, mode: str, eta_s: float = 1.0, eta_b: float = 1.0, eta_cb:
     """ζ at the nodes, the exact velocity and the exact pressure of the l = 2..4 test mixture."""
     from cortex import exact
 
-    modes = exact.random_modes((2, 3, 4), seed=MODE_SEED)
-    zeta = exact.zeta_from_modes(modes, mesh.points, ZETA0)
-    if mode == "fixed":
-        v_exact = exact.fixed_sphere_velocity(mesh.points, modes, eta_s, eta_b)
-    else:
-        v_exact = exact.deformable_sphere_velocity(mesh.points, modes, eta_s, eta_b, eta_cb)
-    return zeta, v_exact, exact.sphere_pressure(modes, ZETA0)
+    return exact.sphere_test_case(mesh.points, mode == "fixed", eta_s, eta_b, eta_cb, MODE_SEED, ZETA0)
 
 
 def _run_cell(n_nodes: int, method: str, mode: str, repeats: int, eta_cb: float) -> dict:

@@ -475,3 +475,19 @@ def random_modes(l_values=(2, 3, 4), seed=0, scale=1.0):
         for m in range(-l, l + 1):
             modes[(l, m)] = scale * float(rng.standard_normal())
     return modes
+
+
+def sphere_test_case(points, fixed, eta_s=1.0, eta_b=1.0, eta_cb=0.0, seed=1, zeta0=1.0,
+                     l_values=(2, 3, 4), radius=1.0, center=(0.0, 0.0, 0.0)):
+    """The validation case of MODEL.md §3: ζ = zeta0 + a seeded l = 2..4 mixture on a sphere.
+
+    Returns ``(zeta (N,), v_exact (N, 3), P_exact)`` for the fixed (``fixed=True``) or the
+    deformable sphere; the mixture is :func:`random_modes` ``(l_values, seed)``.
+    """
+    modes = random_modes(l_values, seed=seed)
+    zeta = zeta_from_modes(modes, points, zeta0, center)
+    if fixed:
+        v_exact = fixed_sphere_velocity(points, modes, eta_s, eta_b, radius, center)
+    else:
+        v_exact = deformable_sphere_velocity(points, modes, eta_s, eta_b, eta_cb, radius, center)
+    return zeta, v_exact, sphere_pressure(modes, zeta0, radius)

@@ -83,13 +83,7 @@ def _exact_case(mesh, mode, eta_b, eta_cb, seed):
     """ζ (N,), exact velocity (N, 3) and exact pressure (float) of the sphere test case."""
     from cortex import exact
 
-    modes = exact.random_modes(L_VALUES, seed=seed)
-    zeta = exact.zeta_from_modes(modes, mesh.points, ZETA0)
-    if mode == "fixed":
-        v_exact = exact.fixed_sphere_velocity(mesh.points, modes, ETA_S, eta_b)
-    else:
-        v_exact = exact.deformable_sphere_velocity(mesh.points, modes, ETA_S, eta_b, eta_cb)
-    return zeta, v_exact, exact.sphere_pressure(modes, ZETA0)
+    return exact.sphere_test_case(mesh.points, mode == "fixed", ETA_S, eta_b, eta_cb, seed, ZETA0, L_VALUES)
 
 
 def _labelled(data, dims, name, table):
