@@ -101,3 +101,16 @@ def test_laplacian_of_harmonics():
         worst.append(err.max())
     assert l2[1] <= 1.5e-3 and l2[0] / l2[1] >= 2.8, l2
     assert worst[1] <= 5e-3 and worst[0] / worst[1] >= 1.8, worst
+
+
+def test_sparse_derivative_operators_match_the_fit():
+    """The fit inversion as sparse (N, N) operators (seed S1.14): same derivatives as the weights."""
+    m = irregular_sphere(300)
+    geo = Geometry(m)
+    f = np.sin(2 * m.points[:, 0]) + m.points[:, 1] * m.points[:, 2]
+    d = geo.derivatives(f)
+    for k, op in enumerate(geo.operators):
+        assert op.shape == (m.n_nodes, m.n_nodes)
+        np.testing.assert_allclose(op @ f, d[:, k], atol=1e-12)
+    # each row couples a node only to its stencil (1-ring, 2-ring at valence < 5)
+    assert geo.operators[1].getnnz(axis=1).max() <= geo.fit.stencil.shape[1]
