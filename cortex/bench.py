@@ -20,6 +20,7 @@ import csv
 import gc
 import math
 import numbers
+import os
 import statistics
 import sys
 import time
@@ -109,6 +110,19 @@ def _run_isolated(args: tuple) -> dict:
             ) from None
 
 
+def _check_writable(csv_path) -> None:
+    """Fail before the benchmark runs if the CSV cannot be written (its folder is created)."""
+    from pathlib import Path
+
+    folder = Path(csv_path).parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"csv_path {str(csv_path)!r}: cannot create its folder ({exc.strerror})") from None
+    if not os.access(folder, os.W_OK):
+        raise ValueError(f"csv_path {str(csv_path)!r}: folder {str(folder)!r} is not writable")
+
+
 def _check_args(sizes, repeats, methods, modes, eta_cb):
     from cortex.mesh import _allowed_icosphere_sizes
     from cortex.solve import METHODS
@@ -151,6 +165,8 @@ def bench_flow(sizes=DEFAULT_SIZES, repeats: int = 3, methods=("collocation", "l
     cell's).
     """
     sizes, methods, modes, eta_cb = _check_args(sizes, repeats, methods, modes, eta_cb)
+    if csv_path is not None:
+        _check_writable(csv_path)
     rows = []
     cells = [(n, method, mode) for n in sizes for method in methods for mode in modes]
     t_start = time.perf_counter()

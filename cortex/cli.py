@@ -169,7 +169,7 @@ def main(argv=None) -> int:
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     try:
         return int(args.func(args))
-    except ValueError as exc:  # includes numpy.linalg.LinAlgError
+    except (ValueError, OSError) as exc:  # ValueError includes numpy.linalg.LinAlgError
         print(f"error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -37,6 +37,8 @@ import os
 from functools import cached_property
 
 import numpy as np
+
+from cortex import checks
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
@@ -335,6 +337,22 @@ class Mesh:
 # --------------------------------------------------------------------------- #
 # Validation
 # --------------------------------------------------------------------------- #
+def _check_distinct_points(pts: np.ndarray) -> None:
+    """Refuse coincident nodes (to 1e-12 of the mesh size): a surface touching itself there."""
+    extent = float(np.ptp(pts, axis=0).max()) or 1.0
+    keys = np.round((pts - pts.min(axis=0)) / (extent * 1e-12)).astype(np.int64)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    shared = counts[inverse.ravel()] > 1
+    if np.any(shared):
+        nodes = np.flatnonzero(shared)
+        groups = inverse.ravel()[nodes]
+        first_group = nodes[groups == groups[0]]
+        raise ValueError(
+            f"duplicate points: {len(nodes)} nodes share {int(np.sum(counts > 1))} position(s), "
+            f"e.g. nodes {first_group.tolist()} coincide (merge them or remove the extra nodes)"
+        )
+
+
 def _check_arrays(points, faces):
     """Checks 1-6 (shapes, dtypes, finiteness, indices, degenerate/duplicate faces,
     unreferenced nodes). Returns (points float64 (N,3), faces int64 (F,3)) copies."""
@@ -356,6 +374,7 @@ def _check_arrays(points, faces):
     bad = np.flatnonzero(~np.isfinite(pts).all(axis=1))
     if len(bad):
         raise ValueError(f"non-finite coordinates (NaN/inf) at {len(bad)} node(s): {_show(bad)}")
+    _check_distinct_points(pts)
 
     bad = np.flatnonzero(((fcs < 0) | (fcs >= n)).any(axis=1))
     if len(bad):
@@ -575,6 +594,16 @@ def _unit_icosphere(n_nodes):
     return p, f
 
 
+def _check_center(center) -> np.ndarray:
+    try:
+        c = np.asarray(center, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"center must be three finite coordinates, got {center!r}") from None
+    if c.shape != (3,) or not np.isfinite(c).all():
+        raise ValueError(f"center must be three finite coordinates, got {center!r}")
+    return c
+
+
 def icosphere(n_nodes: int = 2562, radius: float = 1.0, center=(0.0, 0.0, 0.0)) -> Mesh:
     """Subdivided icosahedron projected onto a sphere.
 
@@ -594,19 +623,22 @@ def icosphere(n_nodes: int = 2562, radius: float = 1.0, center=(0.0, 0.0, 0.0)) 
     ------
     ValueError if n_nodes is not of the form 10*4**k + 2.
     """
-    if not radius > 0:
-        raise ValueError(f"icosphere: radius must be > 0, got {radius!r}")
+    radius = checks.positive("radius", radius)
+    center = _check_center(center)
     p, f = _unit_icosphere(n_nodes)
-    return Mesh(p * float(radius) + np.asarray(center, dtype=np.float64), f)
+    return Mesh(p * radius + center, f)
 
 
 def ellipsoid(n_nodes: int = 2562, axes=(1.0, 1.0, 1.0)) -> Mesh:
     """Icosphere with ``n_nodes`` nodes scaled by the semi-axes ``axes`` = (a, b, c) along x, y, z.
 
     Centred at the origin; nodes satisfy (x/a)^2 + (y/b)^2 + (z/c)^2 = 1. Semi-axes in [length], > 0."""
-    ax = np.asarray(axes, dtype=np.float64)
-    if ax.shape != (3,) or not (ax > 0).all():
-        raise ValueError(f"ellipsoid: axes must be three positive semi-axes, got {axes!r}")
+    try:
+        ax = np.asarray(axes, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"ellipsoid: axes must be three positive semi-axes, got {axes!r}") from None
+    if ax.shape != (3,) or not (np.isfinite(ax) & (ax > 0)).all():
+        raise ValueError(f"ellipsoid: axes must be three positive finite semi-axes, got {axes!r}")
     p, f = _unit_icosphere(n_nodes)
     return Mesh(p * ax, f)
 
@@ -720,12 +752,9 @@ def irregular_sphere(n_nodes: int, radius: float = 1.0, seed: int = 0) -> Mesh:
     Mesh with exactly ``n_nodes`` nodes on the sphere of radius ``radius``
     centred at the origin; typically valences 4..8 and min angle > ~20 deg.
     """
-    n = int(n_nodes)
-    if n != n_nodes or n < 12:
-        raise ValueError(f"irregular_sphere: n_nodes must be an integer >= 12, got {n_nodes!r}")
-    if not radius > 0:
-        raise ValueError(f"irregular_sphere: radius must be > 0, got {radius!r}")
-    rng = np.random.default_rng(seed)
+    n = checks.integer("n_nodes", n_nodes, 12)
+    radius = checks.positive("radius", radius)
+    rng = np.random.default_rng(checks.integer("seed", seed, 0))
     base = _fibonacci_sphere(n)
     h = np.sqrt(4.0 * np.pi / n)  # mean spacing on the unit sphere
     best = None
@@ -786,7 +815,10 @@ def read_mesh(path) -> Mesh:
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise FileNotFoundError(f"read_mesh: no such file: {path!r}")
-    data = pv.read(path)
+    try:
+        data = pv.read(path)
+    except (OSError, RuntimeError, ValueError, TypeError) as exc:
+        raise ValueError(f"read_mesh: {path!r} is not a readable mesh file ({exc})") from None
     if isinstance(data, pv.MultiBlock):
         raise ValueError(f"read_mesh: {path!r} contains a MultiBlock dataset, expected one surface")
     if not isinstance(data, pv.PolyData):

@@ -156,3 +156,12 @@ def test_warm_started_mesh_does_not_ratchet_and_keeps_accuracy():
     for name in ("v_n", "v_s"):
         assert np.max(np.abs(getattr(flow, name) - getattr(tight, name))) <= 1e-7, name
     assert flow.pressure == pytest.approx(tight.pressure, rel=1e-6)
+
+
+@pytest.mark.parametrize("kwargs, word", [
+    (dict(max_nodes=0), "max_nodes"), (dict(rtol=1e3), "rtol"), (dict(save_every=float("nan")), "save_every"),
+    (dict(n_intervals=None), "n_intervals"), (dict(furrow_stop=1.5), "furrow_stop"),
+])
+def test_more_bad_arguments_raise_naming_them(kwargs, word):
+    with pytest.raises(ValueError, match=word):
+        simulate(dt=1e-3, t_end=2e-3, **kwargs)

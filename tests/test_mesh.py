@@ -474,3 +474,30 @@ def test_read_mesh_refuses_quads(tmp_path):
     pv.Cube().triangulate().clean().save(fn)
     m = read_mesh(fn)
     assert m.volume == pytest.approx(1.0)
+
+
+def test_coincident_nodes_refused():
+    m = icosphere(42)
+    p = np.array(m.points)
+    p[1] = p[0]
+    with pytest.raises(ValueError, match=r"duplicate points.*\[0, 1\]"):
+        Mesh(p, m.faces)
+
+
+def test_unreadable_file_is_a_value_error(tmp_path):
+    bad = tmp_path / "a.vtk"
+    bad.write_text("hello")
+    with pytest.raises(ValueError, match="a.vtk"):
+        read_mesh(bad)
+
+
+@pytest.mark.parametrize("call, word", [
+    (lambda: icosphere(42, radius=float("inf")), "radius"),
+    (lambda: icosphere(42, center=(float("nan"), 0, 0)), "center"),
+    (lambda: ellipsoid(42, axes=(float("inf"), 1, 1)), "axes"),
+    (lambda: irregular_sphere(50, seed=-1), "seed"),
+    (lambda: irregular_sphere(float("nan")), "n_nodes"),
+])
+def test_constructor_arguments_checked(call, word):
+    with pytest.raises(ValueError, match=word):
+        call()

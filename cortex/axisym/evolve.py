@@ -49,9 +49,7 @@ def _check_number(name: str, value, *, positive: bool = False, nonnegative: bool
 
 
 def _check_count(name: str, value, minimum: int) -> int:
-    if isinstance(value, bool) or int(value) != value or value < minimum:
-        raise ValueError(f"{name}: need an integer >= {minimum}, got {value!r}")
-    return int(value)
+    return checks.integer(name, value, minimum)
 
 
 class _Recorder:
@@ -204,16 +202,22 @@ def simulate(zeta_hat: float = 3.0, p: float = 2.0, sigma: float = 10.0, zeta0: 
     t_end = _check_number("t_end", t_end, positive=True)
     furrow_stop = _check_number("furrow_stop", furrow_stop, nonnegative=True)
     rtol = _check_number("rtol", rtol, positive=True)
+    if rtol >= 1:
+        raise ValueError(f"rtol must be in (0, 1), got {rtol!r}")
     atol = _check_number("atol", atol, positive=True)
     n_intervals = _check_count("n_intervals", n_intervals, 8)
     n_shape_samples = _check_count("n_shape_samples", n_shape_samples, 3)
     if n_shape_samples % 2 == 0:
         raise ValueError(f"n_shape_samples: must be odd (the equator is a sample), got {n_shape_samples}")
     save_every = max(1, round(0.01 / dt)) if save_every is None else _check_count("save_every", save_every, 1)
+    initial_shape = "unit sphere" if shape is None else "custom"
     if shape is None:
         shape = sphere(1.0, n_intervals)
     elif not isinstance(shape, Shape):
         raise ValueError(f"shape: need a cortex.axisym.Shape, got {type(shape).__name__}")
+    max_nodes = _check_count("max_nodes", max_nodes, shape.n_intervals + 1)
+    if furrow_stop >= shape.furrow_radius:
+        raise ValueError(f"furrow_stop must be below the initial furrow radius {shape.furrow_radius:.4g}, got {furrow_stop!r}")
     if zeta is None:
         zeta_knots = furrow_tension(shape.s, zeta0, zeta_hat, sigma, p)
     else:
@@ -224,7 +228,7 @@ def simulate(zeta_hat: float = 3.0, p: float = 2.0, sigma: float = 10.0, zeta0: 
                       eta_cb=float(eta_cb), dt=dt, t_end=t_end, furrow_stop=furrow_stop, save_every=save_every,
                       n_intervals=shape.n_intervals, n_shape_samples=n_shape_samples, bvp_rtol=rtol, bvp_atol=atol,
                       bvp_max_nodes=int(max_nodes), time_integrator="explicit Euler (S4.9, S4.10)",
-                      initial_shape="unit sphere" if zeta is None and shape.n_intervals == n_intervals else "custom")
+                      initial_shape=initial_shape if zeta is None else f"{initial_shape}, custom zeta")
     recorder = _Recorder(n_shape_samples)
     report = _progress_reporter(progress, t_end)
     status = None
