@@ -63,10 +63,6 @@ def active_force(geo, coeffs: ForceCoefficients, zeta: np.ndarray) -> np.ndarray
     return np.einsum("nik,nk->ni", coeffs.zeta, geo.derivatives(zeta))
 
 
-def _coo(rows, cols, vals, shape) -> sp.csc_matrix:
-    return sp.csc_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=shape)
-
-
 def velocity_bases(geo, fixed_shape: bool) -> np.ndarray:
     """Per node, the map from the node's velocity unknowns to its Cartesian velocity, (N, d, 3)."""
     if fixed_shape:
@@ -121,10 +117,11 @@ def _stencil_maps(geo, basis):
     return tang, tang[geo.fit.stencil], normal[geo.fit.stencil]
 
 
-def velocity_block(geo, coeffs, basis, fixed_shape):
-    """Per-node blocks (N, S, r, d) of the force rows on the velocity unknowns of the stencil."""
+def velocity_block(geo, coeffs, basis, maps, fixed_shape):
+    """Per-node blocks (N, S, r, d) of the force rows on the velocity unknowns of the stencil;
+    ``maps`` from :func:`_stencil_maps`."""
     weights = geo.fit.weights
-    _, tang_s, normal_s = _stencil_maps(geo, basis)
+    _, tang_s, normal_s = maps
     # Two-step contractions (coefficients × fit weights, then × node maps): far cheaper than
     # one three-operand einsum.
     block = np.einsum("nial,nadl->naid", np.einsum("nikl,nka->nial", coeffs.vt, weights), tang_s)
@@ -133,7 +130,7 @@ def velocity_block(geo, coeffs, basis, fixed_shape):
     return block + np.einsum("nia,nad->naid", np.einsum("nik,nka->nia", coeffs.vn, weights), normal_s)
 
 
-def moment_blocks(geo, coeffs, basis, fixed_shape, eta_cb):
+def moment_blocks(geo, coeffs, basis, maps, fixed_shape, eta_cb):
     """Blocks of the bending moment: force rows on M (N,S,r) and the definition rows
     M_ν − η_cb DH/Dt = 0 on the velocity unknowns (N,S,d)."""
     weights = geo.fit.weights
@@ -141,7 +138,7 @@ def moment_blocks(geo, coeffs, basis, fixed_shape, eta_cb):
     if fixed_shape:
         force_on_m = np.einsum("nri,nai->nar", basis, force_on_m)
     qt, qn = curvature_rate_coefficients(geo)
-    tang, _, normal_s = _stencil_maps(geo, basis)
+    tang, _, normal_s = maps
     rate = np.zeros(normal_s.shape)
     rate[:, 0] = np.einsum("ni,ndi->nd", qt, tang)
     if not fixed_shape:
@@ -174,12 +171,13 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
     node_rows = np.arange(n)[:, None, None] * r + np.arange(r)  # (N,1,r)
     stencil_cols = stencil[:, :, None] * d + np.arange(d)  # (N,S,d)
 
-    blocks = [(node_rows[..., None], stencil_cols[:, :, None, :], velocity_block(geo, coeffs, basis, fixed_shape))]
+    maps = _stencil_maps(geo, basis)
+    blocks = [(node_rows[..., None], stencil_cols[:, :, None, :], velocity_block(geo, coeffs, basis, maps, fixed_shape))]
     if friction > 0:
         diag = np.arange(size_v)
         blocks.append((diag, diag, np.full(size_v, -float(friction))))  # drag −γv on the left
     if has_moment:
-        force_on_m, rate = moment_blocks(geo, coeffs, basis, fixed_shape, eta_cb)
+        force_on_m, rate = moment_blocks(geo, coeffs, basis, maps, fixed_shape, eta_cb)
         mrow = size_v + np.arange(n)
         blocks += [
             (node_rows, size_v + stencil[:, :, None], force_on_m),

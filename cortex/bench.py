@@ -52,13 +52,6 @@ def _maxrss_mib() -> float:
     return rss / 2**20 if sys.platform == "darwin" else rss / 2**10
 
 
-def sphere_case(mesh, mode: str, eta_s: float = 1.0, eta_b: float = 1.0, eta_cb: float = 1e-6):
-    """ζ at the nodes, the exact velocity and the exact pressure of the l = 2..4 test mixture."""
-    from cortex import exact
-
-    return exact.sphere_test_case(mesh.points, mode == "fixed", eta_s, eta_b, eta_cb, MODE_SEED, ZETA0)
-
-
 def _run_cell(n_nodes: int, method: str, mode: str, repeats: int, eta_cb: float) -> dict:
     """One (N, method, mode) cell; meant to run in a fresh child process (see module docstring)."""
     from cortex import exact
@@ -66,7 +59,7 @@ def _run_cell(n_nodes: int, method: str, mode: str, repeats: int, eta_cb: float)
     from cortex.mesh import Mesh, icosphere
 
     base = icosphere(n_nodes)
-    zeta, v_exact, p_exact = sphere_case(base, mode, eta_cb=eta_cb)
+    zeta, v_exact, p_exact = exact.sphere_test_case(base.points, mode == "fixed", 1.0, 1.0, eta_cb, MODE_SEED, ZETA0)
     rss_base = _maxrss_mib()
     times = {"geometry": [], "assembly": [], "solve": [], "total": []}
     flow = None

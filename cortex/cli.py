@@ -94,9 +94,7 @@ def _cmd_validate(args) -> int:
     from cortex.mesh import icosphere
 
     mesh = icosphere(args.n_nodes)
-    modes = exact.random_modes((2, 3, 4), seed=args.seed)
-    zeta = exact.zeta_from_modes(modes, mesh.points, 1.0)
-    p_exact = exact.sphere_pressure(modes, 1.0)
+    zeta, _, p_exact = exact.sphere_test_case(mesh.points, False, args.eta_s, args.eta_b, args.eta_cb, seed=args.seed)
     zeta_mean_discrete = float(np.average(zeta, weights=mesh.node_areas))
     targets = E2_TARGETS.get(args.n_nodes)
     print(f"cortex validate: icosphere N={mesh.n_nodes}, method={args.method}, eta_s={args.eta_s:g}, "
@@ -106,12 +104,10 @@ def _cmd_validate(args) -> int:
     all_met = True
     for k, mode in enumerate(MODE_CHOICES):
         fixed = mode == "fixed"
+        _, v_exact, _ = exact.sphere_test_case(
+            mesh.points, fixed, args.eta_s, args.eta_b, args.eta_cb, seed=args.seed)
         flow = solve_flow(mesh, zeta, eta_s=args.eta_s, eta_b=args.eta_b, eta_cb=args.eta_cb,
                           fixed_shape=fixed, method=args.method)
-        if fixed:
-            v_exact = exact.fixed_sphere_velocity(mesh.points, modes, args.eta_s, args.eta_b)
-        else:
-            v_exact = exact.deformable_sphere_velocity(mesh.points, modes, args.eta_s, args.eta_b, args.eta_cb)
         e2, einf = exact.error_norms(flow.velocity, v_exact, mesh.node_areas)
         t = flow.timings
         print(f"\n{mode} sphere ({flow.info['size']} unknowns, nnz {flow.info['nnz']}, LU nnz {flow.info['lu_fill']})")

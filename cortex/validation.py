@@ -79,13 +79,6 @@ def _check_case(n_nodes, method, mode, eta_b_ratio, seed, eta_cb):
     return n_nodes, method, mode, eta_b_ratio, seed, eta_cb
 
 
-def _exact_case(mesh, mode, eta_b, eta_cb, seed):
-    """ζ (N,), exact velocity (N, 3) and exact pressure (float) of the sphere test case."""
-    from cortex import exact
-
-    return exact.sphere_test_case(mesh.points, mode == "fixed", ETA_S, eta_b, eta_cb, seed, ZETA0, L_VALUES)
-
-
 def _labelled(data, dims, name, table):
     import xarray as xr
 
@@ -122,7 +115,8 @@ def validate_case(n_nodes: int, method: str, mode: str, eta_b_ratio: float, seed
         n_nodes, method, mode, eta_b_ratio, seed, eta_cb)
     mesh = icosphere(n_nodes)
     eta_b = eta_b_ratio * ETA_S
-    zeta, v_exact, p_exact = _exact_case(mesh, mode, eta_b, eta_cb, seed)
+    zeta, v_exact, p_exact = exact.sphere_test_case(
+        mesh.points, mode == "fixed", ETA_S, eta_b, eta_cb, seed, ZETA0, L_VALUES)
     flow = solve_flow(mesh, zeta, eta_s=ETA_S, eta_b=eta_b, eta_cb=eta_cb,
                       fixed_shape=(mode == "fixed"), method=method)
     e2, einf = exact.error_norms(flow.velocity, v_exact, mesh.node_areas)

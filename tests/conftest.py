@@ -34,16 +34,11 @@ def mixture(seed: int):
 def sphere_case(kind, n_nodes, seed=1, fixed=False, eta_b=1.0, eta_cb=0.0, method="collocation", reference_neighbour=0):
     """Solve the sphere with ζ = ζ0 + mixture; returns (flow, exact velocity, (E2, Einf))."""
     m = mesh(kind, n_nodes)
-    modes = mixture(seed)
-    zeta = exact.zeta_from_modes(modes, m.points, zeta0=ZETA0)
+    zeta, v_exact, _ = exact.sphere_test_case(m.points, fixed, 1.0, eta_b, eta_cb, seed, ZETA0)
     flow = cortex.solve_flow(
         m, zeta, eta_s=1.0, eta_b=eta_b, eta_cb=eta_cb, fixed_shape=fixed, method=method,
         reference_neighbour=reference_neighbour,
     )
-    if fixed:
-        v_exact = exact.fixed_sphere_velocity(m.points, modes, 1.0, eta_b)
-    else:
-        v_exact = exact.deformable_sphere_velocity(m.points, modes, 1.0, eta_b, eta_cb)
     return flow, v_exact, exact.error_norms(flow.velocity, v_exact, m.node_areas)
 
 
