@@ -146,12 +146,26 @@ def moment_blocks(geo, coeffs, basis, maps, fixed_shape, eta_cb):
     return force_on_m, -eta_cb * rate
 
 
-def _sparse(blocks, size) -> sp.csc_matrix:
-    """CSC matrix from (rows, cols, values) triplets of broadcastable arrays (duplicates summed)."""
-    rows = np.concatenate([np.broadcast_to(r, v.shape).ravel() for r, _, v in blocks])
-    cols = np.concatenate([np.broadcast_to(c, v.shape).ravel() for _, c, v in blocks])
+def _sparse(blocks, size, cache: dict | None = None, key=None) -> sp.csc_matrix:
+    """CSC matrix from (rows, cols, values) triplets of broadcastable arrays (duplicates summed).
+
+    The sparsity pattern (the map from triplets to CSC slots) depends only on the connectivity;
+    with a ``cache`` (a mesh's ``topology_cache``) it is computed once per ``key`` and later
+    calls only sum the values into their slots.
+    """
     vals = np.concatenate([v.ravel() for _, _, v in blocks])
-    return sp.csc_matrix((vals, (rows, cols)), shape=(size, size))
+    pattern = cache.get(key) if cache is not None else None
+    if pattern is None or pattern[0] != vals.size:
+        rows = np.concatenate([np.broadcast_to(r, v.shape).ravel() for r, _, v in blocks])
+        cols = np.concatenate([np.broadcast_to(c, v.shape).ravel() for _, c, v in blocks])
+        unique, inverse = np.unique(cols.astype(np.int64) * size + rows, return_inverse=True)
+        indptr = np.searchsorted(unique // size, np.arange(size + 1)).astype(np.int32)
+        pattern = (vals.size, inverse.ravel(), (unique % size).astype(np.int32), indptr)
+        if cache is not None:
+            cache[key] = pattern
+    _, inverse, indices, indptr = pattern
+    data = np.bincount(inverse, weights=vals, minlength=indices.size)
+    return sp.csc_matrix((data, indices, indptr), shape=(size, size))
 
 
 def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, external_flow=None) -> LinearSystem:
@@ -184,7 +198,8 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
             (mrow[:, None, None], stencil_cols, rate),
             (mrow, mrow, np.ones(n)),
         ]
-    matrix = _sparse(blocks, size)
+    cache = getattr(geo.mesh, "topology_cache", None)
+    matrix = _sparse(blocks, size, cache, ("pattern", size, fixed_shape, has_moment, friction > 0, id(stencil)))
 
     # Right-hand side: the active force moved to the right, and the outer-fluid drag.
     force = -active_force(geo, coeffs, zeta)

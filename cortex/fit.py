@@ -176,7 +176,14 @@ def fit_surface(mesh, reference_neighbour: int = 0, realign: bool = True, degree
         raise ValueError(f"rings must be 1 or 2, got {rings!r}")
     if degree > 2 and rings == 1:
         raise ValueError(f"a degree-{degree} fit needs rings=2 ({n_coefficients(degree)} coefficients), got rings=1")
-    stencil, mask = select_stencils(mesh, rings)
+    cache = getattr(mesh, "topology_cache", None)
+    key = ("fit_stencil", rings)
+    if cache is not None and key in cache:
+        stencil, mask = cache[key]
+    else:
+        stencil, mask = select_stencils(mesh, rings)
+        if cache is not None:
+            cache[key] = (stencil, mask)
     reference = reference_directions(mesh, int(reference_neighbour))
     dist = np.linalg.norm(mesh.points[stencil] - mesh.points[:, None, :], axis=2)
     scale = np.where(mask, dist, 0.0).max(axis=1)

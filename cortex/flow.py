@@ -136,13 +136,24 @@ def solve_flow(
     t0 = time.perf_counter()
     system = assemble(geo, zeta, eta_s, eta_b, eta_cb, bool(fixed_shape), friction, external_flow)
     timings["assembly"] = time.perf_counter() - t0
+    return solve_assembled(geo, system, zeta, method, timings)
+
+
+def solve_assembled(geo: Geometry, system, zeta, method: str = "collocation", timings: dict | None = None) -> Flow:
+    """Solve an assembled :class:`cortex.assembly.LinearSystem` of ``geo`` and return the :class:`Flow`.
+
+    The lower half of :func:`solve_flow`, for callers that build (and possibly modify) the
+    system themselves, as a time integrator does; no argument checks.
+    """
+    timings = dict(timings or {})
     t0 = time.perf_counter()
     x, p, info = solve_system(system, method)
     timings["solve"] = time.perf_counter() - t0
 
     n, d = system.n_nodes, system.dofs_per_node
+    fixed_shape = d == 2
     coeffs = x[: n * d].reshape(n, d)
-    velocity = np.einsum("nd,ndi->ni", coeffs, velocity_bases(geo, bool(fixed_shape)))
+    velocity = np.einsum("nd,ndi->ni", coeffs, velocity_bases(geo, fixed_shape))
     moment = x[n * d :] if system.has_moment else np.zeros(n)
     multipliers = dict(zip(system.multiplier_names, p.tolist()))
     if "pressure" in multipliers:
@@ -150,7 +161,7 @@ def solve_flow(
     else:
         force = internal_force(geo, system.coefficients, velocity, moment, zeta)
         normal_force = np.einsum("ni,ni->n", force, geo.normal)
-        pressure = float(-np.average(normal_force, weights=mesh.node_areas))
+        pressure = float(-np.average(normal_force, weights=geo.mesh.node_areas))
     info.update(system.info)
     return Flow(velocity, float(pressure), info["residual"], timings, moment, multipliers, geo, info)
 

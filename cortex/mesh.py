@@ -251,7 +251,50 @@ class Mesh:
 
     @cached_property
     def _padded_cache(self) -> dict:
+        return self.topology_cache
+
+    @cached_property
+    def topology_cache(self) -> dict:
+        """Results that depend only on the connectivity (padded rings, fit stencils, orderings,
+        sparsity patterns), shared by every mesh made from this one by :meth:`moved`."""
         return {}
+
+    def moved(self, points) -> "Mesh":
+        """The same connectivity with new node positions (a time step's moved surface).
+
+        Only the geometric checks are repeated (finite coordinates, no zero-area face, positive
+        enclosed volume); the topology, its rings and :attr:`topology_cache` are shared, so
+        work that depends only on the connectivity is done once per trajectory.
+
+        >>> m = icosphere(162)
+        >>> m2 = m.moved(1.1 * m.points)
+        >>> round(m2.volume / m.volume, 6), m2.topology_cache is m.topology_cache
+        (1.331, True)
+        """
+        pts = np.array(points, dtype=np.float64)
+        if pts.shape != self._points.shape:
+            raise ValueError(f"points must have shape {self._points.shape} (one per node), got {pts.shape}")
+        bad = np.flatnonzero(~np.isfinite(pts).all(axis=1))
+        if len(bad):
+            raise ValueError(f"non-finite coordinates (NaN/inf) at {len(bad)} node(s): {_show(bad)}")
+        cr = _face_cross(pts, self._faces)
+        p = pts[self._faces]
+        longest2 = ((p[:, [1, 2, 0]] - p) ** 2).sum(axis=2).max(axis=1)
+        bad = np.flatnonzero(np.linalg.norm(cr, axis=1) <= _AREA_RTOL * longest2)
+        if len(bad):
+            raise ValueError(f"degenerate faces (zero area) in {len(bad)} face(s): {_show(bad)}")
+        new = object.__new__(Mesh)
+        object.__setattr__(new, "_points", _readonly(pts))
+        object.__setattr__(new, "_faces", self._faces)
+        for key in ("_twin", "ring_ptr", "ring_idx"):
+            new.__dict__[key] = self.__dict__[key]
+        for key in ("edges", "valence"):
+            new.__dict__[key] = getattr(self, key)
+        new.__dict__["topology_cache"] = self.topology_cache
+        new.__dict__["_cross"] = _readonly(cr)
+        if not new.volume > 0:
+            raise ValueError(f"moved mesh is inside-out: enclosed volume {new.volume:.6g} <= 0")
+        return new
 
     def padded_rings(self, order: int = 1):
         """Neighbourhoods of all nodes as a padded (N,K) array.

@@ -70,7 +70,17 @@ def nested_dissection(points: np.ndarray, edges: np.ndarray, leaf: int = 64) -> 
 def node_order(mesh, reach: int = 1) -> np.ndarray:
     """Fill-reducing ordering of the mesh nodes: nested dissection of the graph that couples
     nodes up to ``reach`` edges apart (1: the collocation matrix; 2: its normal equations KᵀWK,
-    whose 2-ring coupling 1-ring separators would not separate)."""
+    whose 2-ring coupling 1-ring separators would not separate).
+
+    Computed once per connectivity: a mesh made by ``Mesh.moved`` (a time step) reuses the
+    ordering of the first mesh (a slightly moved surface is dissected just as well)."""
+    cache = mesh.topology_cache
+    if ("node_order", reach) not in cache:
+        cache[("node_order", reach)] = _node_order(mesh, reach)
+    return cache[("node_order", reach)]
+
+
+def _node_order(mesh, reach: int) -> np.ndarray:
     if reach == 1:
         return nested_dissection(mesh.points, mesh.edges)
     ring, mask = mesh.padded_rings(order=2)
