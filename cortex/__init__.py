@@ -15,8 +15,10 @@ _LAZY = {
     "Geometry": "cortex.fit",
     "solve_flow": "cortex.flow",
     "Flow": "cortex.flow",
+    "simulate": "cortex.simulation",
 }
-_SUBMODULES = ("exact", "axisym", "io", "mesh", "fit", "forces", "assembly", "solve", "flow", "validation", "plotting", "bench", "checks")
+_SUBMODULES = ("exact", "axisym", "io", "mesh", "fit", "forces", "assembly", "solve", "flow", "validation", "plotting", "bench", "checks",
+               "simulation", "dynamics", "integrators", "scenes", "trajectory", "config")
 
 
 def __getattr__(name):

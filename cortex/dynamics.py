@@ -1,0 +1,218 @@
+"""The 3D surface model of the simulation layer: a triangulated cortex that moves in time.
+
+Pieces (:class:`cortex.simulation.Model`):
+
+* :meth:`SurfaceModel.build` — the local fits (:class:`cortex.fit.Geometry`) and the assembled
+  force balance (:func:`cortex.assembly.assemble`) of a state; an integrator may add terms to
+  the system before it is solved;
+* :meth:`SurfaceModel.solve` — the constrained sparse solve (:func:`cortex.flow.solve_assembled`);
+* :meth:`SurfaceModel.advance` — nodes move along their fitted normals,
+  X_ν ← X_ν + Δt v^n_ν n_ν, and the active tension stays attached to the node (MODEL.md §4).
+
+Work that depends only on the connectivity (fit stencils, nested-dissection ordering, the
+sparsity pattern) is computed on the first step and shared by every moved mesh
+(:meth:`cortex.Mesh.moved`, ``Mesh.topology_cache``).
+
+Diagnostics of every step: ``volume``, ``area``, ``furrow_radius``, ``pole_distance``,
+``pressure``, ``max_speed``, ``max_normal_speed``, ``residual``, ``fit_condition``,
+``triangle_quality``, ``grid_mode``, ``solve_time`` (see :data:`cortex.trajectory.VARIABLES`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cortex import scenes
+from cortex.assembly import assemble
+from cortex.fit import Geometry
+from cortex.flow import Flow, solve_assembled
+from cortex.mesh import Mesh, icosphere
+from cortex.simulation import Model
+
+
+@dataclass
+class SurfaceState:
+    """The cortex at one time: its mesh and the active tension at the nodes."""
+
+    mesh: Mesh
+    zeta: np.ndarray
+    t: float = 0.0
+    step: int = 0
+    extra: dict = field(default_factory=dict)
+
+
+@dataclass
+class Built:
+    """What a solve needs: the geometry and the assembled (possibly modified) linear system."""
+
+    geometry: Geometry
+    system: object
+    timings: dict
+
+
+# ---------------------------------------------------------------------------- observables
+def unit(axis) -> np.ndarray:
+    a = np.asarray(axis, dtype=float)
+    return a / np.linalg.norm(a)
+
+
+def furrow_radius(mesh: Mesh, axis, center=None) -> float:
+    """Mean distance from the axis of the surface's section by the plane through ``center``
+    (default: the surface centroid) normal to ``axis``, weighted by the section's length.
+
+    >>> round(furrow_radius(icosphere(2562), [0, 0, 1]), 3)
+    0.999
+    """
+    a = unit(axis)
+    c = mesh.centroid if center is None else np.asarray(center, dtype=float)
+    x = mesh.points - c
+    height = x @ a
+    f = mesh.faces
+    h = height[f]  # (F, 3)
+    # the edges of each face that cross the plane: k -> k+1
+    h0, h1 = h, h[:, [1, 2, 0]]
+    cross = (h0 > 0) != (h1 > 0)
+    faces = np.flatnonzero(cross.sum(axis=1) == 2)
+    if faces.size == 0:
+        return float("nan")
+    k = np.argsort(~cross[faces], axis=1, kind="stable")[:, :2]  # the two crossing edges
+    i0 = f[faces[:, None], k]
+    i1 = f[faces[:, None], (k + 1) % 3]
+    w = height[i0] / (height[i0] - height[i1])
+    p = x[i0] + w[..., None] * (x[i1] - x[i0])  # (M, 2, 3) section points
+    radial = p - (p @ a)[..., None] * a
+    dist = np.linalg.norm(radial, axis=2)  # (M, 2)
+    seg = np.linalg.norm(p[:, 1] - p[:, 0], axis=1)
+    return float(np.sum(seg * dist.mean(axis=1)) / np.sum(seg))
+
+
+def pole_distance(mesh: Mesh, axis) -> float:
+    """Extent of the surface along the axis (pole to pole), R."""
+    h = mesh.points @ unit(axis)
+    return float(h.max() - h.min())
+
+
+def triangle_quality(mesh: Mesh) -> float:
+    """Worst triangle quality 4√3 A / (l₁² + l₂² + l₃²) (1 for an equilateral triangle)."""
+    p = mesh.points[mesh.faces]
+    l2 = ((p[:, [1, 2, 0]] - p) ** 2).sum(axis=2).sum(axis=1)
+    return float(np.min(4.0 * np.sqrt(3.0) * mesh.face_areas / l2))
+
+
+def ring_mean(mesh: Mesh, values: np.ndarray) -> np.ndarray:
+    """Mean of a nodal field over each node's 1-ring, (N,)."""
+    sums = np.add.reduceat(values[mesh.ring_idx], mesh.ring_ptr[:-1])
+    return sums / mesh.valence
+
+
+def grid_mode(mesh: Mesh, vn: np.ndarray) -> float:
+    """Grid-scale normal-mode indicator max|v^n − its 1-ring mean| / max|v^n| (0 for a smooth field
+    on a fine mesh, O(1) for a checkerboard)."""
+    scale = float(np.max(np.abs(vn)))
+    if scale == 0.0:
+        return 0.0
+    return float(np.max(np.abs(vn - ring_mean(mesh, vn))) / scale)
+
+
+# ---------------------------------------------------------------------------- the model
+def initial_mesh(config: dict) -> Mesh:
+    """The mesh of ``config['mesh']``: an icosphere of ``n_nodes`` (unit radius)."""
+    mcfg = config["mesh"]
+    if mcfg.get("file"):
+        raise ValueError("mesh.file: reading a mesh from a file is not supported by this version yet")
+    return icosphere(int(mcfg["n_nodes"]))
+
+
+class SurfaceModel(Model):
+    """The 3D cortex on a triangulated surface (``model: 3d``)."""
+
+    name = "3d"
+    title = "Active viscous cortex trajectory (3D, triangulated surface)"
+
+    def __init__(self, config: dict):
+        super().__init__(config)
+        phys, solver, active = config["physics"], config["solver"], config["active"]
+        self.eta_s, self.eta_b, self.eta_cb = float(phys["eta_s"]), float(phys["eta_b"]), float(phys["eta_cb"])
+        self.friction = float(phys.get("friction") or 0.0)
+        self.fixed_shape = bool(phys.get("fixed_shape", False))
+        self.method = solver["method"]
+        self.fit = dict(reference_neighbour=int(solver.get("reference_neighbour", 0)),
+                        degree=int(solver.get("fit_degree", 2)), rings=int(solver.get("fit_rings", 1)))
+        self.axis = unit(active.get("axis") or (0.0, 0.0, 1.0))
+        self.mesh0 = initial_mesh(config)
+
+    # -- pieces -------------------------------------------------------------------------
+    def initial_state(self) -> SurfaceState:
+        mesh = self.mesh0
+        c = mesh.centroid
+        theta = scenes.polar_angle(mesh.points, self.axis, c)
+        unit_points = (mesh.points - c) / np.linalg.norm(mesh.points - c, axis=1, keepdims=True)
+        zeta = scenes.initial_tension(self.config["active"], theta, unit_points)
+        return SurfaceState(mesh, zeta)
+
+    def external_flow(self, state):
+        """The outer fluid's velocity at the nodes (None: at rest)."""
+        return None
+
+    def build(self, state: SurfaceState) -> Built:
+        t0 = time.perf_counter()
+        geo = Geometry(state.mesh, **self.fit)
+        t1 = time.perf_counter()
+        system = assemble(geo, state.zeta, self.eta_s, self.eta_b, self.eta_cb, self.fixed_shape,
+                          self.friction, self.external_flow(state))
+        t2 = time.perf_counter()
+        return Built(geo, system, {"geometry": t1 - t0, "assembly": t2 - t1})
+
+    def solve(self, state: SurfaceState, built: Built, previous=None) -> Flow:
+        return solve_assembled(built.geometry, built.system, state.zeta, self.method, built.timings)
+
+    def advance(self, state: SurfaceState, solution: Flow, dt: float) -> SurfaceState:
+        return self.moved(state, solution.normal_velocity, solution.geometry.normal, dt)
+
+    def moved(self, state, vn, normal, dt) -> SurfaceState:
+        """The state with every node moved by dt·v^n along ``normal``; ζ attached to the nodes."""
+        t0 = time.perf_counter()
+        points = state.mesh.points + dt * vn[:, None] * normal
+        mesh = state.mesh.moved(points)
+        new = SurfaceState(mesh, state.zeta, state.t + dt, state.step + 1)
+        new.extra["update_time"] = time.perf_counter() - t0
+        return new
+
+    # -- output -------------------------------------------------------------------------
+    def diagnostics(self, state: SurfaceState, solution: Flow) -> dict:
+        mesh, geo = state.mesh, solution.geometry
+        vn = solution.normal_velocity
+        timings = solution.timings
+        return dict(
+            volume=float(mesh.volume), area=float(mesh.area),
+            furrow_radius=furrow_radius(mesh, self.axis), pole_distance=pole_distance(mesh, self.axis),
+            pressure=float(solution.pressure),
+            max_speed=float(np.max(np.linalg.norm(solution.velocity, axis=1))),
+            max_normal_speed=float(np.max(np.abs(vn))),
+            residual=float(solution.residual), fit_condition=float(np.max(geo.fit.condition)),
+            triangle_quality=triangle_quality(mesh), grid_mode=grid_mode(mesh, vn),
+            solve_time=float(sum(timings.get(k, 0.0) for k in ("geometry", "assembly", "solve"))),
+            geometry_time=float(timings.get("geometry", 0.0)), assembly_time=float(timings.get("assembly", 0.0)),
+            linear_solve_time=float(timings.get("solve", 0.0)), update_time=float(state.extra.get("update_time", 0.0)),
+        )
+
+    def frame(self, state: SurfaceState, solution: Flow) -> dict:
+        return {
+            "position": (("node", "xyz"), np.array(state.mesh.points)),
+            "velocity": (("node", "xyz"), np.array(solution.velocity)),
+            "normal_velocity": (("node",), np.array(solution.normal_velocity)),
+            "zeta": (("node",), np.array(state.zeta)),
+        }
+
+    def static(self) -> dict:
+        from cortex.trajectory import mesh_topology
+
+        return mesh_topology(np.array(self.mesh0.points), np.array(self.mesh0.faces))
+
+    def attributes(self) -> dict:
+        m = self.mesh0
+        return dict(n_nodes=int(m.n_nodes), n_faces=int(m.n_faces), mean_edge_length=float(m.mean_edge_length),
+                    division_axis=np.asarray(self.axis, dtype=float))

@@ -1,0 +1,290 @@
+"""One simulation layer for both models: ``cortex.simulate(config) -> xarray.Dataset``.
+
+The time loop, the recorder, the status handling and the NetCDF writer live here and serve the
+3D surface model (:mod:`cortex.dynamics`) and the axisymmetric model (:mod:`cortex.axisym.model`)
+alike.  A model supplies only small pieces (:class:`Model`); a registered integrator
+(:mod:`cortex.integrators`) combines them into a step.
+
+Per step k (time t_k):
+
+1. the integrator solves the flow on the state (and may add terms to the model's system);
+2. the model's diagnostics of the step are recorded on dimension ``time``, its fields every
+   ``time.save_every`` steps on dimension ``frame``;
+3. the limits of ``time.limits`` are checked (failure is data: the run ends with a status, the
+   steps so far are kept), then the completion criteria (``time.furrow_stop``, ``time.t_end``);
+4. the integrator advances the state to t_{k+1}.
+
+Status (attributes ``status``, ``status_reason``, ``status_time``, ``status_message``):
+
+=============  =====================================================================
+completed      ``t_end`` or ``furrow_stop`` reached
+stopped        a quality limit ended a valid run: ``triangle_quality``, ``fit_condition``,
+               ``volume_drift``
+unstable       the numerics blew up: ``grid_mode`` (a growing grid-scale normal mode),
+               ``non_finite``, ``residual``, ``invalid_shape`` (the step folded the surface)
+failed         ``solver`` (the linear/BVP solve failed), ``internal`` (an unexpected error)
+interrupted    Ctrl-C or SIGTERM
+=============  =====================================================================
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import threading
+import time as _time
+
+import numpy as np
+
+from cortex import integrators, trajectory
+
+STATUSES = ("completed", "stopped", "unstable", "failed", "interrupted")
+
+#: limit name -> (diagnostic, comparison, status): a step whose diagnostic crosses the limit ends the run.
+LIMITS = {
+    "grid_mode": ("grid_mode", "above", "unstable"),
+    "residual": ("residual", "above", "unstable"),
+    "fit_condition": ("fit_condition", "above", "stopped"),
+    "triangle_quality": ("triangle_quality", "below", "stopped"),
+    "volume_drift": ("volume_drift", "abs_above", "stopped"),
+}
+
+#: A grid-scale mode must exceed its limit on this many consecutive steps to count (one step
+#: above the limit, e.g. the first response to a steep initial pattern, is not an instability).
+GRID_MODE_STEPS = 3
+
+
+class Model:
+    """What the simulation layer needs of a model.  Subclasses: :class:`cortex.dynamics.SurfaceModel`
+    (``"3d"``) and :class:`cortex.axisym.model.AxisymmetricModel` (``"axisymmetric"``).
+
+    A *state* is any object with attributes ``t`` (time) and ``step`` (index); a *solution*
+    anything the model's own ``advance``/``diagnostics``/``frame`` understand.
+    """
+
+    name = "?"
+    title = "cortex trajectory"
+
+    def __init__(self, config: dict):
+        self.config = config
+
+    def initial_state(self):
+        """The state at t = 0."""
+        raise NotImplementedError
+
+    def build(self, state):
+        """Everything the solve of this state needs (3D: geometry and assembled linear system)."""
+        raise NotImplementedError
+
+    def solve(self, state, built, previous=None):
+        """The instantaneous flow of the state; ``previous``: the last solution (warm start)."""
+        raise NotImplementedError
+
+    def advance(self, state, solution, dt):
+        """The explicit move: the state at t + dt."""
+        raise NotImplementedError
+
+    def diagnostics(self, state, solution) -> dict:
+        """Scalars of the step, named as in :data:`cortex.trajectory.VARIABLES`."""
+        raise NotImplementedError
+
+    def frame(self, state, solution) -> dict:
+        """Fields of a saved frame: name -> (dims without ``frame``, array)."""
+        raise NotImplementedError
+
+    def static(self) -> dict:
+        """Variables without time (mesh topology, sample index): name -> (dims, values, attrs)."""
+        return {}
+
+    def attributes(self) -> dict:
+        """Model-specific attributes of the Dataset (e.g. the mesh statistics)."""
+        return {}
+
+
+def model_class(name: str):
+    """The model registered under ``name`` (``3d`` or ``axisymmetric``)."""
+    if name == "3d":
+        from cortex.dynamics import SurfaceModel
+
+        return SurfaceModel
+    if name == "axisymmetric":
+        from cortex.axisym.model import AxisymmetricModel
+
+        return AxisymmetricModel
+    raise ValueError(f"model: unknown model {name!r} (choose from 3d, axisymmetric)")
+
+
+class _Stop(Exception):
+    """Ends the loop with a status."""
+
+    def __init__(self, status, reason, message):
+        super().__init__(message)
+        self.status, self.reason, self.message = status, reason, message
+
+
+def _check_limits(diag: dict, limits: dict, history: dict, t: float):
+    for name, (key, how, status) in LIMITS.items():
+        if key not in diag or name not in limits:
+            continue
+        value, limit = diag[key], limits[name]
+        if not np.isfinite(value):
+            continue
+        crossed = value > limit if how == "above" else value < limit if how == "below" else abs(value) > limit
+        if name == "grid_mode":
+            run = history.setdefault("grid_mode_run", [])
+            if crossed:
+                run.append(value)
+            else:
+                run.clear()
+            crossed = len(run) >= GRID_MODE_STEPS
+        if crossed:
+            word = "above" if how != "below" else "below"
+            raise _Stop(status, name, f"{key} = {value:.4g} is {word} the limit time.limits.{name} = {limit:g} "
+                                      f"at t = {t:.6g}")
+
+
+def _non_finite(diag: dict, t: float):
+    bad = [k for k, v in diag.items() if isinstance(v, float) and not math.isfinite(v)]
+    if bad:
+        raise _Stop("unstable", "non_finite", f"non-finite {', '.join(bad)} at t = {t:.6g}")
+
+
+class _Interrupt:
+    """Turns SIGTERM into KeyboardInterrupt while the loop runs (main thread only)."""
+
+    def __enter__(self):
+        self.old = None
+        if threading.current_thread() is threading.main_thread():
+            def handler(signum, frame):
+                raise KeyboardInterrupt("SIGTERM")
+
+            self.old = signal.signal(signal.SIGTERM, handler)
+        return self
+
+    def __exit__(self, *exc):
+        if self.old is not None:
+            signal.signal(signal.SIGTERM, self.old)
+        return False
+
+
+def run(resolved: dict, *, output=None, progress=None, model=None):
+    """Run a resolved config (:func:`cortex.config.resolve`) and return its trajectory Dataset.
+
+    ``output``: a NetCDF path written atomically at the end, whatever the status;
+    ``progress``: a callable receiving after every step a dict with ``step``, ``time``,
+    ``t_end``, ``dt``, ``furrow_radius`` and ``step_wall_time``.  A failing run returns a
+    Dataset too (status ``unstable``/``failed``/``interrupted``); only a bad config raises.
+    """
+    tcfg = resolved["time"]
+    dt, t_end = float(tcfg["dt"]), float(tcfg["t_end"])
+    save_every = int(tcfg["save_every"])
+    furrow_stop = float(tcfg.get("furrow_stop") or 0.0)
+    limits = dict(tcfg.get("limits") or {})
+    n_steps = max(1, int(math.ceil(t_end / dt - 1e-9)))
+    integrator_cls = integrators.get(tcfg["integrator"])
+    if model is None:
+        model = model_class(resolved["model"])(resolved)
+    if model.name not in integrator_cls.models:
+        raise ValueError(f"time.integrator: {integrator_cls.name!r} is not available for the {model.name} model "
+                         f"(it supports {', '.join(integrator_cls.models)})")
+    integrator = integrator_cls(resolved)
+
+    recorder = trajectory.Recorder()
+    history: dict = {}
+    status = ("failed", "internal", "the run ended before its first step")
+    wall0 = _time.perf_counter()
+    state = None
+    v0 = None
+    with _Interrupt():
+        try:
+            state = model.initial_state()
+            while True:
+                t_step = _time.perf_counter()
+                t = float(state.t)
+                try:
+                    solution = integrator.solve(model, state, dt, history)
+                except _Stop:
+                    raise
+                except np.linalg.LinAlgError as exc:
+                    raise _Stop("failed", "solver", f"the flow solve failed at t = {t:.6g}: {exc}") from None
+                except ValueError as exc:
+                    raise _Stop("unstable" if state.step else "failed", "invalid_shape" if state.step else "solver",
+                                f"the flow could not be solved on the shape at t = {t:.6g}: {exc}") from None
+                diag = model.diagnostics(state, solution)
+                v0 = diag.get("volume") if v0 is None else v0
+                if "volume" in diag:
+                    diag["volume_drift"] = float(diag["volume"] / v0 - 1.0)
+                diag["step_wall_time"] = _time.perf_counter() - t_step
+                recorder.record_step({"time": t, "step": int(state.step), **diag})
+                final = None
+                try:
+                    _non_finite(diag, t)
+                    _check_limits(diag, limits, history, t)
+                    if furrow_stop > 0 and diag.get("furrow_radius", np.inf) <= furrow_stop:
+                        final = ("completed", "furrow_stop", f"the furrow radius {diag['furrow_radius']:.6g} reached "
+                                 f"time.furrow_stop = {furrow_stop:g} at t = {t:.6g}")
+                    elif state.step >= n_steps:
+                        final = ("completed", "t_end", f"time.t_end = {t_end:g} reached")
+                except _Stop as stop:
+                    final = (stop.status, stop.reason, stop.message)
+                if state.step % save_every == 0 or final is not None:
+                    recorder.record_frame(int(state.step), t, model.frame(state, solution))
+                if progress is not None:
+                    progress(dict(step=int(state.step), time=t, t_end=t_end, dt=dt,
+                                  furrow_radius=diag.get("furrow_radius", float("nan")),
+                                  step_wall_time=diag["step_wall_time"]))
+                if final is not None:
+                    status = final
+                    break
+                try:
+                    state = integrator.advance(model, state, solution, dt, history)
+                except np.linalg.LinAlgError as exc:
+                    raise _Stop("failed", "solver", f"a solve of the step from t = {t:.6g} failed: {exc}") from None
+                except ValueError as exc:
+                    raise _Stop("unstable", "invalid_shape", f"the step from t = {t:.6g} produced an invalid "
+                                f"surface: {exc}") from None
+        except _Stop as stop:
+            status = (stop.status, stop.reason, stop.message)
+        except KeyboardInterrupt as exc:
+            t = float(state.t) if state is not None else 0.0
+            status = ("interrupted", "signal", f"interrupted ({exc or 'Ctrl-C'}) at t = {t:.6g}")
+        except Exception as exc:  # never lose the steps computed so far, never a bare traceback
+            t = float(state.t) if state is not None else 0.0
+            status = ("failed", "internal", f"{type(exc).__name__}: {exc} (at t = {t:.6g})")
+
+    ds = _dataset(resolved, model, integrator_cls, recorder, status, _time.perf_counter() - wall0)
+    if output is not None:
+        out = resolved.get("output", {})
+        trajectory.write(ds, output, compression=bool(out.get("compression")), float32=bool(out.get("float32")))
+    return ds
+
+
+def _dataset(resolved, model, integrator_cls, recorder, status, wall_time):
+    from cortex import config as config_mod
+
+    attrs = trajectory.provenance(model.title, model.name)
+    attrs.update(trajectory.flatten({k: v for k, v in resolved.items() if k != "base_dir"}))
+    attrs.update(model.attributes())
+    attrs.update(config=config_mod.to_yaml(resolved), config_hash=config_mod.config_hash(resolved),
+                 integrator=integrator_cls.name, integrator_order=integrator_cls.order,
+                 integrator_equations=" ".join((integrator_cls.__doc__ or "").split()))
+    steps = recorder.steps
+    last_t = float(steps["time"][-1]) if recorder.n_steps else 0.0
+    attrs.update(status=status[0], status_reason=status[1], status_message=status[2], status_time=last_t,
+                 n_steps=int(recorder.n_steps), final_time=last_t, wall_time=float(wall_time))
+    if recorder.n_steps and "volume_drift" in steps:
+        attrs["volume_drift"] = float(steps["volume_drift"][-1])
+    return recorder.dataset(model.static(), attrs)
+
+
+def simulate(config, *, output=None, progress=None, overrides=None):
+    """Run a simulation from a config (a dict or a YAML path) and return its trajectory.
+
+    ``overrides``: ``["section.key=value", ...]`` applied after the file.  The config is
+    resolved and checked first (:func:`cortex.config.resolve`): a bad key or value raises
+    ``cortex.config.ConfigError`` (a ValueError) before any work.  See :func:`run`.
+    """
+    from cortex import config as config_mod
+
+    resolved = config_mod.resolve(config, overrides)
+    return run(resolved, output=output, progress=progress)
