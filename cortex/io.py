@@ -50,11 +50,15 @@ def atomic_output(path):
 
 def _safe_value(value):
     if isinstance(value, (bool, np.bool_)):
-        return int(value)
+        return np.int64(value)
     if value is None:
         return "none"
-    if isinstance(value, (str, bytes, int, float, np.integer, np.floating)):
+    if isinstance(value, (str, bytes, np.integer, np.floating)):
         return value
+    if isinstance(value, int):
+        return np.int64(value)  # what NetCDF gives back, so a written Dataset round-trips exactly
+    if isinstance(value, float):
+        return np.float64(value)
     if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
         return value
     if isinstance(value, (list, tuple)) and value and all(

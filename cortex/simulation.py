@@ -49,9 +49,12 @@ LIMITS = {
     "volume_drift": ("volume_drift", "abs_above", "stopped"),
 }
 
-#: A grid-scale mode must exceed its limit on this many consecutive steps to count (one step
-#: above the limit, e.g. the first response to a steep initial pattern, is not an instability).
-GRID_MODE_STEPS = 3
+#: A grid-scale mode counts as an instability when, on GRID_MODE_STEPS consecutive steps, the
+#: indicator is above ``time.limits.grid_mode`` and the mode's amplitude has grown
+#: GRID_MODE_GROWTH-fold over its smallest value in the run.  (A steep pattern on a coarse mesh
+#: starts with a large but decaying indicator: 0.5 for the furrow on 162 nodes, 0.17 on 642.)
+GRID_MODE_STEPS = 2
+GRID_MODE_GROWTH = 2.0
 
 
 class Model:
@@ -131,12 +134,13 @@ def _check_limits(diag: dict, limits: dict, history: dict, t: float):
             continue
         crossed = value > limit if how == "above" else value < limit if how == "below" else abs(value) > limit
         if name == "grid_mode":
-            run = history.setdefault("grid_mode_run", [])
-            if crossed:
-                run.append(value)
-            else:
-                run.clear()
-            crossed = len(run) >= GRID_MODE_STEPS
+            # a *growing* grid-scale mode: the indicator above its limit while the mode's amplitude
+            # (indicator × max|v^n|) has grown GRID_MODE_GROWTH-fold over its smallest value so far
+            amplitude = value * diag.get("max_normal_speed", 1.0)
+            smallest = history["grid_mode_min"] = min(history.get("grid_mode_min", np.inf), amplitude)
+            run = history.setdefault("grid_mode_run", 0)
+            history["grid_mode_run"] = run = run + 1 if crossed and amplitude > GRID_MODE_GROWTH * smallest else 0
+            crossed = run >= GRID_MODE_STEPS
         if crossed:
             word = "above" if how != "below" else "below"
             raise _Stop(status, name, f"{key} = {value:.4g} is {word} the limit time.limits.{name} = {limit:g} "
