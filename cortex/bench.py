@@ -28,7 +28,7 @@ import time
 from cortex import checks
 from cortex.io import atomic_output
 
-__all__ = ["bench_flow", "DEFAULT_SIZES", "LARGE_SIZE", "MODES", "FIELDS", "format_table"]
+__all__ = ["bench_flow", "bench_furrow", "DEFAULT_SIZES", "LARGE_SIZE", "MODES", "FIELDS", "format_table"]
 
 DEFAULT_SIZES = (162, 642, 2562, 10242)
 LARGE_SIZE = 40962
@@ -230,11 +230,67 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def write_csv(rows: list[dict], csv_path) -> None:
+def write_csv(rows: list[dict], csv_path, fields=None) -> None:
     """Write rows as CSV atomically (temporary file in the same directory, then os.replace)."""
     with atomic_output(csv_path) as tmp, open(tmp, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=FIELDS, extrasaction="ignore")
+        writer = csv.DictWriter(fh, fieldnames=fields or FIELDS, extrasaction="ignore")
         writer.writeheader()
         for row in rows:
             writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
 
+
+
+# --------------------------------------------------------------------------- furrow steps
+FURROW_SIZES = (642, 2562)
+#: explicit-Euler step used per size (about half the measured stability limit, MODEL.md §4)
+FURROW_DT = {162: 5e-3, 642: 1e-3, 2562: 3e-4, 10242: 8e-5}
+FURROW_FIELDS = ["n_nodes", "integrator", "dt", "steps", "geometry_s", "assembly_s", "solve_s", "update_s",
+                 "diagnostics_s", "step_s", "furrow_radius", "status"]
+
+
+def bench_furrow(sizes=FURROW_SIZES, steps: int = 20, integrator: str = "explicit-euler", csv_path=None,
+                 progress: bool = True) -> list[dict]:
+    """Median wall time of a furrow step (ζ̂ = 9) per mesh size, split into geometry (local fits),
+    assembly, linear solve, update (moving the mesh) and the rest (diagnostics, recording).
+
+    The first step (which builds the connectivity caches: stencils, ordering, sparsity pattern)
+    is excluded from the medians: it is the cost of a trajectory's start, not of a step.
+    """
+    from cortex.simulation import simulate
+
+    sizes = tuple(checks.integer("sizes", n, 42) for n in sizes)
+    steps = checks.integer("steps", steps, 2)
+    if csv_path is not None:
+        _check_writable(csv_path)
+    rows = []
+    for n in sizes:
+        dt = FURROW_DT.get(n, 8e-5 * 10242 / n)
+        ds = simulate({"scene": "furrow", "mesh": {"n_nodes": n},
+                       "time": {"integrator": integrator, "dt": dt, "t_end": dt * steps, "save_every": steps}})
+        part = {k: ds[f"{k}_time"].values[1:] for k in ("geometry", "assembly", "linear_solve")}
+        update = ds["update_time"].values[1:]
+        step = ds["step_wall_time"].values[1:] + update  # a step's update is recorded with the next state
+        med = {k: statistics.median(v) for k, v in part.items()}
+        row = dict(n_nodes=n, integrator=integrator, dt=dt, steps=int(ds.sizes["time"]),
+                   geometry_s=med["geometry"], assembly_s=med["assembly"], solve_s=med["linear_solve"],
+                   update_s=statistics.median(update), step_s=statistics.median(step),
+                   furrow_radius=float(ds.furrow_radius.values[-1]), status=ds.attrs["status"])
+        row["diagnostics_s"] = row["step_s"] - row["geometry_s"] - row["assembly_s"] - row["solve_s"] - row["update_s"]
+        rows.append(row)
+        if progress:
+            print(f"[bench furrow] N={n}: step {_fmt_s(row['step_s'])}", file=sys.stderr, flush=True)
+    if csv_path is not None:
+        write_csv(rows, csv_path, FURROW_FIELDS)
+    return rows
+
+
+def format_furrow_table(rows: list[dict]) -> str:
+    """The furrow-step rows as a text table (medians)."""
+    head = ["N", "integrator", "dt", "geometry", "assembly", "solve", "update", "diagnostics", "step"]
+    lines = [f"cortex bench furrow: median over {rows[0]['steps'] - 1 if rows else '-'} steps (first excluded)",
+             "  ".join(f"{h:>11s}" for h in head)]
+    for r in rows:
+        cells = [str(r["n_nodes"]), r["integrator"], f"{r['dt']:.1e}"] + [
+            _fmt_s(r[k]) for k in ("geometry_s", "assembly_s", "solve_s", "update_s", "diagnostics_s", "step_s")]
+        lines.append("  ".join(f"{c:>11s}" for c in cells))
+    return "\n".join(lines)

@@ -3,6 +3,7 @@
     cortex validate [--n-nodes 2562] [--method collocation] [--eta-b 1.0] [--eta-cb 1e-6]
     cortex bench flow [--sizes 162 642 ...] [--large] [--repeats 3] [--methods ...] [--modes ...] [--csv FILE]
     cortex bench axisym [--repeats 3] [--csv FILE]
+    cortex bench furrow [--sizes 642 2562] [--steps 20] [--integrator NAME] [--csv FILE]
 
 Bad arguments give an argparse usage message (exit 2); an invalid value rejected by the library
 (ValueError) gives ``error: <message>`` on stderr (exit 1).
@@ -72,7 +73,16 @@ def build_parser() -> argparse.ArgumentParser:
     axisym.add_argument("--csv", default=None, metavar="FILE", help="also write the rows as CSV, "
                         "e.g. results/bench_axisym.csv")
     axisym.set_defaults(func=_cmd_bench_axisym)
-    bench.set_defaults(func=lambda args: _missing(bench, "a benchmark (flow or axisym)"))
+    furrow = which.add_parser("furrow", help="3D furrow time step: geometry / assembly / solve / update",
+                              description="Median wall time of a 3D furrow step (zeta_hat = 9) per mesh size, "
+                                          "split into geometry, assembly, linear solve, update and diagnostics.")
+    furrow.add_argument("--sizes", type=int, nargs="+", default=None, metavar="N",
+                        help="icosphere sizes (default 642 2562)")
+    furrow.add_argument("--steps", type=int, default=20, help="steps per size (median; default 20)")
+    furrow.add_argument("--integrator", default="explicit-euler", help="time.integrator (default explicit-euler)")
+    furrow.add_argument("--csv", default=None, metavar="FILE", help="also write the rows as CSV")
+    furrow.set_defaults(func=_cmd_bench_furrow)
+    bench.set_defaults(func=lambda args: _missing(bench, "a benchmark (flow, axisym or furrow)"))
     parser.set_defaults(func=lambda args: _missing(parser, "a command"))
     return parser
 
@@ -144,6 +154,15 @@ def _cmd_bench_flow(args) -> int:
                       modes=tuple(dict.fromkeys(args.modes)), eta_cb=args.eta_cb, csv_path=args.csv,
                       progress=not args.quiet)
     return 1 if any(r.get("error") for r in rows) else 0
+
+
+def _cmd_bench_furrow(args) -> int:
+    from cortex.bench import FURROW_SIZES, bench_furrow, format_furrow_table
+
+    rows = bench_furrow(sizes=tuple(args.sizes or FURROW_SIZES), steps=args.steps, integrator=args.integrator,
+                        csv_path=args.csv)
+    print(format_furrow_table(rows))
+    return 0 if all(r["status"] == "completed" for r in rows) else 1
 
 
 def _cmd_bench_axisym(args) -> int:

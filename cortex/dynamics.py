@@ -143,6 +143,7 @@ class SurfaceModel(Model):
                         degree=int(solver.get("fit_degree", 2)), rings=int(solver.get("fit_rings", 1)))
         self.axis = unit(active.get("axis") or (0.0, 0.0, 1.0))
         self.mesh0 = initial_mesh(config)
+        self.solver_reuse: dict = {}  # factorisations/preconditioners kept across the steps (cortex.solve)
 
     # -- pieces -------------------------------------------------------------------------
     def initial_state(self) -> SurfaceState:
@@ -167,7 +168,8 @@ class SurfaceModel(Model):
         return Built(geo, system, {"geometry": t1 - t0, "assembly": t2 - t1})
 
     def solve(self, state: SurfaceState, built: Built, previous=None) -> Flow:
-        return solve_assembled(built.geometry, built.system, state.zeta, self.method, built.timings)
+        return solve_assembled(built.geometry, built.system, state.zeta, self.method, built.timings,
+                               reuse=self.solver_reuse)
 
     def advance(self, state: SurfaceState, solution: Flow, dt: float) -> SurfaceState:
         return self.moved(state, solution.normal_velocity, solution.geometry.normal, dt)

@@ -139,15 +139,17 @@ def solve_flow(
     return solve_assembled(geo, system, zeta, method, timings)
 
 
-def solve_assembled(geo: Geometry, system, zeta, method: str = "collocation", timings: dict | None = None) -> Flow:
+def solve_assembled(geo: Geometry, system, zeta, method: str = "collocation", timings: dict | None = None,
+                    reuse: dict | None = None) -> Flow:
     """Solve an assembled :class:`cortex.assembly.LinearSystem` of ``geo`` and return the :class:`Flow`.
 
     The lower half of :func:`solve_flow`, for callers that build (and possibly modify) the
-    system themselves, as a time integrator does; no argument checks.
+    system themselves, as a time integrator does; no argument checks.  ``reuse``: see
+    :func:`cortex.solve.solve_system` (a dict carried across the steps of a trajectory).
     """
     timings = dict(timings or {})
     t0 = time.perf_counter()
-    x, p, info = solve_system(system, method)
+    x, p, info = solve_system(system, method, reuse=reuse)
     timings["solve"] = time.perf_counter() - t0
 
     n, d = system.n_nodes, system.dofs_per_node

@@ -238,7 +238,8 @@ def _refined_solution(system, solve, refinements: int, converged: float = 1e-13)
         x, p = x + dx, p + dp
 
 
-def solve_system(system, method: str = "collocation", refinements: int = 2, tolerance: float = 1e-9):
+def solve_system(system, method: str = "collocation", refinements: int = 2, tolerance: float = 1e-9,
+                 reuse: dict | None = None):
     """Solve a :class:`cortex.assembly.LinearSystem`.
 
     Returns ``(x, p, info)``: unknowns (n,), multipliers (m,), and a dict with the relative
@@ -246,6 +247,9 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     eliminated.  A solve that stays inaccurate after refinement (residual > ``tolerance``) is
     repeated with one pivoting LU of the whole bordered matrix; if that fails too,
     :class:`SingularSystem` (a ValueError) is raised.
+
+    ``reuse``: a dict kept by the caller across the solves of one trajectory (same connectivity,
+    slowly changing matrix); the solver may keep factorisations or preconditioners in it.
     """
     builders = {"collocation": _collocation_solver, "least-squares": _least_squares_solver}
     if method not in builders:
