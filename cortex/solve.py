@@ -238,6 +238,84 @@ def _refined_solution(system, solve, refinements: int, converged: float = 1e-13)
         x, p = x + dx, p + dp
 
 
+#: Reuse across the steps of a trajectory (``reuse`` dict of :func:`solve_system`): the
+#: previous factorisation preconditions GMRES on the new bordered system.  A solve that needs
+#: more than REUSE_MAX_ITERATIONS iterations, or does not reach KRYLOV_CONVERGED, is discarded
+#: and the system factorised afresh; a converged solve that needed more than
+#: REUSE_REFRESH_ITERATIONS makes the next solve refactorise (the preconditioner has aged).
+REUSE_MAX_ITERATIONS = 30
+REUSE_REFRESH_ITERATIONS = 12
+#: relative residual (force and constraint, as in :func:`_relative_residuals`) a Krylov solve
+#: must reach; tighter than ``tolerance`` so that it matches a fresh factorisation's answer
+KRYLOV_CONVERGED = 1e-12
+
+
+class _Counters(dict):
+    """Counters kept in a ``reuse`` dict (``reuse["stats"]``)."""
+
+    def __init__(self):
+        super().__init__(factorisations=0, krylov_solves=0, krylov_fallbacks=0, refreshes=0,
+                         iterations=[])
+
+
+def _reuse_key(system, method):
+    """What must match for an old factorisation to precondition this system."""
+    return (method, system.matrix.shape[0], system.multipliers.shape[1], system.dofs_per_node,
+            system.has_moment, id(getattr(system.mesh, "topology_cache", system.mesh)))
+
+
+def _krylov_solution(system, precondition, max_iterations: int, converged: float):
+    """Solve the bordered system [[K, G], [B, 0]] [x; p] = [rhs; 0] by right-preconditioned
+    GMRES, the preconditioner ``precondition(rf, rc) -> (dx, dp)`` an approximate inverse (the
+    bordered solve of an earlier, slightly different matrix).
+
+    Constraint rows are weighted so that GMRES's 2-norm bounds both relative residuals of
+    :func:`_relative_residuals`.  Returns (x, p, force residual, worst residual, iterations).
+    """
+    k, g, b, rhs = system.matrix, system.multipliers, system.constraints, system.rhs
+    n, m = k.shape[0], g.shape[1]
+    x, p = precondition(rhs, np.zeros(m))
+    res_f, res_c, force_rel, worst = _relative_residuals(system, x, p)
+    iterations = 0
+    while worst > converged and iterations < max_iterations:
+        scale_f = max(np.linalg.norm(rhs), np.linalg.norm(k @ x), np.finfo(float).tiny)
+        scale_c = max(float(np.max(np.abs(b) @ np.abs(x), initial=0.0)), np.finfo(float).tiny)
+        weight = scale_f / scale_c  # constraint-row weight
+
+        def apply(y):
+            dx, dp = precondition(y[:n], y[n:] / weight)
+            return np.concatenate([k @ dx + g @ dp, weight * (b @ dx)])
+
+        op = spla.LinearOperator((n + m, n + m), matvec=apply, dtype=float)
+        count = [0]
+
+        def callback(_):
+            count[0] += 1
+
+        # a little below the target: the final check recomputes the residual from scratch
+        y, _ = spla.gmres(op, np.concatenate([res_f, weight * res_c]), rtol=0.0,
+                          atol=0.3 * converged * scale_f, restart=max_iterations - iterations, maxiter=1,
+                          callback=callback, callback_type="pr_norm")
+        iterations += max(count[0], 1)
+        dx, dp = precondition(y[:n], y[n:] / weight)
+        x, p = x + dx, p + dp
+        res_f, res_c, force_rel, worst = _relative_residuals(system, x, p)
+    return x, p, force_rel, worst, iterations
+
+
+def _fresh_solution(builders, method, system, perm, refinements, tolerance):
+    """Factorise (Schur-complement block elimination; bordered LU as the fallback) and refine."""
+    try:
+        lu, solve = builders[method](system, perm)
+        x, p, residual, worst = _refined_solution(system, solve, refinements)
+    except SingularSystem:
+        worst = np.inf
+    if not np.isfinite(worst) or worst > tolerance:
+        lu, solve = builders[method](system, None, whole=True)
+        x, p, residual, worst = _refined_solution(system, solve, refinements)
+    return lu, solve, x, p, residual, worst
+
+
 def solve_system(system, method: str = "collocation", refinements: int = 2, tolerance: float = 1e-9,
                  reuse: dict | None = None):
     """Solve a :class:`cortex.assembly.LinearSystem`.
@@ -249,7 +327,27 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     :class:`SingularSystem` (a ValueError) is raised.
 
     ``reuse``: a dict kept by the caller across the solves of one trajectory (same connectivity,
-    slowly changing matrix); the solver may keep factorisations or preconditioners in it.
+    slowly changing matrix).  The solver keeps the last factorisation in it and solves the next
+    system by GMRES preconditioned with it (:func:`_krylov_solution`); a Krylov solve that does
+    not reach :data:`KRYLOV_CONVERGED` within ``reuse.get("max_iterations",
+    REUSE_MAX_ITERATIONS)`` iterations is discarded and the system factorised afresh — never a
+    less accurate answer.  ``reuse["stats"]`` counts factorisations, Krylov solves, fallbacks,
+    refreshes and the iterations of every Krylov solve.  ``reuse["krylov"] = False`` keeps only
+    the counters (a fresh factorisation every solve).
+
+    >>> from cortex import exact, icosphere
+    >>> from cortex.assembly import assemble
+    >>> from cortex.fit import Geometry
+    >>> mesh = icosphere(162)
+    >>> zeta, _, _ = exact.sphere_test_case(mesh.points, False, 1.0, 1.0, 0.0, 1, 1.0)
+    >>> system = assemble(Geometry(mesh), zeta, 1.0, 1.0, 0.0, False)
+    >>> reuse = {}
+    >>> x0, _, _ = solve_system(system, reuse=reuse)
+    >>> x1, _, info = solve_system(system, reuse=reuse)  # same matrix: GMRES converges at once
+    >>> reuse["stats"]["factorisations"], reuse["stats"]["krylov_solves"], info["krylov_iterations"] <= 1
+    (1, 1, True)
+    >>> bool(np.allclose(x0, x1, rtol=0, atol=1e-12 * np.abs(x0).max()))
+    True
     """
     builders = {"collocation": _collocation_solver, "least-squares": _least_squares_solver}
     if method not in builders:
@@ -257,14 +355,33 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     reach = 1 if method == "collocation" else 2
     perm = dof_permutation(node_order(system.mesh, reach), system.dofs_per_node, system.has_moment)
     t0 = time.perf_counter()
-    try:
-        lu, solve = builders[method](system, perm)
-        x, p, residual, worst = _refined_solution(system, solve, refinements)
-    except SingularSystem:
-        worst = np.inf
-    if not np.isfinite(worst) or worst > tolerance:
-        lu, solve = builders[method](system, None, whole=True)
-        x, p, residual, worst = _refined_solution(system, solve, refinements)
+    stats = None
+    mode, iterations = "factorised", 0
+    if reuse is not None:
+        stats = reuse.setdefault("stats", _Counters())
+        key = _reuse_key(system, method)
+        previous = reuse.get("preconditioner")
+        if (reuse.get("krylov", True) and previous is not None and previous[0] == key
+                and not reuse.get("stale", False)):
+            _, lu, precondition = previous
+            max_it = int(reuse.get("max_iterations", REUSE_MAX_ITERATIONS))
+            x, p, residual, worst, iterations = _krylov_solution(system, precondition, max_it, KRYLOV_CONVERGED)
+            if np.isfinite(worst) and worst <= KRYLOV_CONVERGED:
+                mode = "krylov"
+                stats["krylov_solves"] += 1
+                stats["iterations"].append(iterations)
+                if iterations > int(reuse.get("refresh_iterations", REUSE_REFRESH_ITERATIONS)):
+                    reuse["stale"] = True  # the next solve refactorises
+            else:
+                stats["krylov_fallbacks"] += 1
+    if mode == "factorised":
+        lu, solve, x, p, residual, worst = _fresh_solution(builders, method, system, perm, refinements, tolerance)
+        if stats is not None:
+            stats["factorisations"] += 1
+            if reuse.pop("stale", False):
+                stats["refreshes"] += 1
+            if np.isfinite(worst) and worst <= tolerance:
+                reuse["preconditioner"] = (_reuse_key(system, method), lu, solve)
     t_solve = time.perf_counter() - t0
     if not np.isfinite(worst) or worst > tolerance:
         raise SingularSystem(f"the linear solve did not converge (relative residual {worst:.2e})")
@@ -275,5 +392,7 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
         "lu_fill": lu.fill,
         "pivoting": lu.pivoting,
         "elimination": "bordered" if lu.whole else "schur",
+        "reuse": mode,
+        "krylov_iterations": int(iterations),
     }
     return x, p, info
