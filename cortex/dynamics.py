@@ -31,6 +31,7 @@ from cortex.fit import Geometry
 from cortex.flow import Flow, solve_assembled
 from cortex.mesh import Mesh, icosphere
 from cortex.simulation import Model
+from cortex.solve import node_order
 
 
 @dataclass
@@ -84,9 +85,34 @@ def furrow_radius(mesh: Mesh, axis, center=None) -> float:
     w = height[i0] / (height[i0] - height[i1])
     p = x[i0] + w[..., None] * (x[i1] - x[i0])  # (M, 2, 3) section points
     radial = p - (p @ a)[..., None] * a
-    dist = np.linalg.norm(radial, axis=2)  # (M, 2)
     seg = np.linalg.norm(p[:, 1] - p[:, 0], axis=1)
-    return float(np.sum(seg * dist.mean(axis=1)) / np.sum(seg))
+    return float(np.sum(_segment_distance_integral(radial[:, 0], radial[:, 1])) / np.sum(seg))
+
+
+def _segment_distance_integral(r0: np.ndarray, r1: np.ndarray) -> np.ndarray:
+    """∫ |r(s)| dl along the straight segments r0 → r1 (M, 3), exactly.
+
+    (Exact, so that splitting a segment — a node lying on the section plane — does not change
+    the furrow radius; the trapezoidal rule would, by ~1e-3 on coarse meshes.)
+    With r(s) = r0 + s d: |r|² = A s² + B s + C, and in u = s + B/2A, k = C/A − (B/2A)²: √A ∫ √(u² + k) du = √A [u√(u²+k) + k asinh(u/√k)]/2.
+    """
+    d = r1 - r0
+    a_ = np.einsum("mi,mi->m", d, d)
+    b_ = 2.0 * np.einsum("mi,mi->m", r0, d)
+    c_ = np.einsum("mi,mi->m", r0, r0)
+    ok = a_ > 0
+    a_, b_, c_ = np.where(ok, a_, 1.0), np.where(ok, b_, 0.0), np.where(ok, c_, 0.0)
+    shift = b_ / (2.0 * a_)
+    k = np.maximum(c_ / a_ - shift**2, 0.0)
+    root_k = np.sqrt(k)
+
+    def primitive(u):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tail = np.where(root_k > 0, k * np.arcsinh(u / np.where(root_k > 0, root_k, 1.0)), 0.0)
+        return 0.5 * (u * np.sqrt(u * u + k) + tail)
+
+    # ∫ |r| dl = |d| ∫₀¹ |r(s)| ds = √A · √A ∫ √(u²+k) du
+    return np.where(ok, a_ * (primitive(1.0 + shift) - primitive(shift)), 0.0)
 
 
 def pole_distance(mesh: Mesh, axis) -> float:
@@ -144,6 +170,8 @@ class SurfaceModel(Model):
         self.axis = unit(active.get("axis") or (0.0, 0.0, 1.0))
         self.mesh0 = initial_mesh(config)
         self.solver_reuse: dict = {}  # factorisations/preconditioners kept across the steps (cortex.solve)
+        # the fill-reducing ordering from the initial shape, whatever step a run starts (or resumes) at
+        node_order(self.mesh0, 1 if self.method == "collocation" else 2)
 
     # -- pieces -------------------------------------------------------------------------
     def initial_state(self) -> SurfaceState:
@@ -182,6 +210,18 @@ class SurfaceModel(Model):
         new = SurfaceState(mesh, state.zeta, state.t + dt, state.step + 1)
         new.extra["update_time"] = time.perf_counter() - t0
         return new
+
+    def checkpoint(self, state: SurfaceState, history: dict) -> dict:
+        return {"points": (("node", "xyz"), np.array(state.mesh.points)), "zeta": (("node",), np.array(state.zeta)),
+                "t": np.float64(state.t), "step": np.int64(state.step)}
+
+    def restore(self, variables: dict, history: dict) -> SurfaceState:
+        mesh = self.mesh0.moved(variables["points"])
+        return SurfaceState(mesh, np.array(variables["zeta"], dtype=float), float(variables["t"]),
+                            int(variables["step"]))
+
+    def reset_reuse(self) -> None:
+        self.solver_reuse.clear()
 
     # -- output -------------------------------------------------------------------------
     def diagnostics(self, state: SurfaceState, solution: Flow) -> dict:

@@ -56,6 +56,13 @@ class Integrator:
     def advance(self, model, state, solution, dt, history):
         raise NotImplementedError
 
+    def checkpoint(self, history: dict) -> dict:
+        """What of ``history`` a resumed run needs (name -> (dims, array)); none by default."""
+        return {}
+
+    def restore(self, variables: dict, history: dict) -> None:
+        """Refill ``history`` from :meth:`checkpoint`'s variables."""
+
 
 @register("explicit-euler")
 class ExplicitEuler(Integrator):

@@ -31,13 +31,16 @@ from __future__ import annotations
 
 import math
 import signal
+import sys
 import threading
 import time as _time
+from pathlib import Path
 
 import numpy as np
 
 from cortex import integrators, trajectory
 
+CHECKPOINT_FORMAT = 1
 STATUSES = ("completed", "stopped", "unstable", "failed", "interrupted")
 
 #: limit name -> (diagnostic, comparison, status): a step whose diagnostic crosses the limit ends the run.
@@ -102,6 +105,19 @@ class Model:
     def attributes(self) -> dict:
         """Model-specific attributes of the Dataset (e.g. the mesh statistics)."""
         return {}
+
+    def checkpoint(self, state, history: dict) -> dict:
+        """Everything needed to continue from ``state``: name -> (dims, array); scalars allowed.
+        ``history``: the integrator's dict (e.g. the previous solution a warm start uses)."""
+        raise NotImplementedError(f"the {self.name} model cannot write checkpoints")
+
+    def restore(self, variables: dict, history: dict):
+        """The state written by :meth:`checkpoint` (``variables``: name -> array); may fill ``history``."""
+        raise NotImplementedError(f"the {self.name} model cannot resume from checkpoints")
+
+    def reset_reuse(self) -> None:
+        """Forget what the solver keeps between steps (called at every checkpoint, so that a resumed
+        run repeats the uninterrupted one exactly)."""
 
 
 def model_class(name: str):
@@ -171,19 +187,44 @@ class _Interrupt:
         return False
 
 
-def run(resolved: dict, *, output=None, progress=None, model=None):
+def checkpoint_path(output) -> Path:
+    """The checkpoint file of an output: ``<output>.ckpt.nc`` (never a pipeline output itself)."""
+    output = Path(output)
+    return output.with_name(output.name + ".ckpt.nc")
+
+
+def _clean_stale_temporaries(output: Path) -> None:
+    """Remove temporary files a killed run left beside ``output`` (``.<name>.*.tmp``)."""
+    for stem in (output.name, checkpoint_path(output).name):
+        for tmp in output.parent.glob(f".{stem}.*.tmp"):
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
+
+
+def run(resolved: dict, *, output=None, progress=None, model=None, resume: bool = False, log=None):
     """Run a resolved config (:func:`cortex.config.resolve`) and return its trajectory Dataset.
 
-    ``output``: a NetCDF path written atomically at the end, whatever the status;
-    ``progress``: a callable receiving after every step a dict with ``step``, ``time``,
-    ``t_end``, ``dt``, ``furrow_radius`` and ``step_wall_time``.  A failing run returns a
-    Dataset too (status ``unstable``/``failed``/``interrupted``); only a bad config raises.
+    ``output``: a NetCDF path written atomically at the end, whatever the status (a run killed
+    with SIGKILL leaves nothing under this name); ``progress``: a callable receiving after every
+    step a dict with ``step``, ``time``, ``t_end``, ``dt``, ``furrow_radius`` and
+    ``step_wall_time``.  With ``output.checkpoint_every`` = k > 0 the whole state is written
+    to ``<output>.ckpt.nc`` every k steps (and on an interruption); ``resume=True`` continues
+    from it when it belongs to the same config (same ``config_hash``), otherwise starts fresh
+    and says why through ``log`` (a callable taking one line; default: stderr).  The
+    checkpoint is deleted after the run ends (except when interrupted).  A failing run returns
+    a Dataset too (status ``unstable``/``failed``/``interrupted``); only a bad config raises.
     """
+    from threadpoolctl import threadpool_limits
+
+    log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     tcfg = resolved["time"]
     dt, t_end = float(tcfg["dt"]), float(tcfg["t_end"])
     save_every = int(tcfg["save_every"])
     furrow_stop = float(tcfg.get("furrow_stop") or 0.0)
     limits = dict(tcfg.get("limits") or {})
+    checkpoint_every = int((resolved.get("output") or {}).get("checkpoint_every") or 0)
     n_steps = max(1, int(math.ceil(t_end / dt - 1e-9)))
     integrator_cls = integrators.get(tcfg["integrator"])
     if model is None:
@@ -192,16 +233,29 @@ def run(resolved: dict, *, output=None, progress=None, model=None):
         raise ValueError(f"time.integrator: {integrator_cls.name!r} is not available for the {model.name} model "
                          f"(it supports {', '.join(integrator_cls.models)})")
     integrator = integrator_cls(resolved)
+    from cortex.config import config_hash
+
+    digest = config_hash(resolved)
+    ckpt = None
+    if output is not None:
+        output = Path(output)
+        output.parent.mkdir(parents=True, exist_ok=True)
+        _clean_stale_temporaries(output)
+        ckpt = checkpoint_path(output)
 
     recorder = trajectory.Recorder()
     history: dict = {}
     status = ("failed", "internal", "the run ended before its first step")
     wall0 = _time.perf_counter()
     state = None
-    v0 = None
-    with _Interrupt():
+    resumed_from = None
+    # one BLAS thread: reproducible sums, and no oversubscription when a pipeline runs jobs in parallel
+    with _Interrupt(), threadpool_limits(limits=1):
         try:
-            state = model.initial_state()
+            if resume and ckpt is not None:
+                state, recorder, resumed_from = _load_checkpoint(ckpt, digest, model, integrator, history, log)
+            if state is None:
+                state = model.initial_state()
             while True:
                 t_step = _time.perf_counter()
                 t = float(state.t)
@@ -215,8 +269,8 @@ def run(resolved: dict, *, output=None, progress=None, model=None):
                     raise _Stop("unstable" if state.step else "failed", "invalid_shape" if state.step else "solver",
                                 f"the flow could not be solved on the shape at t = {t:.6g}: {exc}") from None
                 diag = model.diagnostics(state, solution)
-                v0 = diag.get("volume") if v0 is None else v0
                 if "volume" in diag:
+                    v0 = recorder.steps["volume"][0] if recorder.n_steps else diag["volume"]
                     diag["volume_drift"] = float(diag["volume"] / v0 - 1.0)
                 diag["step_wall_time"] = _time.perf_counter() - t_step
                 recorder.record_step({"time": t, "step": int(state.step), **diag})
@@ -247,20 +301,85 @@ def run(resolved: dict, *, output=None, progress=None, model=None):
                 except ValueError as exc:
                     raise _Stop("unstable", "invalid_shape", f"the step from t = {t:.6g} produced an invalid "
                                 f"surface: {exc}") from None
+                if ckpt is not None and checkpoint_every and state.step % checkpoint_every == 0:
+                    _write_checkpoint(ckpt, resolved, digest, model, integrator, state, history, recorder)
+                    model.reset_reuse()
         except _Stop as stop:
             status = (stop.status, stop.reason, stop.message)
         except KeyboardInterrupt as exc:
             t = float(state.t) if state is not None else 0.0
             status = ("interrupted", "signal", f"interrupted ({exc or 'Ctrl-C'}) at t = {t:.6g}")
+            if ckpt is not None and checkpoint_every and state is not None and recorder.n_steps:
+                try:  # keep the finished part for --resume (the state after the last recorded step)
+                    if int(recorder.steps["step"][-1]) == state.step - 1:
+                        _write_checkpoint(ckpt, resolved, digest, model, integrator, state, history, recorder)
+                except Exception as err:  # pragma: no cover - best effort on the way out
+                    log(f"cortex: could not write the checkpoint {ckpt}: {err}")
         except Exception as exc:  # never lose the steps computed so far, never a bare traceback
             t = float(state.t) if state is not None else 0.0
             status = ("failed", "internal", f"{type(exc).__name__}: {exc} (at t = {t:.6g})")
 
     ds = _dataset(resolved, model, integrator_cls, recorder, status, _time.perf_counter() - wall0)
+    if resumed_from is not None:
+        ds.attrs["resumed_from_step"] = np.int64(resumed_from)
     if output is not None:
         out = resolved.get("output", {})
         trajectory.write(ds, output, compression=bool(out.get("compression")), float32=bool(out.get("float32")))
+        if status[0] != "interrupted" and ckpt.exists():
+            ckpt.unlink()
     return ds
+
+
+def _write_checkpoint(path, resolved, digest, model, integrator, state, history, recorder):
+    """The partial trajectory plus the state to continue from, written atomically."""
+    import xarray as xr
+
+    partial = recorder.dataset({}, {})
+    variables = dict(model.checkpoint(state, history))
+    variables.update(integrator.checkpoint(history))
+    for name, value in variables.items():
+        dims, arr = value if isinstance(value, tuple) else ((), value)
+        partial[f"ckpt_{name}"] = xr.Variable(tuple(f"ckpt_{d}" for d in dims), np.asarray(arr))
+    partial.attrs = {"cortex_checkpoint": np.int64(CHECKPOINT_FORMAT), "config_hash": digest,
+                     "ckpt_step": np.int64(state.step), "ckpt_time": np.float64(state.t),
+                     "ckpt_frame_steps": np.asarray(recorder.frame_steps, dtype=np.int64),
+                     "grid_mode_run": np.int64(history.get("grid_mode_run", 0)),
+                     "grid_mode_min": np.float64(history.get("grid_mode_min", np.inf))}
+    trajectory.write(partial, path)
+
+
+def _load_checkpoint(path, digest, model, integrator, history, log):
+    """(state, recorder, step) from a checkpoint of this config, or (None, empty recorder, None)
+    with one line through ``log`` saying why it is not used."""
+    import xarray as xr
+
+    empty = (None, trajectory.Recorder(), None)
+    if not path.exists():
+        return empty
+    try:
+        ds = xr.load_dataset(path, engine="netcdf4")
+    except Exception as exc:
+        log(f"cortex: ignoring the checkpoint {path}: unreadable ({type(exc).__name__}: {str(exc)[:80]}); starting afresh")
+        return empty
+    if int(ds.attrs.get("cortex_checkpoint", -1)) != CHECKPOINT_FORMAT:
+        log(f"cortex: ignoring {path}: not a cortex checkpoint of this version; starting afresh")
+        return empty
+    if ds.attrs.get("config_hash") != digest:
+        log(f"cortex: ignoring the checkpoint {path}: it belongs to another config "
+            f"(hash {str(ds.attrs.get('config_hash'))[:12]}…, this run {digest[:12]}…); starting afresh")
+        return empty
+    try:
+        variables = {name[5:]: ds[name].values for name in ds.variables if name.startswith("ckpt_")}
+        state = model.restore(variables, history)
+        integrator.restore(variables, history)
+        recorder = trajectory.Recorder.from_dataset(ds, [int(s) for s in np.atleast_1d(ds.attrs["ckpt_frame_steps"])])
+    except Exception as exc:
+        log(f"cortex: ignoring the checkpoint {path}: incomplete ({type(exc).__name__}: {str(exc)[:80]}); starting afresh")
+        return empty
+    history["grid_mode_run"] = int(ds.attrs.get("grid_mode_run", 0))
+    history["grid_mode_min"] = float(ds.attrs.get("grid_mode_min", np.inf))
+    log(f"cortex: resuming from {path} at step {state.step} (t = {float(state.t):.6g})")
+    return state, recorder, int(state.step)
 
 
 def _dataset(resolved, model, integrator_cls, recorder, status, wall_time):

@@ -114,6 +114,23 @@ class Recorder:
         self.frame_dims: dict[str, tuple] = {}
         self.frame_steps: list[int] = []
 
+    @classmethod
+    def from_dataset(cls, ds, frame_steps) -> "Recorder":
+        """A recorder holding the steps and frames of a (partial) trajectory Dataset."""
+        rec = cls()
+        for name, var in ds.variables.items():
+            if name.startswith("ckpt_"):
+                continue
+            if var.dims == ("time",):
+                rec.steps[name] = list(var.values)
+            elif var.dims and var.dims[0] == "frame":
+                if name != "frame_time":
+                    rec.frame_dims[name] = var.dims[1:]
+                rec.frames[name] = list(var.values)
+        rec.steps = {"time": rec.steps.pop("time"), **rec.steps}
+        rec.frame_steps = list(frame_steps)
+        return rec
+
     @property
     def n_steps(self) -> int:
         return len(self.steps.get("time", ()))
