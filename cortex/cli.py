@@ -3,9 +3,16 @@
     cortex validate [--n-nodes 2562] [--method collocation] [--eta-b 1.0] [--eta-cb 1e-6]
     cortex bench flow [--sizes 162 642 ...] [--large] [--repeats 3] [--methods ...] [--modes ...] [--csv FILE]
     cortex bench axisym [--repeats 3] [--csv FILE]
+    cortex simulate CONFIG.yaml -o run.nc [--set section.key=value ...] [--quiet | --progress] [--dry-run]
 
 Bad arguments give an argparse usage message (exit 2); an invalid value rejected by the library
 (ValueError) gives ``error: <message>`` on stderr (exit 1).
+
+``cortex simulate`` resolves the config (cortex.config.resolve against cortex/schemas/run.yaml);
+a refused config or output path gives one line ``error: <message>`` and exit status 2 before any
+work. It then runs cortex.simulation.run and exits with 0 when the run ends completed, stopped
+or unstable (the file is the result), 1 when it failed or on an internal error, 130 when
+interrupted.
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ def _version() -> str:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cortex",
-        description="Active viscous cortex of a cell on triangulated surfaces: validation and benchmarks.",
+        description="Active viscous cortex of a cell on triangulated surfaces: simulation, validation and benchmarks.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -73,6 +80,29 @@ def build_parser() -> argparse.ArgumentParser:
                         "e.g. results/bench_axisym.csv")
     axisym.set_defaults(func=_cmd_bench_axisym)
     bench.set_defaults(func=lambda args: _missing(bench, "a benchmark (flow or axisym)"))
+
+    sim = commands.add_parser(
+        "simulate", help="run a trajectory from a YAML run config into a NetCDF file",
+        description="Run one trajectory. CONFIG.yaml holds any keys of the run schema "
+                    "(cortex/schemas/run.yaml: scene, model, mesh, physics, active, time, solver, output); "
+                    "missing keys take the scene's and then the schema's defaults. A refused config exits "
+                    "with status 2 before any work; a run that ends completed, stopped or unstable exits "
+                    "with 0, a failed run or an internal error with 1, an interrupted run with 130.",
+        epilog="example: cortex simulate furrow.yaml -o run.nc --set mesh.n_nodes=2562 time.dt=5e-4",
+    )
+    sim.add_argument("config", metavar="CONFIG.yaml", help="the run config (YAML)")
+    sim.add_argument("-o", "--output", metavar="RUN.nc", default=None,
+                     help="the NetCDF file to write (required unless --dry-run)")
+    sim.add_argument("--set", dest="overrides", action="extend", nargs="+", default=[],
+                     metavar="SECTION.KEY=VALUE",
+                     help="override config values, read as YAML, e.g. time.dt=5e-4 active.axis=[1,0,0]")
+    shown = sim.add_mutually_exclusive_group()
+    shown.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
+    shown.add_argument("--progress", action="store_true",
+                       help="show the progress bar even when stderr is not a terminal")
+    sim.add_argument("--dry-run", action="store_true",
+                     help="print the resolved config (YAML) and its hash, do not run")
+    sim.set_defaults(func=_cmd_simulate)
     parser.set_defaults(func=lambda args: _missing(parser, "a command"))
     return parser
 
@@ -151,6 +181,153 @@ def _cmd_bench_axisym(args) -> int:
 
     rows = bench_axisym(repeats=args.repeats, csv_path=args.csv)
     return 0 if all(r.get("meets_target") is not False for r in rows) else 1
+
+
+# --------------------------------------------------------------------------- simulate
+
+#: exit status per run status (cortex.simulation.run's Dataset attribute ``status``)
+EXIT_STATUS = {"completed": 0, "stopped": 0, "unstable": 0, "failed": 1, "interrupted": 130}
+
+
+def _one_line(text) -> str:
+    return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
+
+
+class ProgressBar:
+    """``progress(info)`` callback of cortex.simulation.run drawing a tqdm bar on stderr.
+
+    ``info`` holds the keys of cortex.config.PROGRESS_FIELDS (step, time, t_end, furrow_radius,
+    step_wall_time). The bar's total is t_end; it shows the simulated time, the furrow radius
+    and the steps per second (wall clock since the first step). A disabled bar does nothing;
+    a callback error disables the bar instead of stopping the run.
+    """
+
+    def __init__(self, t_end: float, enabled: bool, file=None, min_interval: float = 0.2):
+        self.t_end = float(t_end)
+        self.enabled = enabled
+        self.file = file
+        self.min_interval = min_interval
+        self.bar = None
+        self._first = None  # (perf_counter, step) at the first call
+        self._last_draw = 0.0
+
+    def __call__(self, info) -> None:
+        if not self.enabled:
+            return
+        try:
+            import math
+            import time
+
+            now = time.perf_counter()
+            step = int(info.get("step", 0))
+            t = float(info.get("time", 0.0))
+            if self.bar is None:
+                from tqdm import tqdm
+
+                self.bar = tqdm(total=self.t_end, file=self.file or sys.stderr, unit="t_a", dynamic_ncols=True,
+                                bar_format="{l_bar}{bar}| t = {n:.4g}/{total:.4g} t_a [{elapsed}<{remaining}{postfix}]")
+                self._first = (now - float(info.get("step_wall_time", 0.0) or 0.0), step - 1)
+            elapsed = now - self._first[0]
+            rate = (step - self._first[1]) / elapsed if elapsed > 0 else math.nan
+            radius = info.get("furrow_radius")
+            radius = f"{float(radius):.4f}" if radius is not None else "n/a"
+            self.bar.n = min(max(t, 0.0), self.t_end)
+            self.bar.set_postfix_str(f"step {step}, furrow radius {radius}, {rate:.3g} steps/s", refresh=False)
+            if now - self._last_draw >= self.min_interval:
+                self.bar.refresh()
+                self._last_draw = now
+        except Exception:  # never let drawing stop a run
+            self.close()
+            self.enabled = False
+
+    def close(self) -> None:
+        if self.bar is not None:
+            try:
+                self.bar.refresh()
+                self.bar.close()
+            except Exception:
+                pass
+            self.bar = None
+
+
+def _check_output(output: str, config_path: str) -> str | None:
+    """Why ``output`` cannot be written (a message), or None."""
+    import os
+    from pathlib import Path
+
+    path = Path(output)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        return f"-o {output}: is a folder, not a file name"
+    if not folder.is_dir():
+        return f"-o {output}: folder {str(folder)!r} does not exist"
+    if not os.access(folder, os.W_OK):
+        return f"-o {output}: folder {str(folder)!r} is not writable"
+    try:
+        if path.exists() and Path(config_path).exists() and path.samefile(config_path):
+            return f"-o {output}: is the config file itself"
+    except OSError:
+        pass
+    return None
+
+
+def _cmd_simulate(args) -> int:
+    from cortex.config import ConfigError, config_hash, resolve, to_yaml
+
+    try:
+        resolved = resolve(args.config, overrides=args.overrides)
+    except ConfigError as exc:
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    if args.dry_run:
+        sys.stdout.write(to_yaml(resolved))
+        print(f"# config_hash: {config_hash(resolved)}")
+        return 0
+    if args.output is None:
+        print("error: -o/--output RUN.nc is required (or --dry-run)", file=sys.stderr)
+        return 2
+    problem = _check_output(args.output, args.config)
+    if problem is not None:
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
+
+    try:
+        from cortex.simulation import run
+    except ImportError as exc:
+        print(f"error: the simulation layer is not available ({_one_line(exc)})", file=sys.stderr)
+        return 1
+    bar = ProgressBar(resolved["time"]["t_end"], enabled=not args.quiet and (args.progress or sys.stderr.isatty()))
+    try:
+        ds = run(resolved, output=args.output, progress=bar)
+    except KeyboardInterrupt:
+        bar.close()
+        print("interrupted", file=sys.stderr)
+        return 130
+    except ValueError as exc:  # an input refused by the simulation layer (e.g. the mesh file)
+        bar.close()
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # noqa: BLE001 - one line, no traceback
+        bar.close()
+        print(f"error: internal error: {type(exc).__name__}: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    bar.close()
+    attrs = getattr(ds, "attrs", {}) or {}
+    status = attrs.get("status")
+    code = EXIT_STATUS.get(status, 1)
+    if status not in EXIT_STATUS:
+        print(f"error: internal error: the run returned no known status (got {status!r}); "
+              f"output {args.output}", file=sys.stderr)
+    elif code != 0 or not args.quiet:
+        when = attrs.get("status_time")
+        when = f" at t = {float(when):.6g}" if when is not None else ""
+        reason = attrs.get("status_reason")
+        reason = f" ({reason})" if reason else ""
+        message = attrs.get("status_message")
+        message = f": {_one_line(message)}" if message else ""
+        prefix = "error: " if code == 1 else ""
+        print(f"{prefix}{status}{reason}{when}{message}; wrote {args.output}", file=sys.stderr)
+    return code
 
 
 # --------------------------------------------------------------------------- main

@@ -1,0 +1,324 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: cortex run configuration
+description: >-
+  One simulation run of the cortex package (cortex.simulate, `cortex simulate CONFIG.yaml`,
+  one run of the Snakemake pipeline). Every key is optional: a missing key takes the
+  scene's default (cortex.scenes.SCENES[scene]["defaults"]) and otherwise the default
+  written here; cortex.config.resolve returns the complete config. Units: lengths in the
+  initial cell radius R, viscosities in eta_s, stresses in zeta_0, times in
+  t_a = eta_s / zeta_0 (MODEL.md section 1). Closed at every level: an unknown key is an error.
+type: object
+additionalProperties: false
+properties:
+  scene:
+    description: >-
+      Initial condition and forcing, a named parameter set of cortex.scenes (MODEL.md section 5).
+      sphere-harmonics: zeta = zeta0 + spherical-harmonic modes, one flow step;
+      furrow: an equatorial Gaussian ring of active tension (cleavage furrow);
+      furrow-shear: the furrow with friction and a simple shear flow, tilted axis;
+      folds: several rings of active tension.
+    type: string
+    enum: [sphere-harmonics, furrow, furrow-shear, folds]
+    default: furrow
+  model:
+    description: >-
+      3d: the triangulated-surface shell; axisymmetric: the 1D meridian model (cortex.axisym).
+      (auto, a choice by the question asked, comes later.)
+    type: string
+    enum: [3d, axisymmetric]
+    default: 3d
+  base_dir:
+    description: >-
+      Folder that relative paths (mesh.file) are read from. Set by cortex.config.resolve to the
+      config file's folder (the current folder for a dict); not part of the config hash.
+    type: [string, "null"]
+    default: null
+  mesh:
+    description: The initial surface (3d model) and the meridian discretisation (axisymmetric model).
+    type: object
+    additionalProperties: false
+    properties:
+      n_nodes:
+        description: >-
+          Nodes of the initial icosphere (radius R), 10*4**k + 2. Null when mesh.file is given
+          (the resolved config sets it to null then).
+        type: [integer, "null"]
+        enum: [42, 162, 642, 2562, 10242, 40962, 163842, null]
+        default: 642
+      file:
+        description: >-
+          A closed triangulated surface to start from instead of the icosphere (any format
+          cortex.mesh.read_mesh reads, e.g. .vtp, .vtk, .ply, .obj, .stl), relative to base_dir
+          (the config file's folder). Null: the icosphere of n_nodes.
+        type: [string, "null"]
+        minLength: 1
+        default: null
+      n_intervals:
+        description: Knot intervals of the half meridian of the axisymmetric model (N + 1 knots, uniform in arc length).
+        type: integer
+        minimum: 8
+        default: 200
+  physics:
+    description: Material parameters of the shell (units eta_s, R, t_a).
+    type: object
+    additionalProperties: false
+    properties:
+      eta_s:
+        description: Shear viscosity [eta_s] (the viscosity unit; > 0).
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
+      eta_b:
+        description: Bulk (area-dilation) viscosity [eta_s], > 0.
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
+      eta_cb:
+        description: Bending viscosity [eta_s R^2], >= 0 (small; regularises the shape).
+        type: number
+        minimum: 0
+        default: 1.0e-6
+      friction:
+        description: Friction coefficient against the surroundings [eta_s / R^2], >= 0.
+        type: number
+        minimum: 0
+        default: 0.0
+      shear_rate:
+        description: Rate of the imposed simple shear flow of the surroundings [1 / t_a] (furrow-shear scene).
+        type: number
+        default: 0.0
+      fixed_shape:
+        description: Solve the flow on the fixed (non-deforming) initial shape; the shape does not move.
+        type: boolean
+        default: false
+  active:
+    description: >-
+      Active tension zeta on the initial shape [zeta_0]: zeta0 plus rings
+      zeta_hat exp(-sigma |s - s_ring|^p) (s: arc length from the pole along the axis, R)
+      and/or spherical-harmonic modes; zeta stays attached to the nodes as they move.
+    type: object
+    additionalProperties: false
+    properties:
+      zeta0:
+        description: Uniform part of the active tension [zeta_0], > 0 (it sets the time unit t_a).
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
+      zeta_hat:
+        description: Amplitude of the furrow ring of active tension [zeta_0].
+        type: number
+        default: 9.0
+      sigma:
+        description: Width parameter of the ring, exp(-sigma |s - s0|^p) [R^-p], > 0.
+        type: number
+        exclusiveMinimum: 0
+        default: 10.0
+      p:
+        description: Exponent of the ring profile, > 0 (2 is a Gaussian).
+        type: number
+        exclusiveMinimum: 0
+        default: 2.0
+      axis:
+        description: Division axis (3 numbers, not all zero; normalised by the scene), e.g. [0, 0, 1].
+        type: array
+        minItems: 3
+        maxItems: 3
+        items: {type: number}
+        default: [0.0, 0.0, 1.0]
+      tilt:
+        description: Tilt of the division axis away from active.axis [degrees] (furrow-shear scene).
+        type: number
+        minimum: -180
+        maximum: 180
+        default: 0.0
+      modes:
+        description: >-
+          Spherical-harmonic modes added to zeta0, a list of [l, m, coefficient]
+          (l >= 0, |m| <= l, real harmonics) [zeta_0]; null: none (sphere-harmonics scene).
+        type: [array, "null"]
+        items:
+          type: array
+          prefixItems:
+            - {type: integer, minimum: 0, description: degree l}
+            - {type: integer, description: "order m, |m| <= l"}
+            - {type: number, description: "coefficient [zeta_0]"}
+          minItems: 3
+          maxItems: 3
+        default: null
+      seed:
+        description: "Seed of random mode coefficients (sphere-harmonics scene with degrees), >= 0; null: none."
+        type: [integer, "null"]
+        minimum: 0
+        default: null
+      degrees:
+        description: "Degrees l >= 1 of random modes drawn with seed; null: none."
+        type: [array, "null"]
+        items: {type: integer, minimum: 1}
+        minItems: 1
+        uniqueItems: true
+        default: null
+      rings:
+        description: >-
+          Rings of active tension (folds scene), each {position, zeta_hat, sigma, p}; zeta_hat,
+          sigma and p default to the values of this section. Null: the scene's single ring.
+        type: [array, "null"]
+        minItems: 1
+        items:
+          type: object
+          additionalProperties: false
+          required: [position]
+          properties:
+            position:
+              description: Polar angle of the ring from the axis [degrees], 0..180 (90 is the equator).
+              type: number
+              minimum: 0
+              maximum: 180
+            zeta_hat:
+              description: Amplitude of this ring [zeta_0].
+              type: number
+            sigma:
+              description: Width parameter of this ring [R^-p], > 0.
+              type: number
+              exclusiveMinimum: 0
+            p:
+              description: Exponent of this ring's profile, > 0.
+              type: number
+              exclusiveMinimum: 0
+        default: null
+  time:
+    description: Time stepping, stop criteria and failure thresholds (times in t_a).
+    type: object
+    additionalProperties: false
+    properties:
+      integrator:
+        description: >-
+          Time integrator (cortex.integrators.INTEGRATORS). explicit-euler: the paper's rule,
+          nodes move along their fitted normals (MODEL.md section 4); linearly-implicit and
+          implicit-midpoint: stable beyond the explicit step limit.
+        type: string
+        enum: [explicit-euler, linearly-implicit, implicit-midpoint]
+        default: explicit-euler
+      dt:
+        description: Time step [t_a], > 0 (the initial step when adaptive).
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0e-3
+      t_end:
+        description: Final time [t_a], > 0.
+        type: number
+        exclusiveMinimum: 0
+        default: 5.0
+      furrow_stop:
+        description: Stop (status stopped, reason furrow_stop) once the furrow radius is <= this [R]; 0 disables; below the initial radius 1.
+        type: number
+        minimum: 0
+        default: 0.3
+      save_every:
+        description: Save the node fields every this many steps (dimension frame; the first and last step are always saved), >= 1.
+        type: integer
+        minimum: 1
+        default: 10
+      adaptive:
+        description: Adapt the step to keep the local error estimate below tolerance.
+        type: boolean
+        default: false
+      tolerance:
+        description: Local error tolerance of an adaptive step [R], > 0.
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0e-4
+      limits:
+        description: >-
+          Failure thresholds; exceeding one ends the run with status unstable (or failed) and
+          the key as status_reason. All > 0.
+        type: object
+        additionalProperties: false
+        properties:
+          grid_mode:
+            description: Largest grid-scale normal mode, max |v_n - its 1-ring mean| / max |v_n| (dimensionless).
+            type: number
+            exclusiveMinimum: 0
+            default: 0.5
+          residual:
+            description: Largest relative residual of the linear solve.
+            type: number
+            exclusiveMinimum: 0
+            default: 1.0e-6
+          fit_condition:
+            description: Largest condition number of a local surface fit.
+            type: number
+            exclusiveMinimum: 0
+            default: 1.0e+8
+          triangle_quality:
+            description: Smallest triangle quality (1 equilateral, 0 degenerate).
+            type: number
+            exclusiveMinimum: 0
+            default: 0.05
+          volume_drift:
+            description: Largest relative change of the enclosed volume from t = 0.
+            type: number
+            exclusiveMinimum: 0
+            default: 0.05
+  solver:
+    description: Discretisation and linear/BVP solver options.
+    type: object
+    additionalProperties: false
+    properties:
+      method:
+        description: 3d flow discretisation, collocation (square system) or least-squares.
+        type: string
+        enum: [collocation, least-squares]
+        default: collocation
+      fit_degree:
+        description: Degree of the local polynomial surface fit (2 is the seed's quadratic; 3 and 4 need fit_rings 2).
+        type: integer
+        enum: [2, 3, 4]
+        default: 2
+      fit_rings:
+        description: "Neighbour rings of a fit stencil (1: 1-ring, widened to the 2-ring at low valence; 2: 2-ring)."
+        type: integer
+        enum: [1, 2]
+        default: 1
+      reference_neighbour:
+        description: Which ring neighbour (index modulo the valence) sets a node's local tangent frame, >= 0.
+        type: integer
+        minimum: 0
+        default: 0
+      rtol:
+        description: Relative residual tolerance of the axisymmetric BVP solver, > 0.
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0e-4
+      atol:
+        description: Absolute residual tolerance of the axisymmetric BVP solver, > 0.
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0e-6
+      max_nodes:
+        description: Mesh-node limit of the axisymmetric BVP solver, > mesh.n_intervals.
+        type: integer
+        minimum: 9
+        default: 20000
+  output:
+    description: What the NetCDF file holds and how it is written.
+    type: object
+    additionalProperties: false
+    properties:
+      checkpoint_every:
+        description: "Write <output>.ckpt.nc every this many steps, >= 0 (0: no checkpoints)."
+        type: integer
+        minimum: 0
+        default: 0
+      compression:
+        description: zlib-compress the variables of the NetCDF file.
+        type: boolean
+        default: false
+      float32:
+        description: Store the node fields (position, velocity, normal_velocity, zeta) as float32.
+        type: boolean
+        default: false
+      n_shape_samples:
+        description: Samples of the full meridian (pole to pole) stored per frame by the axisymmetric model, odd, >= 3.
+        type: integer
+        minimum: 3
+        default: 201
