@@ -16,7 +16,7 @@ _LAZY = {
     "solve_flow": "cortex.flow",
     "Flow": "cortex.flow",
 }
-_SUBMODULES = ("exact", "axisym", "io", "mesh", "fit", "forces", "assembly", "solve", "flow", "validation", "plotting", "bench", "checks")
+_SUBMODULES = ("exact", "axisym", "io", "mesh", "fit", "forces", "assembly", "solve", "flow", "validation", "plotting", "bench", "checks", "config")
 
 
 def __getattr__(name):

@@ -23,7 +23,7 @@ def test_entry_point_help():
         pytest.skip("the `cortex` entry point is not installed (pip install -e .)")
     res = run(exe, "--help")
     assert res.returncode == 0, res.stderr
-    assert "validate" in res.stdout and "bench" in res.stdout
+    assert "validate" in res.stdout and "bench" in res.stdout and "simulate" in res.stdout
 
 
 def test_python_m_cortex_help():
