@@ -70,7 +70,17 @@ def nested_dissection(points: np.ndarray, edges: np.ndarray, leaf: int = 64) -> 
 def node_order(mesh, reach: int = 1) -> np.ndarray:
     """Fill-reducing ordering of the mesh nodes: nested dissection of the graph that couples
     nodes up to ``reach`` edges apart (1: the collocation matrix; 2: its normal equations KᵀWK,
-    whose 2-ring coupling 1-ring separators would not separate)."""
+    whose 2-ring coupling 1-ring separators would not separate).
+
+    Computed once per connectivity: a mesh made by ``Mesh.moved`` (a time step) reuses the
+    ordering of the first mesh (a slightly moved surface is dissected just as well)."""
+    cache = mesh.topology_cache
+    if ("node_order", reach) not in cache:
+        cache[("node_order", reach)] = _node_order(mesh, reach)
+    return cache[("node_order", reach)]
+
+
+def _node_order(mesh, reach: int) -> np.ndarray:
     if reach == 1:
         return nested_dissection(mesh.points, mesh.edges)
     ring, mask = mesh.padded_rings(order=2)
@@ -228,7 +238,8 @@ def _refined_solution(system, solve, refinements: int, converged: float = 1e-13)
         x, p = x + dx, p + dp
 
 
-def solve_system(system, method: str = "collocation", refinements: int = 2, tolerance: float = 1e-9):
+def solve_system(system, method: str = "collocation", refinements: int = 2, tolerance: float = 1e-9,
+                 reuse: dict | None = None):
     """Solve a :class:`cortex.assembly.LinearSystem`.
 
     Returns ``(x, p, info)``: unknowns (n,), multipliers (m,), and a dict with the relative
@@ -236,6 +247,9 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     eliminated.  A solve that stays inaccurate after refinement (residual > ``tolerance``) is
     repeated with one pivoting LU of the whole bordered matrix; if that fails too,
     :class:`SingularSystem` (a ValueError) is raised.
+
+    ``reuse``: a dict kept by the caller across the solves of one trajectory (same connectivity,
+    slowly changing matrix); the solver may keep factorisations or preconditioners in it.
     """
     builders = {"collocation": _collocation_solver, "least-squares": _least_squares_solver}
     if method not in builders:
