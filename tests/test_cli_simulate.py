@@ -199,3 +199,40 @@ def test_subprocess_refusal_and_dry_run(tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert cc.loads(res.stdout)["physics"]["eta_s"] == 2.0
+
+
+# --------------------------------------------------------------------------- the real simulation
+
+
+def test_end_to_end_subprocess_tiny_furrow(tmp_path):
+    xr = pytest.importorskip("xarray")
+    path = tmp_path / "furrow.yaml"
+    path.write_text("scene: furrow\ntime: {dt: 1e-3}\n")
+    out = tmp_path / "run.nc"
+    overrides = ["mesh.n_nodes=162", "time.t_end=0.01"]
+    res = subprocess.run([sys.executable, "-m", "cortex", "simulate", str(path), "-o", str(out), "--set", *overrides],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert res.stderr.startswith("completed (t_end) at t = 0.01") and "Traceback" not in res.stderr
+    resolved = cc.resolve(path, overrides)
+    with xr.open_dataset(out) as ds:
+        assert ds.attrs["status"] == "completed" and ds.attrs["status_reason"] == "t_end"
+        assert ds.attrs["config_hash"] == cc.config_hash(resolved)
+        assert cc.resolve(cc.loads(ds.attrs["config"])) == resolved
+        assert ds.sizes["node"] == 162 and ds.sizes["time"] == 11  # steps 0..10 of dt = 1e-3
+        assert float(ds["time"][-1]) == pytest.approx(0.01)
+        r = ds["furrow_radius"].values
+        assert 0.9 < r[-1] < r[0] < 1.0  # the furrow ring contracts
+
+
+def test_end_to_end_unstable_run_exits_0_with_its_file(tmp_path, capsys):
+    xr = pytest.importorskip("xarray")
+    path = tmp_path / "furrow.yaml"
+    path.write_text("scene: furrow\nmesh: {n_nodes: 162}\ntime: {dt: 0.05, t_end: 2.0}\n")
+    out = tmp_path / "run.nc"
+    assert main(["simulate", str(path), "-o", str(out)]) == 0  # dt far above the explicit limit
+    err = capsys.readouterr().err
+    assert err.startswith("unstable (grid_mode) at t = ") and len(err.splitlines()) == 1
+    with xr.open_dataset(out) as ds:
+        assert ds.attrs["status"] == "unstable" and ds.attrs["status_reason"] == "grid_mode"
+        assert 0 < float(ds.attrs["status_time"]) < 2.0 and ds.sizes["time"] >= 2
