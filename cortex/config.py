@@ -58,11 +58,11 @@ __all__ = ["ConfigError", "Loader", "PROGRESS_FIELDS", "schema", "defaults", "lo
 
 #: Keys every ``progress(info)`` call of the simulation layer provides (after every step).
 PROGRESS_FIELDS = {
-    "step": "number of steps done so far (int; 1 after the first step)",
-    "time": "simulated time after this step [t_a]",
+    "step": "index of the step just recorded (int; 0 is the flow on the initial shape)",
+    "time": "simulated time of that step [t_a]",
     "t_end": "the run's final time, time.t_end [t_a]",
-    "furrow_radius": "furrow radius after this step [R] (NaN where undefined)",
-    "step_wall_time": "wall time of this step [s]",
+    "furrow_radius": "furrow radius at that step [R] (NaN where undefined)",
+    "step_wall_time": "wall time of that step [s]",
 }
 
 

@@ -236,3 +236,16 @@ def test_end_to_end_unstable_run_exits_0_with_its_file(tmp_path, capsys):
     with xr.open_dataset(out) as ds:
         assert ds.attrs["status"] == "unstable" and ds.attrs["status_reason"] == "grid_mode"
         assert 0 < float(ds.attrs["status_time"]) < 2.0 and ds.sizes["time"] >= 2
+
+
+def test_simulation_calls_progress_with_the_documented_fields():
+    from cortex.simulation import simulate
+
+    infos = []
+    ds = simulate({"scene": "furrow"}, overrides=["mesh.n_nodes=162", "time.t_end=0.003"], progress=infos.append)
+    assert ds.attrs["status"] == "completed"
+    assert [info["step"] for info in infos] == [0, 1, 2, 3]
+    for info in infos:
+        assert set(cc.PROGRESS_FIELDS) <= set(info)
+        assert info["t_end"] == 0.003 and info["step_wall_time"] > 0 and 0.9 < info["furrow_radius"] < 1.0
+    assert [info["time"] for info in infos] == pytest.approx([0.0, 0.001, 0.002, 0.003])
