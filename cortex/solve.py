@@ -141,6 +141,75 @@ class SingularSystem(np.linalg.LinAlgError):
     """A factorisation or Schur complement is (numerically) singular."""
 
 
+#: Sparse LU backends: "superlu" (scipy, always there) and "pardiso" (Intel MKL PARDISO through
+#: the optional ``pypardiso`` package: ``pip install cortex[pardiso]``).
+BACKENDS = ("superlu", "pardiso")
+
+
+def pardiso_available() -> bool:
+    """True when the optional ``pypardiso`` package (MKL PARDISO) can be loaded."""
+    try:
+        import pypardiso  # noqa: F401
+    except (ImportError, OSError):
+        return False
+    return True
+
+
+class PardisoFactorisation:
+    """LU of a square sparse matrix by MKL PARDISO (real non-symmetric, METIS ordering, weighted
+    matching, pivot perturbation 1e-13).
+
+    The symbolic analysis (ordering, fill pattern) depends only on the sparsity pattern: with a
+    ``cache`` dict (a mesh's ``topology_cache``, shared along a trajectory) it is done once per
+    ``key`` and every later matrix of that pattern pays only the numerical factorisation.
+    Perturbed pivots make a single solve approximate (~1e-7 relative); the caller's iterative
+    refinement on the full system repairs it and judges the result, as for SuperLU.
+    """
+
+    pivoting = False
+
+    def __init__(self, matrix: sp.spmatrix, cache: dict | None = None, key=None):
+        import pypardiso
+
+        csr = sp.csr_matrix(matrix)
+        csr.sort_indices()
+        self.matrix = csr
+        entry = cache.get(key) if cache is not None else None
+        if entry is None or not (np.array_equal(entry[1], csr.indptr) and np.array_equal(entry[2], csr.indices)):
+            solver = pypardiso.PyPardisoSolver(mtype=11)
+            solver.set_iparm(1, 1)  # our own settings, not the defaults
+            solver.set_iparm(2, 2)  # METIS nested dissection
+            solver.set_iparm(10, 13)  # pivot perturbation 1e-13
+            solver.set_iparm(11, 1)  # scaling
+            solver.set_iparm(13, 1)  # weighted matching
+            solver.set_iparm(8, 0)  # no internal refinement (the caller refines on the full system)
+            solver.set_phase(11)
+            solver._call_pardiso(csr, np.zeros((csr.shape[0], 1)))
+            entry = (solver, csr.indptr.copy(), csr.indices.copy())
+            if cache is not None:
+                cache[key] = entry
+        self._solver = entry[0]
+        self._solver.set_phase(22)
+        try:
+            self._solver._call_pardiso(csr, np.zeros((csr.shape[0], 1)))
+        except Exception as exc:  # pypardiso.PyPardisoError
+            raise SingularSystem(f"PARDISO factorisation failed ({exc})") from exc
+        self._token = object()
+        self._solver._cortex_factor = self._token  # which matrix the handle holds now
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        if getattr(self._solver, "_cortex_factor", None) is not self._token:
+            raise RuntimeError("this PARDISO factorisation was replaced by a later one of the same pattern")
+        self._solver.set_phase(33)
+        b = np.asfortranarray(rhs, dtype=float)
+        return self._solver._call_pardiso(self.matrix, b.reshape(len(b), -1)).reshape(rhs.shape)
+
+    @property
+    def fill(self) -> int:
+        """Non-zeros of L + U (PARDISO's count; -1 when not reported)."""
+        return int(self._solver.get_iparm(18)) if self._solver.get_iparm(18) > 0 else -1
+
+
 class BorderedSolver:
     """Solver of [[N, C], [R, D]] [x; q] = [a; b]: N (n×n) sparse, C (n×m), R (m×n), D (m×m) dense, m small.
 
@@ -151,14 +220,17 @@ class BorderedSolver:
     pivoting of the whole bordered matrix (the dense border costs fill; the fallback).
     """
 
-    def __init__(self, n_mat, c, r, d, perm=None, whole=False):
+    def __init__(self, n_mat, c, r, d, perm=None, whole=False, backend="superlu", cache=None, key=None):
         self.n, self.m = n_mat.shape[0], c.shape[1]
         self.whole = whole
         if whole:
             full = sp.bmat([[n_mat, sp.csc_matrix(c)], [sp.csc_matrix(r), sp.csc_matrix(d)]], format="csc")
             self.lu = Factorisation(full, None)
             return
-        self.lu = Factorisation(n_mat, perm)
+        if backend == "pardiso":
+            self.lu = PardisoFactorisation(n_mat, cache, ("pardiso", key))
+        else:
+            self.lu = Factorisation(n_mat, perm)
         self.n_inv_c = self.lu.solve(c) if self.m else c
         self.schur = r @ self.n_inv_c - d
         self.r = r
@@ -184,14 +256,19 @@ class BorderedSolver:
         return y - self.n_inv_c @ q, q
 
 
-def _collocation_solver(system, perm, whole=False):
+def _pattern_cache(system):
+    return getattr(system.mesh, "topology_cache", None)
+
+
+def _collocation_solver(system, perm, whole=False, backend="superlu"):
     """K x + G p = f, B x = c."""
     g, b = system.multipliers, system.constraints
-    solver = BorderedSolver(system.matrix, g, b, np.zeros((g.shape[1],) * 2), perm, whole)
+    solver = BorderedSolver(system.matrix, g, b, np.zeros((g.shape[1],) * 2), perm, whole, backend,
+                            _pattern_cache(system), ("collocation", system.matrix.shape[0]))
     return solver, solver.solve
 
 
-def _least_squares_solver(system, perm, whole=False):
+def _least_squares_solver(system, perm, whole=False, backend="superlu"):
     """Constrained least squares of the force residual, through its normal equations:
 
     KᵀWK x + KᵀWG p + Bᵀμ = KᵀW f,   GᵀWK x + GᵀWG p = GᵀW f,   B x = c.
@@ -202,7 +279,8 @@ def _least_squares_solver(system, perm, whole=False):
     border = np.hstack([kt_w @ g, b.T])  # (n, 2m): columns of (p, μ); KᵀWK is symmetric
     corner = np.zeros((2 * m, 2 * m))
     corner[:m, :m] = (g.T * w) @ g
-    solver = BorderedSolver(kt_w @ k, border, border.T, corner, perm, whole)
+    solver = BorderedSolver(kt_w @ k, border, border.T, corner, perm, whole, backend,
+                            _pattern_cache(system), ("least-squares", k.shape[0]))
 
     def solve(rf, rc):
         x, q = solver.solve(kt_w @ rf, np.concatenate([(g.T * w) @ rf, rc]))
@@ -244,10 +322,11 @@ def _refined_solution(system, solve, refinements: int, converged: float = 1e-13)
 #: and the system factorised afresh; a converged solve that needed more than
 #: REUSE_REFRESH_ITERATIONS makes the next solve refactorise (the preconditioner has aged).
 REUSE_MAX_ITERATIONS = 30
-REUSE_REFRESH_ITERATIONS = 12
+REUSE_REFRESH_ITERATIONS = 14
 #: relative residual (force and constraint, as in :func:`_relative_residuals`) a Krylov solve
-#: must reach; tighter than ``tolerance`` so that it matches a fresh factorisation's answer
-KRYLOV_CONVERGED = 1e-12
+#: must reach; 10× tighter than the default ``tolerance`` so that its velocities match a fresh
+#: factorisation's to ~1e-10 relative
+KRYLOV_CONVERGED = 1e-10
 
 
 class _Counters(dict):
@@ -264,7 +343,7 @@ def _reuse_key(system, method):
             system.has_moment, id(getattr(system.mesh, "topology_cache", system.mesh)))
 
 
-def _krylov_solution(system, precondition, max_iterations: int, converged: float):
+def _krylov_solution(system, precondition, max_iterations: int, converged: float, guess=None):
     """Solve the bordered system [[K, G], [B, 0]] [x; p] = [rhs; 0] by right-preconditioned
     GMRES, the preconditioner ``precondition(rf, rc) -> (dx, dp)`` an approximate inverse (the
     bordered solve of an earlier, slightly different matrix).
@@ -274,7 +353,13 @@ def _krylov_solution(system, precondition, max_iterations: int, converged: float
     """
     k, g, b, rhs = system.matrix, system.multipliers, system.constraints, system.rhs
     n, m = k.shape[0], g.shape[1]
-    x, p = precondition(rhs, np.zeros(m))
+    if guess is None:
+        x, p = precondition(rhs, np.zeros(m))
+    else:  # a guess (extrapolated from earlier steps), corrected once by the preconditioner
+        x, p = guess
+        res_f, res_c, _, _ = _relative_residuals(system, x, p)
+        dx, dp = precondition(res_f, res_c)
+        x, p = x + dx, p + dp
     res_f, res_c, force_rel, worst = _relative_residuals(system, x, p)
     iterations = 0
     while worst > converged and iterations < max_iterations:
@@ -303,10 +388,20 @@ def _krylov_solution(system, precondition, max_iterations: int, converged: float
     return x, p, force_rel, worst, iterations
 
 
-def _fresh_solution(builders, method, system, perm, refinements, tolerance):
+def _extrapolated_guess(reuse, key):
+    """Linear extrapolation 2 z₁ − z₀ of the last two solutions of systems like this one (the
+    solution of a slowly changing system changes smoothly), or None."""
+    sols = [s for s in reuse.get("solutions", []) if s[0] == key]
+    if len(sols) < 2:
+        return None
+    (_, x0, p0), (_, x1, p1) = sols[-2:]
+    return 2.0 * x1 - x0, 2.0 * p1 - p0
+
+
+def _fresh_solution(builders, method, system, perm, refinements, tolerance, backend="superlu"):
     """Factorise (Schur-complement block elimination; bordered LU as the fallback) and refine."""
     try:
-        lu, solve = builders[method](system, perm)
+        lu, solve = builders[method](system, perm, backend=backend)
         x, p, residual, worst = _refined_solution(system, solve, refinements)
     except SingularSystem:
         worst = np.inf
@@ -316,8 +411,13 @@ def _fresh_solution(builders, method, system, perm, refinements, tolerance):
     return lu, solve, x, p, residual, worst
 
 
+def default_backend(n_unknowns: int) -> str:
+    """The sparse LU used when none is asked for: "superlu" (see :data:`BACKENDS`)."""
+    return "superlu"
+
+
 def solve_system(system, method: str = "collocation", refinements: int = 2, tolerance: float = 1e-9,
-                 reuse: dict | None = None):
+                 reuse: dict | None = None, backend: str | None = None):
     """Solve a :class:`cortex.assembly.LinearSystem`.
 
     Returns ``(x, p, info)``: unknowns (n,), multipliers (m,), and a dict with the relative
@@ -334,6 +434,10 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     less accurate answer.  ``reuse["stats"]`` counts factorisations, Krylov solves, fallbacks,
     refreshes and the iterations of every Krylov solve.  ``reuse["krylov"] = False`` keeps only
     the counters (a fresh factorisation every solve).
+
+    ``backend``: the sparse LU, one of :data:`BACKENDS` (default :func:`default_backend`);
+    "pardiso" needs the optional ``pypardiso`` package and keeps its symbolic analysis on the
+    mesh's ``topology_cache`` (once per trajectory).  The bordered fallback is always SuperLU.
 
     >>> from cortex import exact, icosphere
     >>> from cortex.assembly import assemble
@@ -352,6 +456,12 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     builders = {"collocation": _collocation_solver, "least-squares": _least_squares_solver}
     if method not in builders:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if backend is None:
+        backend = (reuse or {}).get("backend") or default_backend(system.matrix.shape[0])
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "pardiso" and not pardiso_available():
+        raise ValueError("backend 'pardiso' needs the optional package pypardiso (pip install 'cortex[pardiso]')")
     reach = 1 if method == "collocation" else 2
     perm = dof_permutation(node_order(system.mesh, reach), system.dofs_per_node, system.has_moment)
     t0 = time.perf_counter()
@@ -365,7 +475,8 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
                 and not reuse.get("stale", False)):
             _, lu, precondition = previous
             max_it = int(reuse.get("max_iterations", REUSE_MAX_ITERATIONS))
-            x, p, residual, worst, iterations = _krylov_solution(system, precondition, max_it, KRYLOV_CONVERGED)
+            x, p, residual, worst, iterations = _krylov_solution(system, precondition, max_it, KRYLOV_CONVERGED,
+                                                                 _extrapolated_guess(reuse, key))
             if np.isfinite(worst) and worst <= KRYLOV_CONVERGED:
                 mode = "krylov"
                 stats["krylov_solves"] += 1
@@ -375,7 +486,8 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
             else:
                 stats["krylov_fallbacks"] += 1
     if mode == "factorised":
-        lu, solve, x, p, residual, worst = _fresh_solution(builders, method, system, perm, refinements, tolerance)
+        lu, solve, x, p, residual, worst = _fresh_solution(builders, method, system, perm, refinements, tolerance,
+                                                           backend)
         if stats is not None:
             stats["factorisations"] += 1
             if reuse.pop("stale", False):
@@ -384,7 +496,12 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
                 reuse["preconditioner"] = (_reuse_key(system, method), lu, solve)
     t_solve = time.perf_counter() - t0
     if not np.isfinite(worst) or worst > tolerance:
+        if reuse is not None:
+            reuse.pop("preconditioner", None)
         raise SingularSystem(f"the linear solve did not converge (relative residual {worst:.2e})")
+    if reuse is not None:  # the last two solutions, for the next initial guess
+        reuse["solutions"] = [s for s in reuse.get("solutions", []) if s[0] == _reuse_key(system, method)][-1:]
+        reuse["solutions"].append((_reuse_key(system, method), x, p))
     info = {
         "residual": residual,
         "constraint_residual": float(np.max(np.abs(system.constraints @ x), initial=0.0)),
@@ -393,6 +510,7 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
         "pivoting": lu.pivoting,
         "elimination": "bordered" if lu.whole else "schur",
         "reuse": mode,
+        "backend": "superlu" if lu.whole else backend,
         "krylov_iterations": int(iterations),
     }
     return x, p, info

@@ -1,0 +1,130 @@
+"""Factorisation reuse across the steps of a trajectory (cortex.solve, ``reuse`` dict; issue 10).
+
+The reuse path solves each new system by GMRES preconditioned with an earlier factorisation;
+it must give the fresh factorisation's answer (the same residual criterion) and fall back to a
+new factorisation when the old one no longer preconditions well.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cortex import config, solve
+from cortex.assembly import assemble
+from cortex.dynamics import SurfaceModel
+from cortex.fit import Geometry
+from cortex.solve import solve_system
+
+
+def furrow_systems(n_nodes=642, steps=4, dt=1e-3, eta_cb=1e-6):
+    """The assembled systems of the first ``steps`` explicit-Euler steps of the furrow (ζ̂ = 9),
+    each advanced with the fresh solve's velocity."""
+    model = SurfaceModel(config.resolve({"scene": "furrow", "mesh": {"n_nodes": n_nodes},
+                                         "physics": {"eta_cb": eta_cb}, "time": {"dt": dt}}))
+    state = model.initial_state()
+    systems, fresh = [], []
+    for _ in range(steps):
+        built = model.build(state)
+        x, p, _ = solve_system(built.system, model.method)
+        systems.append(built.system)
+        fresh.append((x, p))
+        n = built.system.n_nodes
+        vn = np.einsum("ni,ni->n", x[: 3 * n].reshape(n, 3), built.geometry.normal)
+        state = model.moved(state, vn, built.geometry.normal, dt)
+    return systems, fresh
+
+
+@pytest.fixture(scope="module")
+def trajectory():
+    return furrow_systems()
+
+
+@pytest.mark.parametrize("method", ["collocation", "least-squares"])
+def test_reuse_gives_the_fresh_velocities_over_a_trajectory(trajectory, method):
+    systems, fresh = trajectory
+    reuse = {}
+    for k, system in enumerate(systems):
+        x, p, info = solve_system(system, method, reuse=reuse)
+        x_ref, p_ref, _ = solve_system(system, method) if method != "collocation" else (*fresh[k], None)
+        scale = np.abs(x_ref).max()
+        assert np.abs(x - x_ref).max() <= 1e-9 * scale
+        assert np.abs(p - p_ref).max() <= 1e-9 * max(np.abs(p_ref).max(), 1.0)
+        assert info["residual"] <= solve.KRYLOV_CONVERGED
+        assert info["reuse"] == ("factorised" if k == 0 else "krylov")
+    stats = reuse["stats"]
+    assert stats["factorisations"] == 1 and stats["krylov_solves"] == len(systems) - 1
+    assert stats["krylov_fallbacks"] == 0
+    # a slowly changing matrix: few iterations per step (measured 6-9 at 642 nodes, Δt = 1e-3)
+    assert len(stats["iterations"]) == len(systems) - 1 and max(stats["iterations"]) <= 15
+
+
+def test_a_very_different_matrix_is_factorised_afresh(trajectory):
+    """Same connectivity, strongly deformed shape (an ellipsoid of aspect 2): the old
+    factorisation is no preconditioner any more, GMRES gives up and the system is refactorised."""
+    systems, _ = trajectory
+    reuse = {}
+    solve_system(systems[0], reuse=reuse)
+    mesh0 = systems[0].mesh
+    stretched = mesh0.moved(mesh0.points * np.array([1.0, 1.0, 2.0]))
+    assert stretched.topology_cache is mesh0.topology_cache
+    zeta = np.ones(mesh0.n_nodes) + mesh0.points[:, 2] ** 2
+    system = assemble(Geometry(stretched), zeta, 1.0, 1.0, 1e-6, False)
+    x, _, info = solve_system(system, reuse=reuse)
+    stats = reuse["stats"]
+    assert stats["krylov_fallbacks"] == 1 and stats["factorisations"] == 2 and stats["krylov_solves"] == 0
+    assert info["reuse"] == "factorised"
+    x_ref, _, _ = solve_system(system)
+    assert np.abs(x - x_ref).max() <= 1e-12 * np.abs(x_ref).max()  # the same fresh solve
+    # and the new factorisation is the preconditioner from now on: the same system in 0–1 iterations
+    _, _, info = solve_system(system, reuse=reuse)
+    assert info["reuse"] == "krylov" and info["krylov_iterations"] <= 1
+
+
+def test_an_aged_preconditioner_is_refreshed(trajectory):
+    """A converged Krylov solve that needed more than ``refresh_iterations`` makes the next solve
+    refactorise (counted as a refresh)."""
+    systems, _ = trajectory
+    reuse = {"refresh_iterations": 0}
+    solve_system(systems[0], reuse=reuse)
+    _, _, info1 = solve_system(systems[1], reuse=reuse)
+    _, _, info2 = solve_system(systems[2], reuse=reuse)
+    assert info1["reuse"] == "krylov" and info1["krylov_iterations"] > 0
+    assert info2["reuse"] == "factorised"
+    assert reuse["stats"]["refreshes"] == 1 and reuse["stats"]["factorisations"] == 2
+
+
+def test_a_different_mesh_is_never_preconditioned_by_another_ones_factorisation(trajectory):
+    systems, _ = trajectory
+    reuse = {}
+    solve_system(systems[0], reuse=reuse)
+    small = furrow_systems(162, steps=1)[0][0]
+    _, _, info = solve_system(small, reuse=reuse)
+    assert info["reuse"] == "factorised" and reuse["stats"]["krylov_fallbacks"] == 0
+
+
+def test_reuse_can_be_switched_off(trajectory):
+    systems, fresh = trajectory
+    reuse = {"krylov": False}
+    for system in systems[:2]:
+        _, _, info = solve_system(system, reuse=reuse)
+        assert info["reuse"] == "factorised"
+    assert reuse["stats"]["factorisations"] == 2
+
+
+def test_bad_backend_is_refused(trajectory):
+    with pytest.raises(ValueError, match="backend must be one of"):
+        solve_system(trajectory[0][0], backend="mumps")
+
+
+@pytest.mark.skipif(not solve.pardiso_available(), reason="optional pypardiso not installed")
+def test_pardiso_backend_gives_the_superlu_answer_and_reuses_its_analysis(trajectory):
+    systems, fresh = trajectory
+    reuse = {"krylov": False, "backend": "pardiso"}
+    for system, (x_ref, _) in zip(systems[:3], fresh):
+        x, _, info = solve_system(system, reuse=reuse)
+        assert info["backend"] == "pardiso"
+        assert np.abs(x - x_ref).max() <= 1e-9 * np.abs(x_ref).max()
+    # one symbolic analysis for the whole trajectory (on the shared topology cache)
+    cache = systems[0].mesh.topology_cache
+    assert sum(1 for key in cache if isinstance(key, tuple) and key[0] == "pardiso") == 1
