@@ -124,17 +124,21 @@ def velocity_block(geo, coeffs, basis, maps, fixed_shape):
     _, tang_s, normal_s = maps
     # Two-step contractions (coefficients × fit weights, then × node maps): far cheaper than
     # one three-operand einsum.
-    block = np.einsum("nial,nadl->naid", np.einsum("nikl,nka->nial", coeffs.vt, weights), tang_s)
+    # batched matmuls (several times faster than einsum for these small per-node blocks):
+    # (coefficients × weights)[n,i,a,l] = Σ_k vt[n,i,k,l] w[n,k,a];  block[n,a,i,d] = Σ_l (…)[n,i,a,l] tang_s[n,a,d,l]
+    cw = np.matmul(np.swapaxes(weights, 1, 2)[:, None], coeffs.vt)  # (N, 3, S, 3)
+    block = np.matmul(cw.transpose(0, 2, 1, 3), np.swapaxes(tang_s, 2, 3))  # (N, S, 3, d)
     if fixed_shape:
         return np.einsum("nri,naid->nard", basis, block)  # rows: tangential projections
-    return block + np.einsum("nia,nad->naid", np.einsum("nik,nka->nia", coeffs.vn, weights), normal_s)
+    vn_w = np.matmul(coeffs.vn, weights)  # (N, 3, S)
+    return block + np.swapaxes(vn_w, 1, 2)[..., None] * normal_s[:, :, None, :]
 
 
 def moment_blocks(geo, coeffs, basis, maps, fixed_shape, eta_cb):
     """Blocks of the bending moment: force rows on M (N,S,r) and the definition rows
     M_ν − η_cb DH/Dt = 0 on the velocity unknowns (N,S,d)."""
     weights = geo.fit.weights
-    force_on_m = np.einsum("nik,nka->nai", coeffs.moment, weights)
+    force_on_m = np.swapaxes(np.matmul(coeffs.moment, weights), 1, 2)  # (N, S, 3)
     if fixed_shape:
         force_on_m = np.einsum("nri,nai->nar", basis, force_on_m)
     qt, qn = curvature_rate_coefficients(geo)

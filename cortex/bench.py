@@ -25,10 +25,12 @@ import statistics
 import sys
 import time
 
+import numpy as np
+
 from cortex import checks
 from cortex.io import atomic_output
 
-__all__ = ["bench_flow", "bench_furrow", "DEFAULT_SIZES", "LARGE_SIZE", "MODES", "FIELDS", "format_table"]
+__all__ = ["bench_flow", "bench_furrow", "bench_solvers", "bench_scaling", "fit_exponent", "scaling_dataset", "DEFAULT_SIZES", "LARGE_SIZE", "MODES", "FIELDS", "format_table"]
 
 DEFAULT_SIZES = (162, 642, 2562, 10242)
 LARGE_SIZE = 40962
@@ -294,3 +296,283 @@ def format_furrow_table(rows: list[dict]) -> str:
             _fmt_s(r[k]) for k in ("geometry_s", "assembly_s", "solve_s", "update_s", "diagnostics_s", "step_s")]
         lines.append("  ".join(f"{c:>11s}" for c in cells))
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- trajectories
+def _load() -> str:
+    """The 1/5/15-minute load averages (the machine is shared: every number is stated with it)."""
+    try:
+        return "/".join(f"{x:.1f}" for x in os.getloadavg())
+    except OSError:  # pragma: no cover - not on every platform
+        return "?"
+
+
+def _furrow_model(n_nodes: int, dt: float | None = None, **physics):
+    """The 3D model of the furrow scene (ζ̂ = 9) at ``n_nodes`` and its explicit-Euler Δt."""
+    from cortex import config
+    from cortex.dynamics import SurfaceModel
+
+    dt = FURROW_DT.get(n_nodes, 8e-5 * 10242 / n_nodes) if dt is None else dt
+    cfg = {"scene": "furrow", "mesh": {"n_nodes": n_nodes}, "time": {"dt": dt}}
+    if physics:
+        cfg["physics"] = dict(physics)
+    return SurfaceModel(config.resolve(cfg)), dt
+
+
+def _step(model, state, dt, reuse, backend=None):
+    """One explicit-Euler step of the model with the solver's ``reuse`` dict; returns the next state,
+    the solve info and the wall times of its parts."""
+    from cortex.assembly import assemble
+    from cortex.fit import Geometry
+    from cortex.solve import solve_system
+
+    c0, t0 = time.process_time(), time.perf_counter()
+    geo = Geometry(state.mesh, **model.fit)
+    t1 = time.perf_counter()
+    system = assemble(geo, state.zeta, model.eta_s, model.eta_b, model.eta_cb, model.fixed_shape, model.friction)
+    t2 = time.perf_counter()
+    x, _, info = solve_system(system, model.method, reuse=reuse, backend=backend)
+    t3 = time.perf_counter()
+    n = system.n_nodes
+    vn = np.einsum("ni,ni->n", x[: 3 * n].reshape(n, 3), geo.normal)
+    new = model.moved(state, vn, geo.normal, dt)
+    t4 = time.perf_counter()
+    return new, info, dict(geometry=t1 - t0, assembly=t2 - t1, solve=t3 - t2, update=t4 - t3, step=t4 - t0,
+                           step_cpu=time.process_time() - c0)
+
+
+def furrow_systems(n_nodes: int, steps: int, dt: float | None = None):
+    """The assembled linear systems of the first ``steps`` explicit-Euler furrow steps (each state
+    advanced with a fresh SuperLU solve), for comparing solvers on the same matrices."""
+    from cortex.assembly import assemble
+    from cortex.fit import Geometry
+    from cortex.solve import solve_system
+
+    model, dt = _furrow_model(n_nodes, dt)
+    state = model.initial_state()
+    systems, solutions = [], []
+    for _ in range(steps):
+        geo = Geometry(state.mesh, **model.fit)
+        system = assemble(geo, state.zeta, model.eta_s, model.eta_b, model.eta_cb, model.fixed_shape, model.friction)
+        x, _, _ = solve_system(system, model.method, backend="superlu")
+        systems.append(system)
+        solutions.append(x)
+        n = system.n_nodes
+        vn = np.einsum("ni,ni->n", x[: 3 * n].reshape(n, 3), geo.normal)
+        state = model.moved(state, vn, geo.normal, dt)
+    return systems, solutions, dt
+
+
+# --------------------------------------------------------------------------- solver comparison
+SOLVER_FIELDS = ["n_nodes", "dt", "steps", "backend", "krylov", "cold_s", "step_mean_s", "step_median_s",
+                 "cpu_mean_s", "factorisations", "iterations_mean", "iterations_max", "max_velocity_diff",
+                 "max_residual", "load"]
+
+
+def bench_solvers(sizes=(642, 2562, 10242), steps: int = 16, backends=None, csv_path=None,
+                  progress: bool = True) -> list[dict]:
+    """Linear solvers compared on the systems of one furrow trajectory (explicit Euler at
+    :data:`FURROW_DT`): a fresh factorisation every step, or GMRES preconditioned by an earlier
+    one (``krylov``), for each sparse LU backend (SuperLU; PARDISO where ``pypardiso`` is
+    installed).  Per strategy: the first (cold) solve, the mean and median wall time of the
+    later solves (the mean is the amortised cost of a step, refactorisations included), the
+    mean CPU time, the factorisations, GMRES iterations, and the largest relative velocity
+    difference from a fresh SuperLU solve (equal accuracy: every solve meets the same residual
+    criterion).  The load averages are recorded with every row.
+    """
+    from cortex.solve import pardiso_available, solve_system
+
+    sizes = tuple(checks.integer("sizes", n, 42) for n in sizes)
+    steps = checks.integer("steps", steps, 2)
+    if backends is None:
+        backends = ("superlu", "pardiso") if pardiso_available() else ("superlu",)
+    if csv_path is not None:
+        _check_writable(csv_path)
+    rows = []
+    for n in sizes:
+        systems, reference, dt = furrow_systems(n, steps)
+        for backend in backends:
+            for krylov in (False, True):
+                reuse = {"krylov": krylov, "backend": backend}
+                wall, cpu, diff, resid = [], [], 0.0, 0.0
+                for system, x_ref in zip(systems, reference):
+                    gc.collect()
+                    w0, c0 = time.perf_counter(), time.process_time()
+                    x, _, info = solve_system(system, reuse=reuse)
+                    wall.append(time.perf_counter() - w0)
+                    cpu.append(time.process_time() - c0)
+                    diff = max(diff, float(np.abs(x - x_ref).max() / np.abs(x_ref).max()))
+                    resid = max(resid, float(info["residual"]))
+                its = reuse["stats"]["iterations"] or [0]
+                row = dict(n_nodes=n, dt=dt, steps=steps, backend=backend, krylov=krylov, cold_s=wall[0],
+                           step_mean_s=statistics.fmean(wall[1:]), step_median_s=statistics.median(wall[1:]),
+                           cpu_mean_s=statistics.fmean(cpu[1:]), factorisations=reuse["stats"]["factorisations"],
+                           iterations_mean=statistics.fmean(its), iterations_max=max(its),
+                           max_velocity_diff=diff, max_residual=resid, load=_load())
+                rows.append(row)
+                if progress:
+                    print(f"[bench solvers] N={n} {backend} krylov={krylov}: mean {_fmt_s(row['step_mean_s'])}"
+                          f" (load {row['load']})", file=sys.stderr, flush=True)
+    if csv_path is not None:
+        write_csv(rows, csv_path, SOLVER_FIELDS)
+    return rows
+
+
+def format_solver_table(rows: list[dict]) -> str:
+    head = ["N", "backend", "krylov", "cold", "mean", "median", "cpu mean", "factor.", "its mean", "its max",
+            "max dv", "load"]
+    lines = ["cortex bench scaling --solvers: one furrow trajectory per N, the same systems for every solver",
+             "  ".join(f"{h:>10s}" for h in head)]
+    for r in rows:
+        cells = [str(r["n_nodes"]), r["backend"], str(r["krylov"]), _fmt_s(r["cold_s"]), _fmt_s(r["step_mean_s"]),
+                 _fmt_s(r["step_median_s"]), _fmt_s(r["cpu_mean_s"]), str(r["factorisations"]),
+                 f"{r['iterations_mean']:.1f}", str(r["iterations_max"]), f"{r['max_velocity_diff']:.1e}", r["load"]]
+        lines.append("  ".join(f"{c:>10s}" for c in cells))
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- scaling study
+SCALING_SIZES = (162, 642, 2562, 10242, 40962)
+SCALING_FIELDS = ["n_nodes", "unknowns", "dt", "steps", "flow_s", "flow_geometry_s", "flow_assembly_s",
+                  "flow_solve_s", "flow_cpu_s", "step_s", "step_cpu_s", "step_geometry_s", "step_assembly_s", "step_solve_s", "step_update_s",
+                  "factorisations", "iterations_mean", "rss_base_mib", "rss_peak_mib", "load"]
+
+
+def _scaling_cell(n_nodes: int, steps: int, repeats: int) -> dict:
+    """One size of the scaling study; meant to run in a freshly spawned process (its own ru_maxrss)."""
+    from cortex.flow import solve_flow
+    from cortex.mesh import Mesh
+
+    model, dt = _furrow_model(n_nodes)
+    state0 = model.initial_state()
+    rss_base = _maxrss_mib()
+    cold = []
+    for _ in range(repeats):  # a cold deformable flow solve: fresh mesh, nothing cached
+        mesh = Mesh(state0.mesh.points, state0.mesh.faces)
+        gc.collect()
+        c0 = time.process_time()
+        flow = solve_flow(mesh, state0.zeta, eta_s=model.eta_s, eta_b=model.eta_b, eta_cb=model.eta_cb)
+        cold.append(dict(flow.timings, total=sum(flow.timings[k] for k in ("geometry", "assembly", "solve")),
+                         cpu=time.process_time() - c0))
+        unknowns = int(flow.info["size"])
+        del flow
+    reuse: dict = {}
+    state, parts = model.initial_state(), []
+    for _ in range(steps + 1):  # the first step builds the connectivity caches: excluded
+        state, _, timing = _step(model, state, dt, reuse)
+        parts.append(timing)
+    parts = parts[1:]
+    med = {k: statistics.median(p[k] for p in parts) for k in parts[0]}
+    its = reuse["stats"]["iterations"] or [0]
+    return dict(
+        n_nodes=n_nodes, unknowns=unknowns, dt=dt, steps=steps,
+        flow_s=statistics.median(c["total"] for c in cold),
+        flow_geometry_s=statistics.median(c["geometry"] for c in cold),
+        flow_assembly_s=statistics.median(c["assembly"] for c in cold),
+        flow_solve_s=statistics.median(c["solve"] for c in cold),
+        flow_cpu_s=statistics.median(c["cpu"] for c in cold), step_cpu_s=med["step_cpu"],
+        step_s=med["step"], step_geometry_s=med["geometry"], step_assembly_s=med["assembly"],
+        step_solve_s=med["solve"], step_update_s=med["update"],
+        factorisations=reuse["stats"]["factorisations"], iterations_mean=statistics.fmean(its),
+        rss_base_mib=rss_base, rss_peak_mib=_maxrss_mib(), load=_load(),
+    )
+
+
+def _spawned(fn, *args):
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return pool.submit(fn, *args).result()
+
+
+def bench_scaling(sizes=SCALING_SIZES, steps: int = 10, repeats: int = 3, csv_path=None, progress: bool = True,
+                  isolate: bool = True) -> list[dict]:
+    """Scaling study: per icosphere size N (furrow scene, ζ̂ = 9, η_cb = 1e-6: 4N unknowns) the
+    median wall time of a cold deformable flow solve (fresh mesh; ``repeats``, one above 10242
+    nodes) and of a warm explicit-Euler step (geometry, assembly, solve with the default reuse,
+    update; median of ``steps`` after the first), and the peak resident memory (each size in its
+    own spawned process unless ``isolate=False``).  Fit the exponents with :func:`fit_exponent`;
+    :func:`scaling_dataset` turns the rows into an ``xarray.Dataset`` for plotting.
+    """
+    sizes = tuple(checks.integer("sizes", n, 42) for n in sizes)
+    steps = checks.integer("steps", steps, 1)
+    repeats = checks.integer("repeats", repeats, 1)
+    if csv_path is not None:
+        _check_writable(csv_path)
+    rows = []
+    for n in sizes:
+        args = (n, steps, repeats if n <= 10242 else 1)
+        row = _spawned(_scaling_cell, *args) if isolate else _scaling_cell(*args)
+        rows.append(row)
+        if progress:
+            print(f"[bench scaling] N={n}: flow {_fmt_s(row['flow_s'])}, step {_fmt_s(row['step_s'])}, "
+                  f"peak {row['rss_peak_mib']:.0f} MiB (load {row['load']})", file=sys.stderr, flush=True)
+    if csv_path is not None:
+        write_csv(rows, csv_path, SCALING_FIELDS)
+    return rows
+
+
+def fit_exponent(rows: list[dict], key: str, n_min: int = 2562, n_max: int | None = None) -> float:
+    """Least-squares slope of log(row[key]) against log(n_nodes) over n_min ≤ N ≤ n_max.
+
+    >>> fit_exponent([{"n_nodes": n, "t": 2.0 * n**1.5} for n in (2562, 10242, 40962)], "t")
+    1.5
+    """
+    pts = [(r["n_nodes"], r[key]) for r in rows
+           if r["n_nodes"] >= n_min and (n_max is None or r["n_nodes"] <= n_max) and r[key] > 0]
+    if len(pts) < 2:
+        return math.nan
+    x = np.log([p[0] for p in pts])
+    y = np.log([p[1] for p in pts])
+    return round(float(np.polyfit(x, y, 1)[0]), 12)
+
+
+def scaling_dataset(rows: list[dict]):
+    """The scaling rows as an ``xarray.Dataset`` on dimension ``n_nodes`` (times in s, memory in
+    MiB), with the fitted exponents (N ≥ 2562) as attributes ``exponent_<field>``."""
+    import xarray as xr
+
+    numeric = [k for k in SCALING_FIELDS if k not in ("n_nodes", "load")]
+    ds = xr.Dataset({k: ("n_nodes", np.array([r[k] for r in rows], dtype=float)) for k in numeric},
+                    coords={"n_nodes": np.array([r["n_nodes"] for r in rows])})
+    for k in numeric:
+        ds[k].attrs["units"] = "s" if k.endswith("_s") else ("MiB" if k.endswith("_mib") else "1")
+    for k in ("flow_s", "flow_cpu_s", "step_s", "step_cpu_s", "rss_peak_mib"):
+        ds.attrs[f"exponent_{k}"] = fit_exponent(rows, k)
+    ds.attrs["load"] = ";".join(str(r["load"]) for r in rows)
+    return ds
+
+
+def format_scaling_table(rows: list[dict]) -> str:
+    head = ["N", "unknowns", "flow", "geometry", "assembly", "solve", "flow cpu", "step", "st.solve", "step cpu",
+            "factor.", "its", "peak MiB", "load"]
+    lines = ["cortex bench scaling: cold deformable flow solve and warm furrow step (medians)",
+             "  ".join(f"{h:>9s}" for h in head)]
+    for r in rows:
+        cells = [str(r["n_nodes"]), str(r["unknowns"]), _fmt_s(r["flow_s"]), _fmt_s(r["flow_geometry_s"]),
+                 _fmt_s(r["flow_assembly_s"]), _fmt_s(r["flow_solve_s"]), _fmt_s(r["flow_cpu_s"]),
+                 _fmt_s(r["step_s"]), _fmt_s(r["step_solve_s"]), _fmt_s(r["step_cpu_s"]), str(r["factorisations"]), f"{r['iterations_mean']:.1f}",
+                 f"{r['rss_peak_mib']:.0f}", r["load"]]
+        lines.append("  ".join(f"{c:>9s}" for c in cells))
+    if len(rows) > 1:
+        lines.append("fitted exponents (N >= 2562): flow %.2f (cpu %.2f), step %.2f (cpu %.2f), peak memory %.2f" % (
+            fit_exponent(rows, "flow_s"), fit_exponent(rows, "flow_cpu_s"), fit_exponent(rows, "step_s"),
+            fit_exponent(rows, "step_cpu_s"), fit_exponent(rows, "rss_peak_mib")))
+    return "\n".join(lines)
+
+
+def profile_furrow(n_nodes: int, steps: int = 5, interval: float = 0.002) -> str:
+    """A pyinstrument profile (text) of ``steps`` warm furrow steps at ``n_nodes`` (needs the
+    optional ``pyinstrument``: ``pip install 'cortex[profile]'``)."""
+    from pyinstrument import Profiler
+
+    model, dt = _furrow_model(n_nodes)
+    reuse: dict = {}
+    state, _, _ = _step(model, model.initial_state(), dt, reuse)
+    profiler = Profiler(interval=interval)
+    profiler.start()
+    for _ in range(steps):
+        state, _, _ = _step(model, state, dt, reuse)
+    profiler.stop()
+    return profiler.output_text(unicode=False, color=False)

@@ -4,6 +4,7 @@
     cortex bench flow [--sizes 162 642 ...] [--large] [--repeats 3] [--methods ...] [--modes ...] [--csv FILE]
     cortex bench axisym [--repeats 3] [--csv FILE]
     cortex bench furrow [--sizes 642 2562] [--steps 20] [--integrator NAME] [--csv FILE]
+    cortex bench scaling [--sizes 162 ... 40962] [--steps 10] [--solvers] [--csv FILE]
     cortex simulate CONFIG.yaml -o run.nc [--set section.key=value ...] [--quiet | --progress] [--dry-run]
 
 Bad arguments give an argparse usage message (exit 2); an invalid value rejected by the library
@@ -89,6 +90,18 @@ def build_parser() -> argparse.ArgumentParser:
     furrow.add_argument("--integrator", default="explicit-euler", help="time.integrator (default explicit-euler)")
     furrow.add_argument("--csv", default=None, metavar="FILE", help="also write the rows as CSV")
     furrow.set_defaults(func=_cmd_bench_furrow)
+    scaling = which.add_parser(
+        "scaling", help="3D cost against N: cold flow solve, warm furrow step, peak memory (--solvers: "
+                        "linear solvers compared)",
+        description="Scaling study (cortex.bench.bench_scaling): per N the cold deformable flow solve, the warm "
+                    "furrow step and the peak memory, with fitted log-log exponents; with --solvers the linear "
+                    "solvers compared on one furrow trajectory (cortex.bench.bench_solvers).")
+    scaling.add_argument("--sizes", type=int, nargs="+", default=None, metavar="N",
+                         help="icosphere sizes (default 162 642 2562 10242 40962; --solvers: 642 2562 10242)")
+    scaling.add_argument("--steps", type=int, default=None, help="furrow steps per size (default 10; --solvers 16)")
+    scaling.add_argument("--solvers", action="store_true", help="compare the linear solvers instead")
+    scaling.add_argument("--csv", default=None, metavar="FILE", help="also write the rows as CSV")
+    scaling.set_defaults(func=_cmd_bench_scaling)
     bench.set_defaults(func=lambda args: _missing(bench, "a benchmark (flow, axisym or furrow)"))
 
     sim = commands.add_parser(
@@ -193,6 +206,20 @@ def _cmd_bench_furrow(args) -> int:
                         csv_path=args.csv)
     print(format_furrow_table(rows))
     return 0 if all(r["status"] == "completed" for r in rows) else 1
+
+
+def _cmd_bench_scaling(args) -> int:
+    from cortex import bench
+
+    if args.solvers:
+        rows = bench.bench_solvers(sizes=tuple(args.sizes or (642, 2562, 10242)), steps=args.steps or 16,
+                                   csv_path=args.csv)
+        print(bench.format_solver_table(rows))
+    else:
+        rows = bench.bench_scaling(sizes=tuple(args.sizes or bench.SCALING_SIZES), steps=args.steps or 10,
+                                   csv_path=args.csv)
+        print(bench.format_scaling_table(rows))
+    return 0
 
 
 def _cmd_bench_axisym(args) -> int:

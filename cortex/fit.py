@@ -122,7 +122,7 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
     fit_mask = mask.copy()
     fit_mask[:, 0] = False
     basis = basis * fit_mask[..., None]
-    alpha = np.einsum("nak,nal->nkl", basis, basis)  # (N, 5, 5), S1.7
+    alpha = np.matmul(np.swapaxes(basis, 1, 2), basis)  # (N, 5, 5), S1.7
     eig = np.linalg.eigvalsh(alpha)
     condition = eig[:, -1] / np.maximum(eig[:, 0], np.finfo(float).tiny)
     if np.any(eig[:, 0] <= 1e-12 * eig[:, -1]):
@@ -156,7 +156,7 @@ class LocalFit:
 
 def _fit_in_frame(points, stencil, mask, frame, scale, degree) -> LocalFit:
     offsets = points[stencil] - points[:, None, :]  # (N, K+1, 3)
-    local = np.einsum("nai,nji->naj", offsets, frame)  # (N, K+1, 3): ξ, η, h
+    local = np.matmul(offsets, np.swapaxes(frame, 1, 2))  # (N, K+1, 3): ξ, η, h
     weights, condition = fit_weights(local[..., :2], mask, scale, degree)
     shape = np.einsum("nka,na->nk", weights, local[..., 2] * mask)
     return LocalFit(stencil, mask, frame, weights, condition, shape)
@@ -248,7 +248,7 @@ class Geometry:
         self.mean_curvature = np.einsum("nab,nab->n", self.inv_metric, self.curvature)
         dual = np.einsum("nab,nbi->nai", self.inv_metric, self.tangents)  # e^α
         self.dual_tangents = dual
-        self.curvature_tensor = np.einsum("nab,nai,nbj->nij", self.curvature, dual, dual)
+        self.curvature_tensor = np.matmul(np.swapaxes(dual, 1, 2), np.matmul(self.curvature, dual))  # Σ C_ab e^a_i e^b_j
 
     # ---- derivative operators -------------------------------------------------------------
     @property
@@ -262,7 +262,9 @@ class Geometry:
         """
         field = np.asarray(field, dtype=float)
         gathered = field[self.fit.stencil]  # (N, K+1, …)
-        return np.einsum("nka,na...->nk...", self.fit.weights, gathered)
+        n, width = gathered.shape[:2]
+        flat = np.matmul(self.fit.weights, gathered.reshape(n, width, -1))  # (N, 6, prod(…))
+        return flat.reshape((n, self.fit.weights.shape[1]) + gathered.shape[2:])
 
     @cached_property
     def operators(self) -> list[sp.csr_matrix]:
@@ -286,7 +288,7 @@ class Geometry:
     def inv_metric_derivative(self) -> np.ndarray:
         """∂_γ g^αβ, (N, γ, α, β) = −g^αμ ∂_γ g_μν g^νβ."""
         gi = self.inv_metric
-        return -np.einsum("nam,ngmv,nvb->ngab", gi, self.metric_derivative, gi)
+        return -np.matmul(np.matmul(gi[:, None], self.metric_derivative), gi[:, None])
 
     @cached_property
     def christoffel(self) -> np.ndarray:
@@ -308,8 +310,9 @@ class Geometry:
         """∂_γ C_δε (N, γ, δ, ε), with the Cartesian curvature tensor's gradient from the stencil."""
         dcart = self.derivatives(self.curvature_tensor)[:, D_XI : D_ETA + 1]  # (N, 2, 3, 3)
         cc, e, x2 = self.curvature_tensor, self.tangents, self.second
-        t1 = np.einsum("ndgi,nij,nej->ngde", x2, cc, e)
-        t2 = np.einsum("ndi,ngij,nej->ngde", e, dcart, e)
+        et = np.swapaxes(e, 1, 2)[:, None]  # (N, 1, 3, ε)
+        t1 = np.swapaxes(np.matmul(np.matmul(x2, cc[:, None]), et), 1, 2)  # Σ ∂_δγX_i C_ij e_εj → (N, γ, δ, ε)
+        t2 = np.matmul(np.matmul(e[:, None], dcart), et)  # Σ e_δi ∂_γC_ij e_εj
         return t1 + t2 + np.swapaxes(t1, 2, 3)
 
     @cached_property
@@ -319,7 +322,7 @@ class Geometry:
         c_gi = np.einsum("nmv,nvb->nmb", c, gi)
         cup = np.einsum("nam,nmb->nab", gi, c_gi)
         half = np.einsum("ngam,nmb->ngab", dgi, c_gi)  # ∂g^αμ C_μν g^νβ; its transpose is the third term
-        dcup = half + np.swapaxes(half, 2, 3) + np.einsum("nam,ngmv,nvb->ngab", gi, dc, gi)
+        dcup = half + np.swapaxes(half, 2, 3) + np.matmul(np.matmul(gi[:, None], dc), gi[:, None])
         return cup, dcup
 
     @cached_property
