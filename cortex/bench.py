@@ -380,7 +380,7 @@ def bench_solvers(sizes=(642, 2562, 10242), steps: int = 16, backends=None, csv_
     difference from a fresh SuperLU solve (equal accuracy: every solve meets the same residual
     criterion).  The load averages are recorded with every row.
     """
-    from cortex.solve import pardiso_available, solve_system
+    from cortex.solve import pardiso_available
 
     sizes = tuple(checks.integer("sizes", n, 42) for n in sizes)
     steps = checks.integer("steps", steps, 2)
@@ -388,33 +388,44 @@ def bench_solvers(sizes=(642, 2562, 10242), steps: int = 16, backends=None, csv_
         backends = ("superlu", "pardiso") if pardiso_available() else ("superlu",)
     if csv_path is not None:
         _check_writable(csv_path)
+    from threadpoolctl import threadpool_limits
+
     rows = []
-    for n in sizes:
-        systems, reference, dt = furrow_systems(n, steps)
-        for backend in backends:
-            for krylov in (False, True):
-                reuse = {"krylov": krylov, "backend": backend}
-                wall, cpu, diff, resid = [], [], 0.0, 0.0
-                for system, x_ref in zip(systems, reference):
-                    gc.collect()
-                    w0, c0 = time.perf_counter(), time.process_time()
-                    x, _, info = solve_system(system, reuse=reuse)
-                    wall.append(time.perf_counter() - w0)
-                    cpu.append(time.process_time() - c0)
-                    diff = max(diff, float(np.abs(x - x_ref).max() / np.abs(x_ref).max()))
-                    resid = max(resid, float(info["residual"]))
-                its = reuse["stats"]["iterations"] or [0]
-                row = dict(n_nodes=n, dt=dt, steps=steps, backend=backend, krylov=krylov, cold_s=wall[0],
-                           step_mean_s=statistics.fmean(wall[1:]), step_median_s=statistics.median(wall[1:]),
-                           cpu_mean_s=statistics.fmean(cpu[1:]), factorisations=reuse["stats"]["factorisations"],
-                           iterations_mean=statistics.fmean(its), iterations_max=max(its),
-                           max_velocity_diff=diff, max_residual=resid, load=_load())
-                rows.append(row)
-                if progress:
-                    print(f"[bench solvers] N={n} {backend} krylov={krylov}: mean {_fmt_s(row['step_mean_s'])}"
-                          f" (load {row['load']})", file=sys.stderr, flush=True)
+    with threadpool_limits(limits=1):  # as in cortex.simulate
+        for n in sizes:
+            rows += _solver_rows(n, steps, backends, progress)
     if csv_path is not None:
         write_csv(rows, csv_path, SOLVER_FIELDS)
+    return rows
+
+
+def _solver_rows(n, steps, backends, progress):
+    from cortex.solve import solve_system
+
+    rows = []
+    systems, reference, dt = furrow_systems(n, steps)
+    for backend in backends:
+        for krylov in (False, True):
+            reuse = {"krylov": krylov, "backend": backend}
+            wall, cpu, diff, resid = [], [], 0.0, 0.0
+            for system, x_ref in zip(systems, reference):
+                gc.collect()
+                w0, c0 = time.perf_counter(), time.process_time()
+                x, _, info = solve_system(system, reuse=reuse)
+                wall.append(time.perf_counter() - w0)
+                cpu.append(time.process_time() - c0)
+                diff = max(diff, float(np.abs(x - x_ref).max() / np.abs(x_ref).max()))
+                resid = max(resid, float(info["residual"]))
+            its = reuse["stats"]["iterations"] or [0]
+            row = dict(n_nodes=n, dt=dt, steps=steps, backend=backend, krylov=krylov, cold_s=wall[0],
+                       step_mean_s=statistics.fmean(wall[1:]), step_median_s=statistics.median(wall[1:]),
+                       cpu_mean_s=statistics.fmean(cpu[1:]), factorisations=reuse["stats"]["factorisations"],
+                       iterations_mean=statistics.fmean(its), iterations_max=max(its),
+                       max_velocity_diff=diff, max_residual=resid, load=_load())
+            rows.append(row)
+            if progress:
+                print(f"[bench solvers] N={n} {backend} krylov={krylov}: mean {_fmt_s(row['step_mean_s'])}"
+                      f" (load {row['load']})", file=sys.stderr, flush=True)
     return rows
 
 
@@ -439,7 +450,15 @@ SCALING_FIELDS = ["n_nodes", "unknowns", "dt", "steps", "flow_s", "flow_geometry
 
 
 def _scaling_cell(n_nodes: int, steps: int, repeats: int) -> dict:
-    """One size of the scaling study; meant to run in a freshly spawned process (its own ru_maxrss)."""
+    """One size of the scaling study; meant to run in a freshly spawned process (its own ru_maxrss).
+    BLAS runs single-threaded, as in :func:`cortex.simulate`."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):
+        return _scaling_cell_run(n_nodes, steps, repeats)
+
+
+def _scaling_cell_run(n_nodes: int, steps: int, repeats: int) -> dict:
     from cortex.flow import solve_flow
     from cortex.mesh import Mesh
 

@@ -322,6 +322,9 @@ def _refined_solution(system, solve, refinements: int, converged: float = 1e-13)
 #: and the system factorised afresh; a converged solve that needed more than
 #: REUSE_REFRESH_ITERATIONS makes the next solve refactorise (the preconditioner has aged).
 REUSE_MAX_ITERATIONS = 30
+#: below this many unknowns a fresh factorisation is as cheap as a few triangular solves and
+#: the Krylov reuse does not pay (measured with ``cortex bench scaling --solvers``)
+REUSE_MIN_UNKNOWNS = 2000
 REUSE_REFRESH_ITERATIONS = 14
 #: relative residual (force and constraint, as in :func:`_relative_residuals`) a Krylov solve
 #: must reach; 10× tighter than the default ``tolerance`` so that its velocities match a fresh
@@ -432,8 +435,8 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     not reach :data:`KRYLOV_CONVERGED` within ``reuse.get("max_iterations",
     REUSE_MAX_ITERATIONS)`` iterations is discarded and the system factorised afresh — never a
     less accurate answer.  ``reuse["stats"]`` counts factorisations, Krylov solves, fallbacks,
-    refreshes and the iterations of every Krylov solve.  ``reuse["krylov"] = False`` keeps only
-    the counters (a fresh factorisation every solve).
+    refreshes and the iterations of every Krylov solve.  ``reuse["krylov"]``: True/False forces
+    the Krylov reuse on or off (default: on from :data:`REUSE_MIN_UNKNOWNS` unknowns).
 
     ``backend``: the sparse LU, one of :data:`BACKENDS` (default :func:`default_backend`);
     "pardiso" needs the optional ``pypardiso`` package and keeps its symbolic analysis on the
@@ -445,7 +448,7 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     >>> mesh = icosphere(162)
     >>> zeta, _, _ = exact.sphere_test_case(mesh.points, False, 1.0, 1.0, 0.0, 1, 1.0)
     >>> system = assemble(Geometry(mesh), zeta, 1.0, 1.0, 0.0, False)
-    >>> reuse = {}
+    >>> reuse = {"krylov": True}
     >>> x0, _, _ = solve_system(system, reuse=reuse)
     >>> x1, _, info = solve_system(system, reuse=reuse)  # same matrix: GMRES converges at once
     >>> reuse["stats"]["factorisations"], reuse["stats"]["krylov_solves"], info["krylov_iterations"] <= 1
@@ -471,7 +474,8 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
         stats = reuse.setdefault("stats", _Counters())
         key = _reuse_key(system, method)
         previous = reuse.get("preconditioner")
-        if (reuse.get("krylov", True) and previous is not None and previous[0] == key
+        krylov = reuse.get("krylov", system.matrix.shape[0] >= REUSE_MIN_UNKNOWNS)
+        if (krylov and previous is not None and previous[0] == key
                 and not reuse.get("stale", False)):
             _, lu, precondition = previous
             max_it = int(reuse.get("max_iterations", REUSE_MAX_ITERATIONS))

@@ -43,6 +43,7 @@ def trajectory():
 @pytest.mark.parametrize("method", ["collocation", "least-squares"])
 def test_reuse_gives_the_fresh_velocities_over_a_trajectory(trajectory, method):
     systems, fresh = trajectory
+    assert systems[0].matrix.shape[0] >= solve.REUSE_MIN_UNKNOWNS  # the default reuse is on at 642 nodes
     reuse = {}
     for k, system in enumerate(systems):
         x, p, info = solve_system(system, method, reuse=reuse)
@@ -96,11 +97,21 @@ def test_an_aged_preconditioner_is_refreshed(trajectory):
 
 def test_a_different_mesh_is_never_preconditioned_by_another_ones_factorisation(trajectory):
     systems, _ = trajectory
-    reuse = {}
+    reuse = {"krylov": True}
     solve_system(systems[0], reuse=reuse)
     small = furrow_systems(162, steps=1)[0][0]
     _, _, info = solve_system(small, reuse=reuse)
     assert info["reuse"] == "factorised" and reuse["stats"]["krylov_fallbacks"] == 0
+
+
+def test_small_systems_are_factorised_afresh_by_default():
+    systems, _ = furrow_systems(162, steps=2, dt=5e-3)
+    assert systems[0].matrix.shape[0] < solve.REUSE_MIN_UNKNOWNS
+    reuse = {}
+    for system in systems:
+        _, _, info = solve_system(system, reuse=reuse)
+        assert info["reuse"] == "factorised"
+    assert reuse["stats"]["factorisations"] == 2
 
 
 def test_reuse_can_be_switched_off(trajectory):
