@@ -4,7 +4,7 @@
     cortex bench flow [--sizes 162 642 ...] [--large] [--repeats 3] [--methods ...] [--modes ...] [--csv FILE]
     cortex bench axisym [--repeats 3] [--csv FILE]
     cortex bench furrow [--sizes 642 2562] [--steps 20] [--integrator NAME] [--csv FILE]
-    cortex simulate CONFIG.yaml -o run.nc [--set section.key=value ...] [--quiet | --progress] [--dry-run]
+    cortex simulate CONFIG.yaml -o run.nc [--set section.key=value ...] [--quiet | --progress] [--dry-run] [--resume]
 
 Bad arguments give an argparse usage message (exit 2); an invalid value rejected by the library
 (ValueError) gives ``error: <message>`` on stderr (exit 1).
@@ -112,6 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="show the progress bar even when stderr is not a terminal")
     sim.add_argument("--dry-run", action="store_true",
                      help="print the resolved config (YAML) and its hash, do not run")
+    sim.add_argument("--resume", action="store_true",
+                     help="continue from RUN.nc.ckpt.nc (written every output.checkpoint_every steps) when it "
+                          "belongs to this config; otherwise start afresh (one line says why)")
     sim.set_defaults(func=_cmd_simulate)
     parser.set_defaults(func=lambda args: _missing(parser, "a command"))
     return parser
@@ -259,6 +262,13 @@ class ProgressBar:
             self.close()
             self.enabled = False
 
+    def write(self, line: str) -> None:
+        """A message line that does not break the bar."""
+        if self.bar is not None:
+            self.bar.write(line, file=self.file or sys.stderr)
+        else:
+            print(line, file=self.file or sys.stderr, flush=True)
+
     def close(self) -> None:
         if self.bar is not None:
             try:
@@ -317,7 +327,7 @@ def _cmd_simulate(args) -> int:
         return 1
     bar = ProgressBar(resolved["time"]["t_end"], enabled=not args.quiet and (args.progress or sys.stderr.isatty()))
     try:
-        ds = run(resolved, output=args.output, progress=bar)
+        ds = run(resolved, output=args.output, progress=bar, resume=args.resume, log=bar.write)
     except KeyboardInterrupt:
         bar.close()
         print("interrupted", file=sys.stderr)
