@@ -861,7 +861,8 @@ def read_mesh(path) -> Mesh:
     try:
         data = pv.read(path)
     except (OSError, RuntimeError, ValueError, TypeError) as exc:
-        raise ValueError(f"read_mesh: {path!r} is not a readable mesh file ({exc})") from None
+        reason = " ".join(str(exc).split())  # one line
+        raise ValueError(f"read_mesh: {path!r} is not a readable mesh file ({reason})") from None
     if isinstance(data, pv.MultiBlock):
         raise ValueError(f"read_mesh: {path!r} contains a MultiBlock dataset, expected one surface")
     if not isinstance(data, pv.PolyData):
