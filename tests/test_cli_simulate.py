@@ -21,8 +21,8 @@ def fake_simulation(monkeypatch):
     module.raises = None
     module.steps = []
 
-    def run(resolved, *, output=None, progress=None):
-        module.calls.append({"resolved": resolved, "output": output})
+    def run(resolved, *, output=None, progress=None, resume=False, log=None):
+        module.calls.append({"resolved": resolved, "output": output, "resume": resume, "log": log})
         for info in module.steps:
             progress(info)
         if module.raises is not None:
@@ -132,6 +132,13 @@ def test_exit_status_per_run_status(status, code, good, tmp_path, capsys, fake_s
         assert err.startswith("error: failed (t_end) at t = 0.5")
     else:
         assert err.startswith("error: internal error: the run returned no known status (got 'weird')")
+
+
+@pytest.mark.parametrize("flag, resume", [([], False), (["--resume"], True)])
+def test_resume_flag_is_passed_on(flag, resume, good, tmp_path, capsys, fake_simulation):
+    assert main(["simulate", str(good), "-o", str(tmp_path / "r.nc"), *flag]) == 0
+    (call,) = fake_simulation.calls
+    assert call["resume"] is resume and callable(call["log"])
 
 
 def test_quiet_success_prints_nothing(good, tmp_path, capsys, fake_simulation):
