@@ -388,7 +388,7 @@ def _dataset(resolved, model, integrator_cls, recorder, status, wall_time):
     attrs = trajectory.provenance(model.title, model.name)
     attrs.update(trajectory.flatten({k: v for k, v in resolved.items() if k != "base_dir"}))
     attrs.update(model.attributes())
-    attrs.update(config=config_mod.to_yaml(resolved), config_hash=config_mod.config_hash(resolved),
+    attrs.update(config=config_mod.to_yaml(resolved, base_dir=False), config_hash=config_mod.config_hash(resolved),
                  integrator=integrator_cls.name, integrator_order=integrator_cls.order,
                  integrator_equations=" ".join((integrator_cls.__doc__ or "").split()))
     steps = recorder.steps

@@ -225,7 +225,9 @@ def test_end_to_end_subprocess_tiny_furrow(tmp_path):
     with xr.open_dataset(out) as ds:
         assert ds.attrs["status"] == "completed" and ds.attrs["status_reason"] == "t_end"
         assert ds.attrs["config_hash"] == cc.config_hash(resolved)
-        assert cc.resolve(cc.loads(ds.attrs["config"])) == resolved
+        # the stored YAML carries no machine path (base_dir) and resolves to the same config
+        assert "base_dir" not in cc.loads(ds.attrs["config"])
+        assert cc.config_hash(cc.resolve(cc.loads(ds.attrs["config"]))) == ds.attrs["config_hash"]
         assert ds.sizes["node"] == 162 and ds.sizes["time"] == 11  # steps 0..10 of dt = 1e-3
         assert float(ds["time"][-1]) == pytest.approx(0.01)
         r = ds["furrow_radius"].values
