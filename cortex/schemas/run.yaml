@@ -298,7 +298,7 @@ properties:
         description: Mesh-node limit of the axisymmetric BVP solver, > mesh.n_intervals.
         type: integer
         minimum: 9
-        default: 20000
+        default: 5000
   output:
     description: What the NetCDF file holds and how it is written.
     type: object
