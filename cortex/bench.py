@@ -583,15 +583,17 @@ def format_scaling_table(rows: list[dict]) -> str:
 
 def profile_furrow(n_nodes: int, steps: int = 5, interval: float = 0.002) -> str:
     """A pyinstrument profile (text) of ``steps`` warm furrow steps at ``n_nodes`` (needs the
-    optional ``pyinstrument``: ``pip install 'cortex[profile]'``)."""
+    optional ``pyinstrument``: ``pip install 'cortex[profile]'``; BLAS single-threaded)."""
     from pyinstrument import Profiler
+    from threadpoolctl import threadpool_limits
 
     model, dt = _furrow_model(n_nodes)
     reuse: dict = {}
-    state, _, _ = _step(model, model.initial_state(), dt, reuse)
-    profiler = Profiler(interval=interval)
-    profiler.start()
-    for _ in range(steps):
-        state, _, _ = _step(model, state, dt, reuse)
-    profiler.stop()
+    with threadpool_limits(limits=1):  # as in cortex.simulate
+        state, _, _ = _step(model, model.initial_state(), dt, reuse)
+        profiler = Profiler(interval=interval)
+        profiler.start()
+        for _ in range(steps):
+            state, _, _ = _step(model, state, dt, reuse)
+        profiler.stop()
     return profiler.output_text(unicode=False, color=False)

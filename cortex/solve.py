@@ -354,6 +354,14 @@ def _krylov_solution(system, precondition, max_iterations: int, converged: float
     Constraint rows are weighted so that GMRES's 2-norm bounds both relative residuals of
     :func:`_relative_residuals`.  Returns (x, p, force residual, worst residual, iterations).
     """
+    from threadpoolctl import threadpool_limits
+
+    # many small vector operations: threaded BLAS only adds wake-up latency (and spins on a busy machine)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _gmres_solution(system, precondition, max_iterations, converged, guess)
+
+
+def _gmres_solution(system, precondition, max_iterations, converged, guess):
     k, g, b, rhs = system.matrix, system.multipliers, system.constraints, system.rhs
     n, m = k.shape[0], g.shape[1]
     if guess is None:
