@@ -99,7 +99,7 @@ def local_frames(normals: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return np.stack([xi, eta, n], axis=1)
 
 
-def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: int = 2):
+def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: int = 2, check: bool = True):
     """Least-squares polynomial-fit weights from local in-plane coordinates.
 
     Parameters
@@ -112,7 +112,9 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
     Returns
     -------
     weights : (N, 6, K+1) derivative weights (see module docstring).
-    condition : (N,) condition number of the (scaled) normal matrix α of S1.7.
+    condition : (N,) condition number of the (scaled) normal matrix α of S1.7 (None with
+        ``check=False``: the eigenvalues are then skipped unless the solve fails, a fit whose
+        weights are only an intermediate, e.g. the first pass of :func:`fit_surface`).
     """
     u = local[..., 0] / scale[:, None]
     w = local[..., 1] / scale[:, None]
@@ -123,15 +125,25 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
     fit_mask[:, 0] = False
     basis = basis * fit_mask[..., None]
     alpha = np.matmul(np.swapaxes(basis, 1, 2), basis)  # (N, 5, 5), S1.7
-    eig = np.linalg.eigvalsh(alpha)
-    condition = eig[:, -1] / np.maximum(eig[:, 0], np.finfo(float).tiny)
-    if np.any(eig[:, 0] <= 1e-12 * eig[:, -1]):
-        bad = np.flatnonzero(eig[:, 0] <= 1e-12 * eig[:, -1])
-        raise ValueError(
-            f"degree-{degree} fit is singular at nodes {bad[:10].tolist()}: their stencils do not "
-            f"determine the {basis.shape[-1]} coefficients (degenerate or too small neighbourhood)"
-        )
-    coeff = np.linalg.solve(alpha, np.swapaxes(basis, 1, 2))[:, :5]  # (N, 5, K+1): β·Φᵀ, S1.8
+    condition = None
+    coeff = None
+    if not check:
+        try:
+            coeff = np.linalg.solve(alpha, np.swapaxes(basis, 1, 2))[:, :5]
+        except np.linalg.LinAlgError:
+            coeff = None
+        if coeff is not None and not np.all(np.isfinite(coeff)):
+            coeff = None
+    if coeff is None:  # checked: the condition numbers, a clear error for a singular fit
+        eig = np.linalg.eigvalsh(alpha)
+        condition = eig[:, -1] / np.maximum(eig[:, 0], np.finfo(float).tiny)
+        if np.any(eig[:, 0] <= 1e-12 * eig[:, -1]):
+            bad = np.flatnonzero(eig[:, 0] <= 1e-12 * eig[:, -1])
+            raise ValueError(
+                f"degree-{degree} fit is singular at nodes {bad[:10].tolist()}: their stencils do not "
+                f"determine the {basis.shape[-1]} coefficients (degenerate or too small neighbourhood)"
+            )
+        coeff = np.linalg.solve(alpha, np.swapaxes(basis, 1, 2))[:, :5]  # (N, 5, K+1): β·Φᵀ, S1.8
     # f_ν enters through (f_a − f_ν): its weight is minus the sum of the others (S1.14).
     coeff[:, :, 0] = -coeff[:, :, 1:].sum(axis=2)
     inv = 1.0 / scale[:, None]
@@ -154,10 +166,10 @@ class LocalFit:
     shape: np.ndarray  # (N, 6) height h and its fitted derivatives (h, A, B, C, D, E)
 
 
-def _fit_in_frame(points, stencil, mask, frame, scale, degree) -> LocalFit:
+def _fit_in_frame(points, stencil, mask, frame, scale, degree, check=True) -> LocalFit:
     offsets = points[stencil] - points[:, None, :]  # (N, K+1, 3)
     local = np.matmul(offsets, np.swapaxes(frame, 1, 2))  # (N, K+1, 3): ξ, η, h
-    weights, condition = fit_weights(local[..., :2], mask, scale, degree)
+    weights, condition = fit_weights(local[..., :2], mask, scale, degree, check)
     shape = np.einsum("nka,na->nk", weights, local[..., 2] * mask)
     return LocalFit(stencil, mask, frame, weights, condition, shape)
 
@@ -187,7 +199,9 @@ def fit_surface(mesh, reference_neighbour: int = 0, realign: bool = True, degree
     reference = reference_directions(mesh, int(reference_neighbour))
     dist = np.linalg.norm(mesh.points[stencil] - mesh.points[:, None, :], axis=2)
     scale = np.where(mask, dist, 0.0).max(axis=1)
-    fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(mesh.vertex_normals, reference), scale, degree)
+    # the first pass only orients the frame of the second: its conditioning is checked there
+    fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(mesh.vertex_normals, reference), scale, degree,
+                        check=not realign)
     if realign:
         normal = chart_normals(fit.frame, fit.shape)
         fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(normal, reference), scale, degree)
