@@ -19,6 +19,8 @@ Two methods:
 
 from __future__ import annotations
 
+import functools
+import os
 import time
 
 import numpy as np
@@ -146,6 +148,7 @@ class SingularSystem(np.linalg.LinAlgError):
 BACKENDS = ("superlu", "pardiso")
 
 
+@functools.lru_cache(maxsize=1)
 def pardiso_available() -> bool:
     """True when the optional ``pypardiso`` package (MKL PARDISO) can be loaded."""
     try:
@@ -156,8 +159,8 @@ def pardiso_available() -> bool:
 
 
 class PardisoFactorisation:
-    """LU of a square sparse matrix by MKL PARDISO (real non-symmetric, METIS ordering, weighted
-    matching, pivot perturbation 1e-13).
+    """LU of a square sparse matrix by MKL PARDISO (real non-symmetric, METIS ordering, pivot
+    perturbation 1e-13).
 
     The symbolic analysis (ordering, fill pattern) depends only on the sparsity pattern: with a
     ``cache`` dict (a mesh's ``topology_cache``, shared along a trajectory) it is done once per
@@ -180,8 +183,11 @@ class PardisoFactorisation:
             solver.set_iparm(1, 1)  # our own settings, not the defaults
             solver.set_iparm(2, 2)  # METIS nested dissection
             solver.set_iparm(10, 13)  # pivot perturbation 1e-13
-            solver.set_iparm(11, 1)  # scaling
-            solver.set_iparm(13, 1)  # weighted matching
+            # no scaling / weighted matching: they are computed from the values at the analysis,
+            # and the factors would depend on which matrix of the trajectory was analysed (K has a
+            # non-zero diagonal; the saddle-point border is eliminated through the Schur complement)
+            solver.set_iparm(11, 0)
+            solver.set_iparm(13, 0)
             solver.set_iparm(8, 0)  # no internal refinement (the caller refines on the full system)
             solver.set_phase(11)
             solver._call_pardiso(csr, np.zeros((csr.shape[0], 1)))
@@ -322,9 +328,11 @@ def _refined_solution(system, solve, refinements: int, converged: float = 1e-13)
 #: and the system factorised afresh; a converged solve that needed more than
 #: REUSE_REFRESH_ITERATIONS makes the next solve refactorise (the preconditioner has aged).
 REUSE_MAX_ITERATIONS = 30
-#: below this many unknowns a fresh factorisation is as cheap as a few triangular solves and
-#: the Krylov reuse does not pay (measured with ``cortex bench scaling --solvers``)
-REUSE_MIN_UNKNOWNS = 2000
+#: Per sparse LU backend, the number of unknowns from which the Krylov reuse is on by default:
+#: below it a fresh factorisation costs no more than the GMRES iterations (measured with
+#: ``cortex bench scaling --solvers``: SuperLU 0.5× the fresh cost from 642 nodes, 0.23× at
+#: 10242; PARDISO's numerical factorisation is 3× cheaper, reuse pays only above 2562 nodes)
+REUSE_MIN_UNKNOWNS = {"superlu": 2000, "pardiso": 20000}
 REUSE_REFRESH_ITERATIONS = 14
 #: relative residual (force and constraint, as in :func:`_relative_residuals`) a Krylov solve
 #: must reach; 10× tighter than the default ``tolerance`` so that its velocities match a fresh
@@ -427,8 +435,16 @@ def _fresh_solution(builders, method, system, perm, refinements, tolerance, back
 
 
 def default_backend(n_unknowns: int) -> str:
-    """The sparse LU used when none is asked for: "superlu" (see :data:`BACKENDS`)."""
-    return "superlu"
+    """The sparse LU used when none is asked for (see :data:`BACKENDS`): PARDISO where the optional
+    ``pypardiso`` is installed (measured 0.3–0.6× SuperLU's fresh factorisation from 642 nodes,
+    and the faster preconditioner at 10242), else SuperLU; the environment variable
+    ``CORTEX_LU=superlu|pardiso`` overrides."""
+    forced = os.environ.get("CORTEX_LU", "").strip().lower()
+    if forced:
+        if forced not in BACKENDS:
+            raise ValueError(f"CORTEX_LU must be one of {BACKENDS}, got {forced!r}")
+        return forced
+    return "pardiso" if pardiso_available() else "superlu"
 
 
 def solve_system(system, method: str = "collocation", refinements: int = 2, tolerance: float = 1e-9,
@@ -486,7 +502,7 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
         stats = reuse.setdefault("stats", _Counters())
         key = _reuse_key(system, method)
         previous = reuse.get("preconditioner")
-        krylov = reuse.get("krylov", system.matrix.shape[0] >= REUSE_MIN_UNKNOWNS)
+        krylov = reuse.get("krylov", system.matrix.shape[0] >= REUSE_MIN_UNKNOWNS[backend])
         if (krylov and previous is not None and previous[0] == key
                 and not reuse.get("stale", False)):
             _, lu, precondition = previous

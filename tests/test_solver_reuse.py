@@ -43,8 +43,7 @@ def trajectory():
 @pytest.mark.parametrize("method", ["collocation", "least-squares"])
 def test_reuse_gives_the_fresh_velocities_over_a_trajectory(trajectory, method):
     systems, fresh = trajectory
-    assert systems[0].matrix.shape[0] >= solve.REUSE_MIN_UNKNOWNS  # the default reuse is on at 642 nodes
-    reuse = {}
+    reuse = {"krylov": True, "backend": "superlu"}
     for k, system in enumerate(systems):
         x, p, info = solve_system(system, method, reuse=reuse)
         x_ref, p_ref, _ = solve_system(system, method) if method != "collocation" else (*fresh[k], None)
@@ -64,7 +63,7 @@ def test_a_very_different_matrix_is_factorised_afresh(trajectory):
     """Same connectivity, strongly deformed shape (an ellipsoid of aspect 2): the old
     factorisation is no preconditioner any more, GMRES gives up and the system is refactorised."""
     systems, _ = trajectory
-    reuse = {}
+    reuse = {"krylov": True, "backend": "superlu"}
     solve_system(systems[0], reuse=reuse)
     mesh0 = systems[0].mesh
     stretched = mesh0.moved(mesh0.points * np.array([1.0, 1.0, 2.0]))
@@ -86,7 +85,7 @@ def test_an_aged_preconditioner_is_refreshed(trajectory):
     """A converged Krylov solve that needed more than ``refresh_iterations`` makes the next solve
     refactorise (counted as a refresh)."""
     systems, _ = trajectory
-    reuse = {"refresh_iterations": 0}
+    reuse = {"refresh_iterations": 0, "krylov": True, "backend": "superlu"}
     solve_system(systems[0], reuse=reuse)
     _, _, info1 = solve_system(systems[1], reuse=reuse)
     _, _, info2 = solve_system(systems[2], reuse=reuse)
@@ -97,21 +96,31 @@ def test_an_aged_preconditioner_is_refreshed(trajectory):
 
 def test_a_different_mesh_is_never_preconditioned_by_another_ones_factorisation(trajectory):
     systems, _ = trajectory
-    reuse = {"krylov": True}
+    reuse = {"krylov": True, "backend": "superlu"}
     solve_system(systems[0], reuse=reuse)
     small = furrow_systems(162, steps=1)[0][0]
     _, _, info = solve_system(small, reuse=reuse)
     assert info["reuse"] == "factorised" and reuse["stats"]["krylov_fallbacks"] == 0
 
 
-def test_small_systems_are_factorised_afresh_by_default():
-    systems, _ = furrow_systems(162, steps=2, dt=5e-3)
-    assert systems[0].matrix.shape[0] < solve.REUSE_MIN_UNKNOWNS
-    reuse = {}
-    for system in systems:
-        _, _, info = solve_system(system, reuse=reuse)
-        assert info["reuse"] == "factorised"
-    assert reuse["stats"]["factorisations"] == 2
+def test_default_reuse_follows_the_measured_size_rule(trajectory):
+    """Krylov reuse is on by default from REUSE_MIN_UNKNOWNS[backend] unknowns (measured rule)."""
+    small, _ = furrow_systems(162, steps=2, dt=5e-3)
+    for systems in (small, trajectory[0][:2]):
+        reuse = {}
+        infos = [solve_system(system, reuse=reuse)[2] for system in systems]
+        backend = infos[0]["backend"]
+        assert backend == solve.default_backend(systems[0].matrix.shape[0])
+        on = systems[0].matrix.shape[0] >= solve.REUSE_MIN_UNKNOWNS[backend]
+        assert [i["reuse"] for i in infos] == ["factorised", "krylov" if on else "factorised"]
+
+
+def test_backend_from_the_environment(monkeypatch):
+    monkeypatch.setenv("CORTEX_LU", "superlu")
+    assert solve.default_backend(10**6) == "superlu"
+    monkeypatch.setenv("CORTEX_LU", "umfpack")
+    with pytest.raises(ValueError, match="CORTEX_LU must be one of"):
+        solve.default_backend(10)
 
 
 def test_reuse_can_be_switched_off(trajectory):
@@ -131,11 +140,14 @@ def test_bad_backend_is_refused(trajectory):
 @pytest.mark.skipif(not solve.pardiso_available(), reason="optional pypardiso not installed")
 def test_pardiso_backend_gives_the_superlu_answer_and_reuses_its_analysis(trajectory):
     systems, fresh = trajectory
-    reuse = {"krylov": False, "backend": "pardiso"}
-    for system, (x_ref, _) in zip(systems[:3], fresh):
-        x, _, info = solve_system(system, reuse=reuse)
-        assert info["backend"] == "pardiso"
-        assert np.abs(x - x_ref).max() <= 1e-9 * np.abs(x_ref).max()
+    for krylov in (False, True):
+        reuse = {"krylov": krylov, "backend": "pardiso"}
+        for k, (system, (x_ref, _)) in enumerate(zip(systems[:3], fresh)):
+            x, _, info = solve_system(system, reuse=reuse)
+            assert info["backend"] == "pardiso"
+            assert info["reuse"] == ("krylov" if krylov and k else "factorised")
+            assert np.abs(x - x_ref).max() <= 1e-9 * np.abs(x_ref).max()
     # one symbolic analysis for the whole trajectory (on the shared topology cache)
     cache = systems[0].mesh.topology_cache
-    assert sum(1 for key in cache if isinstance(key, tuple) and key[0] == "pardiso") == 1
+    entries = [key for key in cache if isinstance(key, tuple) and key[0] == "pardiso" and key[1][0] == "collocation"]
+    assert len(entries) == 1
