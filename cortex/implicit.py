@@ -187,3 +187,73 @@ def shape_operator(geo, coefficients, n_unknowns: int | None = None) -> sp.csc_m
     rows = np.broadcast_to(np.arange(n)[:, None, None, None] * 3 + np.arange(3)[None, None, :, None], vals.shape)
     cols = np.broadcast_to(stencil[:, :, None, None] * 3 + np.arange(3)[None, None, None, :], vals.shape)
     return sp.csc_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(size, size))
+
+
+# ------------------------------------------------------------------------------ time steps
+def lagged_coefficients(model, geo, zeta, previous) -> np.ndarray:
+    """Normal-force coefficients with the tension of ``previous`` (a Flow: its velocity and
+    bending moment, re-fitted on ``geo``) — the lagged total tension of a linearly implicit step."""
+    moment = previous.moment if getattr(model, "eta_cb", 0.0) > 0 else None
+    return normal_force_coefficients(geo, previous.velocity, zeta, moment, model.eta_s, model.eta_b)
+
+
+def add_shape_term(system, geo, coefficients, factor: float, shift=None) -> None:
+    """Add the force change of the displacement δX = (factor·v^n + shift) n to ``system`` in place.
+
+    The matrix gains ``factor`` × :func:`shape_operator`; a known normal displacement ``shift``
+    (N,) moves its force change n_ν (n·δF)(ν) to the right-hand side.  Velocity unknowns must be
+    Cartesian (a deformable shell).
+    """
+    if system.dofs_per_node != 3:
+        raise ValueError("a linearly implicit step needs a deformable shell (3 velocity unknowns per node), "
+                         f"got dofs_per_node={system.dofs_per_node}")
+    op = shape_operator(geo, coefficients, system.matrix.shape[0])
+    system.matrix = (system.matrix + float(factor) * op).tocsc()
+    if shift is not None:
+        df = normal_force_change(geo, coefficients, shift)[:, None] * geo.normal
+        system.rhs[: 3 * geo.n_nodes] -= df.ravel()
+
+
+def surface_gradient(geo, field) -> np.ndarray:
+    """Cartesian surface gradient ∇_s f = g^ab ∂_b f e_a (N, 3) of a nodal field (fitted)."""
+    d = geo.derivatives(field)[:, D_XI : D_ETA + 1]
+    return np.einsum("nab,nb,nai->ni", geo.inv_metric, d, geo.tangents)
+
+
+def polyhedron_volume(points, faces) -> float:
+    """Enclosed volume Σ_f x_0·(x_1 × x_2)/6 of a closed outward-oriented triangle mesh [R³]."""
+    p = np.asarray(points, dtype=float)[faces]
+    return float(np.einsum("fi,fi->f", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6.0)
+
+
+def restore_volume(points, faces, normals, volume: float, max_iterations: int = 6) -> tuple[np.ndarray, float]:
+    """The conservative volume correction: shift every node by the same distance δ along
+    ``normals`` (N,3) so that the enclosed volume is ``volume``.
+
+    δ from Newton steps on V(X + δn) = volume, dV/dδ = Σ_ν n_ν·∂V/∂X_ν (∂V/∂X_ν = Σ over the
+    faces of ν of (x_j × x_k)/6, the ccw face (ν, j, k)), until the relative volume error is
+    below 1e-14 (one or two steps for the drift of a time step).  Returns (points, δ).  A uniform normal shift changes the shape by
+    δ H/2-relative only: it removes the volume error without moving the furrow pattern.
+
+    >>> from cortex.mesh import icosphere
+    >>> m = icosphere(162)
+    >>> p, d = restore_volume(0.99 * m.points, m.faces, m.vertex_normals, m.volume)
+    >>> round(polyhedron_volume(p, m.faces) / m.volume, 12), round(d, 4)
+    (1.0, 0.01)
+    """
+    faces = np.asarray(faces)
+    x = np.array(points, dtype=float)
+    n = np.asarray(normals, dtype=float)
+    shift = 0.0
+    for _ in range(max_iterations):
+        error = volume - polyhedron_volume(x, faces)
+        if abs(error) <= 1e-14 * abs(volume):
+            break
+        p = x[faces]
+        grad = np.zeros_like(x)
+        for k in range(3):  # ∂V/∂x_k of each face = (x_{k+1} × x_{k+2})/6
+            np.add.at(grad, faces[:, k], np.cross(p[:, (k + 1) % 3], p[:, (k + 2) % 3]) / 6.0)
+        step = error / float(np.einsum("ni,ni->", grad, n))
+        x += step * n
+        shift += step
+    return x, shift
