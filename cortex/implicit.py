@@ -67,6 +67,18 @@ Left out, and why:
 The term f^c ∂_c w is the (≈ 0 at equilibrium, G ≈ 0) tangential tension force times the
 tilt of the tangent plane; kept because it is free.
 
+Grid-scale modes.  The discrete strain fits v_t and v^n split with each node's own normal;
+the cancellation above (fitted δC_cd v^n against the change of the nodal split) holds for
+fields the fit resolves.  For a grid-scale w the nodal normals turn by the fitted gradient of
+w at each node, and fitting that again is a 2-ring composite that damps the grid modes, so the
+discrete Jacobian keeps ≈ v^n C_ab L^abcd ∂_c∂_d w (measured on the 642-node furrow at t = 0,
+random w: this operator differs from the finite difference by 66 % (correlation 0.75), with the
+extra term by 14 %; smooth w: 6.8 % against 35 %).  Adding that term nevertheless made the
+bdf2 step *less* stable (642-node furrow: blow-up at Δt = 0.1, while without it the step
+stays bounded at Δt = 0.25, 90× the explicit limit), so it is left out: the operator is the
+continuum linearisation, exact for resolved fields, with 1-ring sparsity (the exact discrete
+Jacobian would have 2-ring stencils and a denser factorisation).
+
 Discretisation: every chart quantity (g^ab, C_ab, Γ, L) is the fitted one of
 :class:`cortex.fit.Geometry`; ∂_c w and ∂_a∂_b w are the fit weights applied to w = n·v at
 the stencil nodes; the previous flow's fields (v_t, v^n) are fitted the same way.  The operator
