@@ -7,38 +7,30 @@ import functools
 import numpy as np
 import pytest
 
-from cortex import dynamics, integrators
+import cortex
+from cortex import integrators
+from cortex.mesh import icosphere
 
 IMPLICIT = ("linearly-implicit", "implicit-midpoint", "bdf2")
 
 
-def _config(n_nodes, integrator, dt, t_end, active, volume_correction=False, eta_cb=1e-6):
-    return {"model": "3d", "mesh": {"n_nodes": n_nodes},
-            "physics": {"eta_s": 1.0, "eta_b": 1.0, "eta_cb": eta_cb, "friction": 0.0, "fixed_shape": False},
-            "solver": {"method": "collocation"}, "active": active,
-            "time": {"dt": dt, "t_end": t_end, "integrator": integrator, "volume_correction": volume_correction}}
-
-
-def _trajectory(config):
-    """Final state of a run driven by the integrator's solve/advance (the simulation loop's pieces)."""
-    model = dynamics.SurfaceModel(config)
-    integ = integrators.get(config["time"]["integrator"])(config)
-    dt, t_end = config["time"]["dt"], config["time"]["t_end"]
-    state, history = model.initial_state(), {}
-    for _ in range(int(round(t_end / dt))):
-        solution = integ.solve(model, state, dt, history)
-        assert np.all(np.isfinite(solution.velocity))
-        state = integ.advance(model, state, solution, dt, history)
-    return state
-
-
-Y20 = {"zeta0": 1.0, "zeta_hat": 0.0, "modes": [[2, 0, 1.0]], "axis": [0, 0, 1]}
-FURROW = {"zeta0": 1.0, "zeta_hat": 9.0, "sigma": 10.0, "p": 2.0, "axis": [0, 0, 1]}
+Y20 = {"modes": [[2, 0, 1.0]]}  # ζ = 1 + Y_20 (scene sphere-harmonics, ζ_0 = 1)
 
 
 @functools.lru_cache(maxsize=None)
 def _y20_points(integrator, dt, volume_correction=False):
-    return np.array(_trajectory(_config(162, integrator, dt, 0.2, Y20, volume_correction)).mesh.points)
+    ds = cortex.simulate({"scene": "sphere-harmonics", "mesh": {"n_nodes": 162}, "active": Y20,
+                          "time": {"dt": dt, "t_end": 0.2, "integrator": integrator, "save_every": 10000,
+                                   "volume_correction": volume_correction}})
+    assert ds.attrs["status"] == "completed", ds.attrs["status_message"]
+    return np.array(ds["position"][-1])
+
+
+@functools.lru_cache(maxsize=None)
+def _furrow(integrator, dt, volume_correction=False, n_nodes=642, t_end=0.5):
+    return cortex.simulate({"scene": "furrow", "mesh": {"n_nodes": n_nodes},
+                            "time": {"dt": dt, "t_end": t_end, "integrator": integrator, "save_every": 10000,
+                                     "volume_correction": volume_correction}})
 
 
 @pytest.mark.parametrize("integrator", IMPLICIT)
@@ -57,20 +49,34 @@ def test_order_in_dt_on_the_deforming_sphere(integrator):
 def test_volume_correction_conserves_volume_and_keeps_the_order():
     dts = [0.04 / 2**k for k in range(4)]
     points = [_y20_points("bdf2", dt, True) for dt in dts]
-    m0 = dynamics.SurfaceModel(_config(162, "bdf2", 0.04, 0.2, Y20)).mesh0
+    m0 = icosphere(162)
     for p in points:
         assert abs(m0.moved(p).volume / m0.volume - 1) < 1e-12
     errors = [np.abs(points[k] - points[k + 1]).max() for k in range(3)]
     assert 1.8 < np.polyfit(np.log(dts[:3]), np.log(errors), 1)[0] < 2.3
-    # the corrected trajectory stays within the scheme's own error of the uncorrected one
-    assert np.abs(points[2] - _y20_points("bdf2", dts[2])).max() < 0.2 * np.abs(points[1] - points[2]).max() + 1e-4
+    # the correction moves the trajectory by less than the scheme's own error
+    assert np.abs(points[2] - _y20_points("bdf2", dts[2])).max() < np.abs(points[2] - points[3]).max()
+
+
+@pytest.mark.slow
+def test_furrow_at_ten_times_the_explicit_limit():
+    """642-node furrow (explicit limit ≈ 2.7e-3): bdf2 with the volume correction at Δt = 1/36
+    (10×) to t = 0.5 stays smooth and matches explicit Euler at Δt = 2e-3 within 0.1 %."""
+    ref = _furrow("explicit-euler", 2e-3)
+    ds = _furrow("bdf2", 1 / 36, True)
+    assert ds.attrs["status"] == "completed", ds.attrs["status_message"]
+    assert float(ds["time"][-1]) == pytest.approx(0.5)
+    assert float(ds["grid_mode"].max()) < 0.2
+    rf, rf_ref = float(ds["furrow_radius"][-1]), float(ref["furrow_radius"][-1])
+    assert abs(rf / rf_ref - 1) < 1e-3
+    assert abs(float(ds["volume_drift"][-1])) < 1e-12
 
 
 def test_bad_arguments():
     with pytest.raises(ValueError, match="volume_correction"):
-        integrators.get("bdf2")(_config(162, "bdf2", 0.01, 0.1, Y20, volume_correction="yes"))
-    cfg = _config(162, "bdf2", 0.01, 0.01, Y20)
-    cfg["physics"]["fixed_shape"] = True
-    model = dynamics.SurfaceModel(cfg)
-    with pytest.raises(ValueError, match="fixed_shape"):
-        integrators.get("bdf2")(cfg).solve(model, model.initial_state(), 0.01, {})
+        cortex.simulate({"scene": "furrow", "mesh": {"n_nodes": 162}, "time": {"volume_correction": "yes"}})
+    with pytest.raises(ValueError, match="volume_correction"):
+        integrators.get("bdf2")({"time": {"volume_correction": 1}})
+    ds = cortex.simulate({"scene": "sphere-harmonics", "mesh": {"n_nodes": 162}, "physics": {"fixed_shape": True},
+                          "time": {"integrator": "bdf2"}})
+    assert ds.attrs["status"] == "failed" and "fixed_shape" in ds.attrs["status_message"]

@@ -193,11 +193,20 @@ properties:
       integrator:
         description: >-
           Time integrator (cortex.integrators.INTEGRATORS). explicit-euler: the paper's rule,
-          nodes move along their fitted normals (MODEL.md section 4); linearly-implicit and
-          implicit-midpoint: stable beyond the explicit step limit.
+          nodes move along their fitted normals (MODEL.md section 4), stable only for dt ~ h^2;
+          linearly-implicit (first order), implicit-midpoint and bdf2 (second order; bdf2 also
+          damps the stiffest modes): 3D model only, the normal force taken at the moved shape
+          and linearised (cortex.implicit), stable far beyond the explicit step limit.
         type: string
-        enum: [explicit-euler, linearly-implicit, implicit-midpoint]
+        enum: [explicit-euler, linearly-implicit, implicit-midpoint, bdf2]
         default: explicit-euler
+      volume_correction:
+        description: >-
+          After every step of a linearly implicit integrator, shift all nodes by one common
+          normal distance back to the initial enclosed volume (cortex.implicit.restore_volume),
+          removing the integrator's volume drift.
+        type: boolean
+        default: false
       dt:
         description: Time step [t_a], > 0 (the initial step when adaptive).
         type: number
