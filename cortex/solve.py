@@ -22,6 +22,7 @@ from __future__ import annotations
 import functools
 import os
 import time
+import weakref
 
 import numpy as np
 import scipy.sparse as sp
@@ -179,8 +180,9 @@ class PardisoFactorisation:
         self.matrix = csr
         entry = cache.get(key) if cache is not None else None
         if entry is None or not (np.array_equal(entry[1], csr.indptr) and np.array_equal(entry[2], csr.indices)):
-            solver = pypardiso.PyPardisoSolver(mtype=11)
+            solver = _new_pardiso_solver(pypardiso)
             solver.set_iparm(1, 1)  # our own settings, not the defaults
+            solver.set_iparm(18, -1)  # report the non-zeros of the factors
             solver.set_iparm(2, 2)  # METIS nested dissection
             solver.set_iparm(10, 13)  # pivot perturbation 1e-13
             # no scaling / weighted matching: they are computed from the values at the analysis,
@@ -191,6 +193,8 @@ class PardisoFactorisation:
             solver.set_iparm(8, 0)  # no internal refinement (the caller refines on the full system)
             solver.set_phase(11)
             solver._call_pardiso(csr, np.zeros((csr.shape[0], 1)))
+            # PARDISO's memory lives outside Python: released when the last user of the handle goes
+            weakref.finalize(solver, _free_pardiso, solver.free_memory)
             entry = (solver, csr.indptr.copy(), csr.indices.copy())
             if cache is not None:
                 cache[key] = entry
@@ -200,6 +204,7 @@ class PardisoFactorisation:
             self._solver._call_pardiso(csr, np.zeros((csr.shape[0], 1)))
         except Exception as exc:  # pypardiso.PyPardisoError
             raise SingularSystem(f"PARDISO factorisation failed ({exc})") from exc
+        self._fill = int(self._solver.get_iparm(18))
         self._token = object()
         self._solver._cortex_factor = self._token  # which matrix the handle holds now
 
@@ -213,7 +218,32 @@ class PardisoFactorisation:
     @property
     def fill(self) -> int:
         """Non-zeros of L + U (PARDISO's count; -1 when not reported)."""
-        return int(self._solver.get_iparm(18)) if self._solver.get_iparm(18) > 0 else -1
+        return int(self._fill) if self._fill > 0 else -1
+
+
+def _free_pardiso(free_memory) -> None:
+    try:
+        free_memory(everything=True)
+    except Exception:  # noqa: BLE001 - at interpreter exit the library may be gone already
+        pass
+
+
+def _new_pardiso_solver(pypardiso):
+    """A fresh PARDISO handle.  ``PyPardisoSolver()`` looks the MKL library up again every time
+    (``ctypes.util.find_library`` runs ldconfig, ~0.1–3 s); the module's own solver ``ps`` has it
+    loaded, so its library binding is shared and only the per-handle state is new."""
+    base = getattr(pypardiso, "ps", None)
+    if base is None or not hasattr(base, "_mkl_pardiso"):
+        return pypardiso.PyPardisoSolver(mtype=11)
+    import copy
+
+    solver = copy.copy(base)
+    solver.pt = np.zeros(64, dtype=base._pt_type[1])
+    solver.iparm = np.zeros(64, dtype=np.int32)
+    solver.perm = np.zeros(0, dtype=np.int32)
+    solver.mtype, solver.phase, solver.msglvl = 11, 13, False
+    solver.factorized_A = sp.csr_matrix((0, 0))
+    return solver
 
 
 class BorderedSolver:
@@ -434,17 +464,20 @@ def _fresh_solution(builders, method, system, perm, refinements, tolerance, back
     return lu, solve, x, p, residual, worst
 
 
-def default_backend(n_unknowns: int) -> str:
-    """The sparse LU used when none is asked for (see :data:`BACKENDS`): PARDISO where the optional
-    ``pypardiso`` is installed (measured 0.3–0.6× SuperLU's fresh factorisation from 642 nodes,
-    and the faster preconditioner at 10242), else SuperLU; the environment variable
-    ``CORTEX_LU=superlu|pardiso`` overrides."""
+def default_backend(n_unknowns: int, trajectory: bool = True) -> str:
+    """The sparse LU used when none is asked for (see :data:`BACKENDS`).
+
+    In a trajectory (a ``reuse`` dict): PARDISO where the optional ``pypardiso`` is installed
+    (measured 0.35–0.6× SuperLU's fresh factorisation from 642 nodes, the faster preconditioner
+    at 10242; its symbolic analysis is done once), else SuperLU.  A single cold solve uses
+    SuperLU (loading MKL and the analysis are not amortised there).  The environment variable
+    ``CORTEX_LU=superlu|pardiso`` overrides both."""
     forced = os.environ.get("CORTEX_LU", "").strip().lower()
     if forced:
         if forced not in BACKENDS:
             raise ValueError(f"CORTEX_LU must be one of {BACKENDS}, got {forced!r}")
         return forced
-    return "pardiso" if pardiso_available() else "superlu"
+    return "pardiso" if trajectory and pardiso_available() else "superlu"
 
 
 def solve_system(system, method: str = "collocation", refinements: int = 2, tolerance: float = 1e-9,
@@ -488,7 +521,7 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     if method not in builders:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if backend is None:
-        backend = (reuse or {}).get("backend") or default_backend(system.matrix.shape[0])
+        backend = (reuse or {}).get("backend") or default_backend(system.matrix.shape[0], reuse is not None)
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     if backend == "pardiso" and not pardiso_available():

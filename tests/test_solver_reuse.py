@@ -110,9 +110,14 @@ def test_default_reuse_follows_the_measured_size_rule(trajectory):
         reuse = {}
         infos = [solve_system(system, reuse=reuse)[2] for system in systems]
         backend = infos[0]["backend"]
-        assert backend == solve.default_backend(systems[0].matrix.shape[0])
+        assert backend == solve.default_backend(systems[0].matrix.shape[0], trajectory=True)
         on = systems[0].matrix.shape[0] >= solve.REUSE_MIN_UNKNOWNS[backend]
         assert [i["reuse"] for i in infos] == ["factorised", "krylov" if on else "factorised"]
+
+
+def test_a_single_cold_solve_uses_superlu(trajectory):
+    _, _, info = solve_system(trajectory[0][0])
+    assert info["backend"] == "superlu" and info["lu_fill"] > trajectory[0][0].matrix.nnz
 
 
 def test_backend_from_the_environment(monkeypatch):
@@ -146,6 +151,7 @@ def test_pardiso_backend_gives_the_superlu_answer_and_reuses_its_analysis(trajec
             x, _, info = solve_system(system, reuse=reuse)
             assert info["backend"] == "pardiso"
             assert info["reuse"] == ("krylov" if krylov and k else "factorised")
+            assert info["lu_fill"] > system.matrix.nnz  # the factors' non-zeros, reported
             assert np.abs(x - x_ref).max() <= 1e-9 * np.abs(x_ref).max()
     # one symbolic analysis for the whole trajectory (on the shared topology cache)
     cache = systems[0].mesh.topology_cache
