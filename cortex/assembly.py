@@ -3,14 +3,26 @@
 Unknowns, node-major:
 
 * deformable shell: the Cartesian velocity v_ν (3 per node), then the bending moment M_ν
-  (1 per node, only when η_cb > 0);
+  (1 per node, only when η_cb > 0), then the bulk tension σ_ν (1 per node, only with
+  ``bulk="mixed"`` and η_b ≠ η_s);
 * fixed shape (v^n ≡ 0): the tangential velocity in each node's orthonormal tangent basis
-  (2 per node), then M_ν when η_cb > 0.
+  (2 per node), then M_ν when η_cb > 0, then σ_ν.
 
 Rows: the force balance at each node (3 Cartesian components, or its 2 tangential components
-for a fixed shape), then the definition M_ν − η_cb DH/Dt(ν) = 0.  The bending moment is an
-unknown field of its own so that every row has a 1-ring stencil (substituting it would give a
-2-ring stencil and a much denser factorisation).
+for a fixed shape), then the definition M_ν − η_cb DH/Dt(ν) = 0, then σ_ν − (η_b − η_s) u_γ^γ(ν) = 0.
+The bending moment is an unknown field of its own so that every row has a 1-ring stencil
+(substituting it would give a 2-ring stencil and a much denser factorisation).
+
+Bulk formulations (:data:`BULK_FORMULATIONS`).  The tension splits as
+t^αβ = 2η_s u^αβ + σ g^αβ with σ = (η_b − η_s) u_γ^γ.  ``"direct"`` differentiates σ through the
+fitted second derivatives of v_t (one stencil for the whole viscous tension).  ``"mixed"`` makes σ
+a nodal unknown whose force is that of an isotropic tension — the same discrete operator as
+the active tension ζ — so that the near-cancellation σ + ζ ≈ const of a large bulk viscosity
+(η_b ≫ η_s forces u_γ^γ → 0 while σ stays O(ζ)) is kept by the discretisation.  With
+``"direct"`` the two operators differ by O(h²)·ζ, which drives the divergence-free
+(rotational) modes that only η_s resists: a relative error ∝ (η_b/η_s) h² on the fixed
+sphere (locking; E2 = 0.42 at η_b/η_s = 1e3 and 2562 nodes; see
+:func:`cortex.validation.viscosity_ratio_map`).
 
 The force at node ν is linear in the fitted derivatives of the nodal fields v_t = Pv, v^n = n·v
 and M at ν, with coefficients from :mod:`cortex.forces`; those derivatives are the fit weights
@@ -30,7 +42,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from cortex.forces import ForceCoefficients, curvature_rate_coefficients, force_coefficients
+from cortex.forces import (
+    ForceCoefficients,
+    curvature_rate_coefficients,
+    dilatation_coefficients,
+    force_coefficients,
+)
 
 #: A rotation counts as a rigid (Killing) motion of a fixed shape when its relative strain
 #: energy is below KILLING_FACTOR·(h̄H/2)⁴.  Measured: true rigid rotations give ~(h̄H/2)^6
@@ -38,6 +55,30 @@ from cortex.forces import ForceCoefficients, curvature_rate_coefficients, force_
 #: spheroid of aspect 1+ε gives ≈ 0.7ε² (independent of the mesh).  So near-spheres within the
 #: discretisation error count as spheres (a tiny spurious force), and no rigid mode is missed.
 KILLING_FACTOR = 1e-3
+
+#: How the bulk part of the viscous tension is discretised (see the module docstring);
+#: "auto" picks "mixed" when η_b/η_s > MIXED_BULK_RATIO, else "direct".
+BULK_FORMULATIONS = ("auto", "direct", "mixed")
+
+#: Above this η_b/η_s "auto" uses the mixed bulk formulation.  At and below it the direct one is
+#: kept, so the validated accuracy there is unchanged.  Measured on the fixed sphere (E2 at 2562
+#: nodes, direct / mixed): 10: 4.1e-3 / 6.1e-3, 30: 7.3e-3 / 7.6e-3, 100: 2.1e-2 / 8.1e-3,
+#: 1e3: 0.42 / 8.3e-3.  (Flows with a tangential part on a deformable shell, e.g. η_cb > 0 or
+#: friction, lock earlier with "direct": η_cb = 0.01 at η_b/η_s = 10 gives 4.5e-2 / 1.05e-2.)
+MIXED_BULK_RATIO = 30.0
+
+
+def bulk_formulation(eta_s: float, eta_b: float, bulk: str = "auto") -> str:
+    """The bulk formulation actually used: "direct" or "mixed" (``bulk`` from BULK_FORMULATIONS).
+
+    >>> bulk_formulation(1.0, 1e3), bulk_formulation(1.0, 2.0), bulk_formulation(1.0, 2.0, "mixed")
+    ('mixed', 'direct', 'mixed')
+    """
+    if bulk not in BULK_FORMULATIONS:
+        raise ValueError(f"bulk must be one of {BULK_FORMULATIONS}, got {bulk!r}")
+    if bulk == "auto":
+        return "mixed" if eta_b > MIXED_BULK_RATIO * eta_s else "direct"
+    return bulk
 
 
 @dataclass
@@ -56,6 +97,7 @@ class LinearSystem:
     mesh: object  # the cortex.Mesh (node positions and graph, for the fill-reducing ordering)
     coefficients: ForceCoefficients  # the local force-balance coefficients the matrix was built from
     info: dict = field(default_factory=dict)
+    has_bulk_tension: bool = False  # σ_ν unknowns (mixed bulk formulation) after M_ν
 
 
 def active_force(geo, coeffs: ForceCoefficients, zeta: np.ndarray) -> np.ndarray:
@@ -146,6 +188,22 @@ def moment_blocks(geo, coeffs, basis, maps, fixed_shape, eta_cb):
     return force_on_m, -eta_cb * rate
 
 
+def bulk_tension_blocks(geo, coeffs, basis, maps, fixed_shape, lam):
+    """Blocks of the bulk tension σ = λ u_γ^γ (λ = η_b − η_s) as a nodal unknown: force rows on σ
+    (N,S,r) — the isotropic-tension force, as for ζ — and the definition rows
+    σ_ν − λ u_γ^γ(ν) = 0 on the velocity unknowns (N,S,d); ``maps`` from :func:`_stencil_maps`."""
+    weights = geo.fit.weights
+    force_on_s = np.einsum("nik,nka->nai", coeffs.zeta, weights)
+    if fixed_shape:
+        force_on_s = np.einsum("nri,nai->nar", basis, force_on_s)
+    dvt, dvn = dilatation_coefficients(geo)
+    _, tang_s, normal_s = maps
+    rate = np.einsum("nal,nadl->nad", np.einsum("nkl,nka->nal", dvt, weights), tang_s)
+    if not fixed_shape:
+        rate += np.einsum("na,nad->nad", np.einsum("nk,nka->na", dvn, weights), normal_s)
+    return force_on_s, -lam * rate
+
+
 def _sparse(blocks, size) -> sp.csc_matrix:
     """CSC matrix from (rows, cols, values) triplets of broadcastable arrays (duplicates summed)."""
     rows = np.concatenate([np.broadcast_to(r, v.shape).ravel() for r, _, v in blocks])
@@ -154,20 +212,27 @@ def _sparse(blocks, size) -> sp.csc_matrix:
     return sp.csc_matrix((vals, (rows, cols)), shape=(size, size))
 
 
-def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, external_flow=None) -> LinearSystem:
+def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, external_flow=None,
+             bulk="auto") -> LinearSystem:
     """Assemble the constrained linear system of one instantaneous flow problem.
 
     ``zeta`` (N,) active tension; ``external_flow`` (N,3) imposed outer-fluid velocity at the
-    nodes (used with ``friction`` γ: force density −γ(v − u_ext)).
+    nodes (used with ``friction`` γ: force density −γ(v − u_ext)); ``bulk`` one of
+    :data:`BULK_FORMULATIONS` (see :func:`bulk_formulation`; "mixed" adds the bulk tension σ as
+    N unknowns when η_b ≠ η_s, and the system's ``coefficients`` are then those of the shear
+    part, i.e. of η_b = η_s, with σ acting as an isotropic tension like ζ).
     """
     n, stencil = geo.n_nodes, geo.fit.stencil
-    coeffs = force_coefficients(geo, eta_s, eta_b)
+    lam = float(eta_b) - float(eta_s)
+    mixed = bulk_formulation(eta_s, eta_b, bulk) == "mixed" and lam != 0.0
+    coeffs = force_coefficients(geo, eta_s, eta_s if mixed else eta_b)
     basis = velocity_bases(geo, fixed_shape)  # (N,d,3): unknowns → Cartesian velocity
     d = basis.shape[1]
     r = d  # force rows per node: Cartesian (3) or tangential (2)
     size_v = n * d
     has_moment = eta_cb > 0
-    size = size_v + (n if has_moment else 0)
+    size_m = size_v + (n if has_moment else 0)
+    size = size_m + (n if mixed else 0)
     node_rows = np.arange(n)[:, None, None] * r + np.arange(r)  # (N,1,r)
     stencil_cols = stencil[:, :, None] * d + np.arange(d)  # (N,S,d)
 
@@ -183,6 +248,14 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
             (node_rows, size_v + stencil[:, :, None], force_on_m),
             (mrow[:, None, None], stencil_cols, rate),
             (mrow, mrow, np.ones(n)),
+        ]
+    if mixed:
+        force_on_s, rate_s = bulk_tension_blocks(geo, coeffs, basis, maps, fixed_shape, lam)
+        srow = size_m + np.arange(n)
+        blocks += [
+            (node_rows, size_m + stencil[:, :, None], force_on_s),
+            (srow[:, None, None], stencil_cols, rate_s),
+            (srow, srow, np.ones(n)),
         ]
     matrix = _sparse(blocks, size)
 
@@ -201,11 +274,12 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
     constraints = (multipliers * np.concatenate([np.repeat(area, d), np.zeros(size - size_v)])[:, None]).T
     row_weights = np.ones(size)
     row_weights[:size_v] = np.repeat(area, d)
-    if has_moment:
-        row_weights[size_v:] = area / geo.mesh.mean_edge_length**2
+    if has_moment or mixed:
+        row_weights[size_v:] = np.tile(area, (size - size_v) // n) / geo.mesh.mean_edge_length**2
     return LinearSystem(
         matrix, multipliers, constraints, rhs, names, n, d, has_moment, row_weights, geo.mesh, coeffs,
-        info={"nnz": matrix.nnz, "size": size + len(names)},
+        info={"nnz": matrix.nnz, "size": size + len(names), "bulk": "mixed" if mixed else "direct"},
+        has_bulk_tension=mixed,
     )
 
 

@@ -7,12 +7,13 @@ constrained solve (:mod:`cortex.solve`), after checking every argument.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from cortex import checks
-from cortex.assembly import assemble, velocity_bases
+from cortex.assembly import BULK_FORMULATIONS, MIXED_BULK_RATIO, assemble, bulk_formulation, velocity_bases
 from cortex.fit import Geometry
 from cortex.forces import force_density
 from cortex.solve import METHODS, solve_system
@@ -29,6 +30,7 @@ class Flow:
     timings : seconds spent in ``geometry``, ``assembly`` and ``solve``.
     moment : (N,) bending moment M = η_cb DH/Dt (zeros when η_cb = 0).
     multipliers : the Lagrange multipliers by name (pressure, force_x…, torque_x…, rotation_k).
+    bulk_tension : (N,) σ = (η_b − η_s) u_γ^γ [η_s/t_a] with the mixed bulk formulation, else None.
     """
 
     velocity: np.ndarray
@@ -39,6 +41,7 @@ class Flow:
     multipliers: dict
     geometry: Geometry = field(repr=False)
     info: dict = field(default_factory=dict)
+    bulk_tension: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def normal_velocity(self) -> np.ndarray:
@@ -109,6 +112,7 @@ def solve_flow(
     external_flow=None,
     reference_neighbour: int = 0,
     geometry: Geometry | None = None,
+    bulk: str = "auto",
 ) -> Flow:
     """Solve the force balance of the active viscous shell for the nodal velocities.
 
@@ -124,17 +128,28 @@ def solve_flow(
     reference_neighbour : which 1-ring neighbour fixes each local frame (result independent).
     geometry : a precomputed :class:`cortex.fit.Geometry` of this mesh (reused between solves);
         its own reference neighbour, fit degree and stencil are used.
+    bulk : discretisation of the bulk viscous tension, one of
+        :data:`cortex.assembly.BULK_FORMULATIONS`: "auto" (default) is "direct" up to
+        η_b/η_s = :data:`cortex.assembly.MIXED_BULK_RATIO` and "mixed" (the bulk tension as its
+        own nodal unknown, free of the locking of "direct") above.  Outside the measured usable
+        range (:func:`bulk_accuracy_warning`) a ``UserWarning`` names the limit and the measured
+        E2.
     """
     zeta, eta_s, eta_b, eta_cb, friction, external_flow = validate_flow_arguments(
         mesh, zeta, eta_s, eta_b, eta_cb, method, friction, external_flow, reference_neighbour,
         fixed_shape, geometry,
     )
+    if bulk not in BULK_FORMULATIONS:
+        raise ValueError(f"bulk must be one of {BULK_FORMULATIONS}, got {bulk!r}")
+    reason = bulk_accuracy_warning(eta_s, eta_b, bool(fixed_shape), bulk)
+    if reason is not None:
+        warnings.warn(reason, UserWarning, stacklevel=2)
     timings = {}
     t0 = time.perf_counter()
     geo = geometry if geometry is not None else Geometry(mesh, int(reference_neighbour))
     timings["geometry"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    system = assemble(geo, zeta, eta_s, eta_b, eta_cb, bool(fixed_shape), friction, external_flow)
+    system = assemble(geo, zeta, eta_s, eta_b, eta_cb, bool(fixed_shape), friction, external_flow, bulk)
     timings["assembly"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     x, p, info = solve_system(system, method)
@@ -143,16 +158,75 @@ def solve_flow(
     n, d = system.n_nodes, system.dofs_per_node
     coeffs = x[: n * d].reshape(n, d)
     velocity = np.einsum("nd,ndi->ni", coeffs, velocity_bases(geo, bool(fixed_shape)))
-    moment = x[n * d :] if system.has_moment else np.zeros(n)
+    scalars = x[n * d :].reshape(-1, n)
+    moment = scalars[0] if system.has_moment else np.zeros(n)
+    bulk_tension = scalars[-1] if system.has_bulk_tension else None
     multipliers = dict(zip(system.multiplier_names, p.tolist()))
     if "pressure" in multipliers:
         pressure = multipliers["pressure"]
     else:
-        force = internal_force(geo, system.coefficients, velocity, moment, zeta)
+        # Mixed bulk: the coefficients are the shear part's and σ acts like ζ (isotropic tension).
+        isotropic = zeta if bulk_tension is None else zeta + bulk_tension
+        force = internal_force(geo, system.coefficients, velocity, moment, isotropic)
         normal_force = np.einsum("ni,ni->n", force, geo.normal)
         pressure = float(-np.average(normal_force, weights=mesh.node_areas))
     info.update(system.info)
-    return Flow(velocity, float(pressure), info["residual"], timings, moment, multipliers, geo, info)
+    return Flow(velocity, float(pressure), info["residual"], timings, moment, multipliers, geo, info,
+                bulk_tension)
+
+
+# --------------------------------------------------------------------------- usable η_b/η_s range
+
+#: E2 of the sphere validation case (MODEL §3: ζ = 1 + the l = 2..4 mixture of seed 1, collocation,
+#: 2562-node icosphere) measured above the usable η_b/η_s range, per (mode, bulk formulation):
+#: {η_b/η_s: E2}.  Reproduce with ``cortex.validation.viscosity_ratio_map``.
+MEASURED_E2_2562 = {
+    ("fixed", "direct"): {100.0: 2.08e-2, 300.0: 0.132, 1000.0: 0.415},
+    ("deformable", "mixed"): {100.0: 1.34e-2, 300.0: 3.96e-2, 1000.0: 0.131},
+}
+
+#: Largest η_b/η_s at which the deformable shell meets E2 ≤ 1e-2 at 2562 nodes (measured 6.9e-3
+#: at 50, 1.34e-2 at 100).  The error above it is not locking: the fitted mean curvature varies
+#: by O(h²) between the nodes of a discrete sphere, and a uniform active tension ζ̄ on it drives
+#: area-preserving flows of size ∝ ζ̄ h/η_s that only η_s resists (physically right for that
+#: discrete shape); their size relative to the true flow (∝ 1/η_b) grows like η_b/η_s.
+DEFORMABLE_RATIO_LIMIT = 50.0
+
+
+def bulk_accuracy_warning(eta_s: float, eta_b: float, fixed_shape: bool, bulk: str = "auto") -> str | None:
+    """Why a solve at this η_b/η_s is outside the measured usable range, or None inside it.
+
+    Usable (E2 ≤ 1e-2 on the 2562-node validation sphere): the fixed shape at every ratio with
+    the mixed bulk formulation, but only η_b/η_s ≤ :data:`MIXED_BULK_RATIO` with "direct"
+    (locking); the deformable shell up to :data:`DEFORMABLE_RATIO_LIMIT`.
+
+    >>> bulk_accuracy_warning(1.0, 30.0, fixed_shape=False) is None
+    True
+    >>> bulk_accuracy_warning(1.0, 1e3, fixed_shape=True, bulk="direct").split(":")[0]
+    'eta_b/eta_s = 1000 with the direct bulk formulation locks'
+    """
+    ratio = eta_b / eta_s
+    used = bulk_formulation(eta_s, eta_b, bulk)
+    if used == "direct" and ratio > MIXED_BULK_RATIO:
+        return (f"eta_b/eta_s = {ratio:g} with the direct bulk formulation locks: "
+                f"{_measured('fixed', 'direct', ratio)} on the fixed validation sphere; usable up to "
+                f"eta_b/eta_s = {MIXED_BULK_RATIO:g} (use bulk='mixed' or 'auto')")
+    if not fixed_shape and ratio > DEFORMABLE_RATIO_LIMIT:
+        return (f"eta_b/eta_s = {ratio:g} exceeds the usable range of the deformable shell "
+                f"(eta_b/eta_s <= {DEFORMABLE_RATIO_LIMIT:g}, E2 <= 1e-2 at 2562 nodes): "
+                f"{_measured('deformable', used, ratio)} on the deformable validation sphere "
+                "(flows driven by the uniform part of zeta on the fitted curvature, relative error "
+                "~ (eta_b/eta_s) h)")
+    return None
+
+
+def _measured(mode: str, bulk: str, ratio: float) -> str:
+    """'measured E2 = … at η_b/η_s = … (2562 nodes)' for the nearest measured ratio."""
+    table = MEASURED_E2_2562.get((mode, bulk))
+    if not table:
+        return "no measurement for this formulation"
+    key = min(table, key=lambda r: abs(np.log(r / ratio)))
+    return f"measured E2 = {table[key]:.2g} at eta_b/eta_s = {key:g} (2562 nodes)"
 
 
 def internal_force(geo, coefficients, velocity, moment, zeta) -> np.ndarray:

@@ -140,6 +140,21 @@ def curvature_rate_coefficients(geo):
     return geo.mean_curvature_gradient, qn[:, 0]
 
 
+def dilatation_coefficients(geo):
+    """Dilatation rate u_γ^γ = g^μν u_μν = e^ν·∂_ν v_t + H v^n as linear coefficients.
+
+    Returns ``vt`` (N, 6, 3) on the fitted derivatives of the Cartesian v_t (gradient slots: the
+    dual tangents e^ν) and ``vn`` (N, 6) on those of v^n (value slot: H).  Units 1/t_a for v in R/t_a.
+    Used by the mixed bulk formulation (:func:`cortex.assembly.bulk_tension_blocks`).
+    """
+    n = geo.n_nodes
+    vt = np.zeros((n, N_DERIV, 3))
+    vt[:, 1:3] = geo.dual_tangents
+    vn = np.zeros((n, N_DERIV))
+    vn[:, 0] = geo.mean_curvature
+    return vt, vn
+
+
 def force_density(coeffs: ForceCoefficients, dvt, dvn, dm, dz) -> np.ndarray:
     """Evaluate the force density (N,3) from fitted derivatives: dvt (N,6,3), dvn, dm, dz (N,6)."""
     return (

@@ -78,12 +78,17 @@ def node_order(mesh, reach: int = 1) -> np.ndarray:
     return nested_dissection(mesh.points, np.stack([rows[mask], ring[mask]], axis=1))
 
 
-def dof_permutation(node_order: np.ndarray, dofs_per_node: int, has_moment: bool) -> np.ndarray:
-    """Expand a node ordering to the unknowns: each node's velocity (and moment) unknowns together."""
+def dof_permutation(node_order: np.ndarray, dofs_per_node: int, has_moment: bool,
+                    has_bulk_tension: bool = False) -> np.ndarray:
+    """Expand a node ordering to the unknowns: each node's velocity (moment, bulk tension)
+    unknowns together."""
     n = len(node_order)
     parts = [node_order[:, None] * dofs_per_node + np.arange(dofs_per_node)]
-    if has_moment:
-        parts.append(n * dofs_per_node + node_order[:, None])
+    offset = n * dofs_per_node
+    for present in (has_moment, has_bulk_tension):
+        if present:
+            parts.append(offset + node_order[:, None])
+            offset += n
     return np.concatenate(parts, axis=1).ravel()
 
 
@@ -241,7 +246,8 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     if method not in builders:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     reach = 1 if method == "collocation" else 2
-    perm = dof_permutation(node_order(system.mesh, reach), system.dofs_per_node, system.has_moment)
+    perm = dof_permutation(node_order(system.mesh, reach), system.dofs_per_node, system.has_moment,
+                           getattr(system, "has_bulk_tension", False))
     t0 = time.perf_counter()
     try:
         lu, solve = builders[method](system, perm)

@@ -11,7 +11,9 @@ spherical-harmonic flow.
 * :func:`aggregate_validation` combines many saved cases into one Dataset whose coordinates
   are the swept parameters ``(n_nodes, method, mode, eta_b_ratio)``;
 * :func:`convergence_table` fits the order of convergence (slope of log E2 against log mean
-  edge length) per ``(method, mode, eta_b_ratio)``; :func:`write_convergence_csv` writes it.
+  edge length) per ``(method, mode, eta_b_ratio)``; :func:`write_convergence_csv` writes it;
+* :func:`viscosity_ratio_map` maps E2 and E∞ over (N, mode, bulk formulation, η_b/η_s) with
+  the usable-range warning or the failure of every cell (issue 11, large viscosity ratios).
 
 Units: lengths in R, viscosities in η_s, times in t_a = η_s/ζ0 (so tensions in ζ0 = η_s/t_a,
 velocities in R/t_a, pressures in ζ0/R).
@@ -30,10 +32,12 @@ from cortex.io import atomic_output
 
 __all__ = [
     "MODES", "PARAMETERS", "SCALARS", "validate_case", "aggregate_validation",
-    "convergence_table", "write_convergence_csv",
+    "convergence_table", "write_convergence_csv", "viscosity_ratio_map", "VISCOSITY_RATIOS",
 ]
 
 MODES = ("fixed", "deformable")
+#: The η_b/η_s of the viscosity-ratio map (issue 11).
+VISCOSITY_RATIOS = (0.01, 0.1, 1.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
 L_VALUES = (2, 3, 4)
 ZETA0 = 1.0
 ETA_S = 1.0
@@ -253,3 +257,118 @@ def write_convergence_csv(rows: list[dict], path) -> None:
         writer.writeheader()
         for row in rows:
             writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+
+
+# --------------------------------------------------------------------------- viscosity-ratio map
+
+#: Variables of :func:`viscosity_ratio_map`: name -> (units, long_name).
+RATIO_MAP_VARIABLES = {
+    "E2": ("1", "relative node-area-weighted L2 error of the velocity"),
+    "Einf": ("1", "relative maximum-norm error of the velocity"),
+    "residual": ("1", "relative 2-norm of the discrete force-balance residual"),
+    "constraint_residual": ("R^3/t_a", "largest constraint residual"),
+    "solve_time": ("s", "wall time of the constrained sparse solve"),
+    "formulation": ("", "bulk formulation used (direct | mixed)"),
+    "status": ("", "ok | warned (outside the measured usable range) | failed (no solution)"),
+    "reason": ("", "the solve_flow warning or the failure message ('' when ok)"),
+}
+
+
+def viscosity_ratio_map(sizes=(642, 2562), ratios=VISCOSITY_RATIOS, modes=MODES, bulks=("auto",),
+                        method: str = "collocation", seed: int = 1, eta_cb: float = 0.0):
+    """E2 and E∞ of the sphere validation case against η_b/η_s, N, mode and bulk formulation.
+
+    One :func:`cortex.solve_flow` per cell on the icosphere of the validation sweep (ζ = 1 +
+    the l = 2..4 mixture ``seed``, η_s = 1, exact flow of :func:`cortex.exact.sphere_test_case`).
+
+    Parameters
+    ----------
+    sizes : icosphere node counts 10·4^k + 2.
+    ratios : η_b/η_s > 0.
+    modes : subset of :data:`MODES`.
+    bulks : subset of :data:`cortex.assembly.BULK_FORMULATIONS` ("auto", "direct", "mixed").
+    method, seed, eta_cb : as in :func:`validate_case`.
+
+    Returns
+    -------
+    xarray.Dataset with coordinates ``n_nodes``, ``mode``, ``bulk``, ``eta_b_ratio`` and the
+    variables of :data:`RATIO_MAP_VARIABLES` (``formulation``, ``status``, ``reason`` strings:
+    a cell outside the measured usable range has status "warned" and the warning of
+    :func:`cortex.flow.bulk_accuracy_warning` as reason; a failed solve has status "failed",
+    NaN errors and the error message), plus ``mean_edge_length`` (n_nodes).
+
+    >>> ds = viscosity_ratio_map(sizes=(42,), ratios=(1.0, 1e3), modes=("deformable",))
+    >>> [str(s) for s in ds["status"].sel(mode="deformable", bulk="auto").values[0]]
+    ['ok', 'warned']
+    """
+    import warnings
+
+    import xarray as xr
+
+    from cortex import __version__, exact
+    from cortex.assembly import BULK_FORMULATIONS, MIXED_BULK_RATIO, bulk_formulation
+    from cortex.fit import Geometry
+    from cortex.flow import DEFORMABLE_RATIO_LIMIT, solve_flow
+    from cortex.mesh import icosphere
+    from cortex.solve import METHODS
+
+    sizes = [checks.integer("sizes", n, 4) for n in np.atleast_1d(sizes).tolist()]
+    ratios = [checks.positive("ratios", r) for r in np.atleast_1d(ratios).tolist()]
+    modes, bulks = list(modes), list(bulks)
+    for name, values, allowed in (("modes", modes, MODES), ("bulks", bulks, BULK_FORMULATIONS)):
+        bad = [v for v in values if v not in allowed]
+        if bad or not values:
+            raise ValueError(f"{name} must be a non-empty subset of {allowed}, got {values!r}")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    seed = checks.integer("seed", seed, 0)
+    eta_cb = checks.nonnegative("eta_cb", eta_cb)
+
+    shape = (len(sizes), len(modes), len(bulks), len(ratios))
+    num = {k: np.full(shape, np.nan) for k in ("E2", "Einf", "residual", "constraint_residual", "solve_time")}
+    text = {k: np.full(shape, "", dtype=object) for k in ("formulation", "status", "reason")}
+    edge = np.zeros(len(sizes))
+    for i, n in enumerate(sizes):
+        mesh = icosphere(n)
+        geo = Geometry(mesh)
+        edge[i] = mesh.mean_edge_length
+        for j, mode in enumerate(modes):
+            fixed = mode == "fixed"
+            for k, bulk in enumerate(bulks):
+                for m, ratio in enumerate(ratios):
+                    cell = (i, j, k, m)
+                    eta_b = ratio * ETA_S
+                    text["formulation"][cell] = bulk_formulation(ETA_S, eta_b, bulk)
+                    zeta, v_exact, _ = exact.sphere_test_case(
+                        mesh.points, fixed, ETA_S, eta_b, eta_cb, seed, ZETA0, L_VALUES)
+                    with warnings.catch_warnings(record=True) as caught:
+                        warnings.simplefilter("always")
+                        try:
+                            flow = solve_flow(mesh, zeta, eta_s=ETA_S, eta_b=eta_b, eta_cb=eta_cb,
+                                              fixed_shape=fixed, method=method, geometry=geo, bulk=bulk)
+                        except np.linalg.LinAlgError as exc:  # includes cortex.solve.SingularSystem
+                            text["status"][cell], text["reason"][cell] = "failed", str(exc)
+                            continue
+                    num["E2"][cell], num["Einf"][cell] = exact.error_norms(
+                        flow.velocity, v_exact, mesh.node_areas)
+                    num["residual"][cell] = flow.residual
+                    num["constraint_residual"][cell] = flow.info["constraint_residual"]
+                    num["solve_time"][cell] = flow.timings["solve"]
+                    messages = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
+                    text["status"][cell] = "warned" if messages else "ok"
+                    text["reason"][cell] = "; ".join(messages)
+    dims = ("n_nodes", "mode", "bulk", "eta_b_ratio")
+    data = {}
+    for name, (units, long_name) in RATIO_MAP_VARIABLES.items():
+        values = num[name] if name in num else text[name].astype(str)
+        attrs = {"long_name": long_name} | ({"units": units} if units else {})
+        data[name] = xr.Variable(dims, values, attrs=attrs)
+    data["mean_edge_length"] = xr.Variable(("n_nodes",), edge, attrs={"units": "R", "long_name": "mean edge length"})
+    coords = {"n_nodes": sizes, "mode": modes, "bulk": bulks, "eta_b_ratio": ratios}
+    attrs = dict(
+        Conventions="CF-1.11", title="cortex sphere validation: E2 against eta_b/eta_s",
+        method=method, seed=seed, eta_s=ETA_S, eta_cb=eta_cb, zeta0=ZETA0, l_values=list(L_VALUES),
+        radius=1.0, mixed_bulk_ratio=MIXED_BULK_RATIO, deformable_ratio_limit=DEFORMABLE_RATIO_LIMIT,
+        cortex_version=__version__, created=_now(),
+    )
+    return xr.Dataset(data, coords=coords, attrs=attrs)
