@@ -60,18 +60,18 @@ KILLING_FACTOR = 1e-3
 #: "auto" picks "mixed" when η_b/η_s > MIXED_BULK_RATIO, else "direct".
 BULK_FORMULATIONS = ("auto", "direct", "mixed")
 
-#: Above this η_b/η_s "auto" uses the mixed bulk formulation.  At and below it the direct one is
-#: kept, so the validated accuracy there is unchanged.  Measured on the fixed sphere (E2 at 2562
-#: nodes, direct / mixed): 10: 4.1e-3 / 6.1e-3, 30: 7.3e-3 / 7.6e-3, 100: 2.1e-2 / 8.1e-3,
-#: 1e3: 0.42 / 8.3e-3.  (Flows with a tangential part on a deformable shell, e.g. η_cb > 0 or
-#: friction, lock earlier with "direct": η_cb = 0.01 at η_b/η_s = 10 gives 4.5e-2 / 1.05e-2.)
-MIXED_BULK_RATIO = 30.0
+#: Above this η_b/η_s "auto" uses the mixed bulk formulation (at and below it the direct one,
+#: so the validated cases η_b/η_s ≤ 2 are unchanged).  The direct formulation locks: measured E2
+#: direct / mixed, fixed shape — icosphere 2562: 10: 4.1e-3 / 6.1e-3, 30: 7.3e-3 / 7.6e-3,
+#: 1e3: 0.42 / 8.3e-3; irregular sphere 2500: 5: 1.1e-2 / 6.0e-3, 20: 0.71 / 9.1e-3; deformable
+#: icosphere 2562 with η_cb = 0.01: 3: 1.7e-2 / 9.4e-3, 10: 4.5e-2 / 1.05e-2.
+MIXED_BULK_RATIO = 2.0
 
 
 def bulk_formulation(eta_s: float, eta_b: float, bulk: str = "auto") -> str:
     """The bulk formulation actually used: "direct" or "mixed" (``bulk`` from BULK_FORMULATIONS).
 
-    >>> bulk_formulation(1.0, 1e3), bulk_formulation(1.0, 2.0), bulk_formulation(1.0, 2.0, "mixed")
+    >>> bulk_formulation(1.0, 1e3), bulk_formulation(1.0, 2.0), bulk_formulation(1.0, 0.5, "mixed")
     ('mixed', 'direct', 'mixed')
     """
     if bulk not in BULK_FORMULATIONS:

@@ -175,60 +175,6 @@ def solve_flow(
                 bulk_tension)
 
 
-# --------------------------------------------------------------------------- usable η_b/η_s range
-
-#: E2 of the sphere validation case (MODEL §3: ζ = 1 + the l = 2..4 mixture of seed 1, collocation,
-#: 2562-node icosphere) measured above the usable η_b/η_s range, per (mode, bulk formulation):
-#: {η_b/η_s: E2}.  Reproduce with ``cortex.validation.viscosity_ratio_map``.
-MEASURED_E2_2562 = {
-    ("fixed", "direct"): {100.0: 2.08e-2, 300.0: 0.132, 1000.0: 0.415},
-    ("deformable", "mixed"): {100.0: 1.34e-2, 300.0: 3.96e-2, 1000.0: 0.131},
-}
-
-#: Largest η_b/η_s at which the deformable shell meets E2 ≤ 1e-2 at 2562 nodes (measured 6.9e-3
-#: at 50, 1.34e-2 at 100).  The error above it is not locking: the fitted mean curvature varies
-#: by O(h²) between the nodes of a discrete sphere, and a uniform active tension ζ̄ on it drives
-#: area-preserving flows of size ∝ ζ̄ h/η_s that only η_s resists (physically right for that
-#: discrete shape); their size relative to the true flow (∝ 1/η_b) grows like η_b/η_s.
-DEFORMABLE_RATIO_LIMIT = 50.0
-
-
-def bulk_accuracy_warning(eta_s: float, eta_b: float, fixed_shape: bool, bulk: str = "auto") -> str | None:
-    """Why a solve at this η_b/η_s is outside the measured usable range, or None inside it.
-
-    Usable (E2 ≤ 1e-2 on the 2562-node validation sphere): the fixed shape at every ratio with
-    the mixed bulk formulation, but only η_b/η_s ≤ :data:`MIXED_BULK_RATIO` with "direct"
-    (locking); the deformable shell up to :data:`DEFORMABLE_RATIO_LIMIT`.
-
-    >>> bulk_accuracy_warning(1.0, 30.0, fixed_shape=False) is None
-    True
-    >>> bulk_accuracy_warning(1.0, 1e3, fixed_shape=True, bulk="direct").split(":")[0]
-    'eta_b/eta_s = 1000 with the direct bulk formulation locks'
-    """
-    ratio = eta_b / eta_s
-    used = bulk_formulation(eta_s, eta_b, bulk)
-    if used == "direct" and ratio > MIXED_BULK_RATIO:
-        return (f"eta_b/eta_s = {ratio:g} with the direct bulk formulation locks: "
-                f"{_measured('fixed', 'direct', ratio)} on the fixed validation sphere; usable up to "
-                f"eta_b/eta_s = {MIXED_BULK_RATIO:g} (use bulk='mixed' or 'auto')")
-    if not fixed_shape and ratio > DEFORMABLE_RATIO_LIMIT:
-        return (f"eta_b/eta_s = {ratio:g} exceeds the usable range of the deformable shell "
-                f"(eta_b/eta_s <= {DEFORMABLE_RATIO_LIMIT:g}, E2 <= 1e-2 at 2562 nodes): "
-                f"{_measured('deformable', used, ratio)} on the deformable validation sphere "
-                "(flows driven by the uniform part of zeta on the fitted curvature, relative error "
-                "~ (eta_b/eta_s) h)")
-    return None
-
-
-def _measured(mode: str, bulk: str, ratio: float) -> str:
-    """'measured E2 = … at η_b/η_s = … (2562 nodes)' for the nearest measured ratio."""
-    table = MEASURED_E2_2562.get((mode, bulk))
-    if not table:
-        return "no measurement for this formulation"
-    key = min(table, key=lambda r: abs(np.log(r / ratio)))
-    return f"measured E2 = {table[key]:.2g} at eta_b/eta_s = {key:g} (2562 nodes)"
-
-
 def internal_force(geo, coefficients, velocity, moment, zeta) -> np.ndarray:
     """div_s T (N,3) of given nodal fields: velocity (N,3), moment (N,), zeta (N,).
 
@@ -238,3 +184,66 @@ def internal_force(geo, coefficients, velocity, moment, zeta) -> np.ndarray:
     vt = velocity - vn[:, None] * geo.normal
     d = geo.derivatives
     return force_density(coefficients, d(vt), d(vn), d(moment), d(zeta))
+
+
+# --------------------------------------------------------------------------- usable η_b/η_s range
+
+#: E2 of the sphere validation case (MODEL §3: ζ = 1 + the l = 2..4 mixture of seed 1, η_cb = 0,
+#: collocation) measured outside the usable η_b/η_s range, per (mode, bulk formulation, mesh):
+#: {η_b/η_s: E2}; meshes "icosphere" (2562 nodes) and "irregular" (irregular_sphere(2500, seed=0)).
+#: Reproduce with ``cortex.validation.viscosity_ratio_map``.
+MEASURED_E2 = {
+    ("fixed", "mixed", "icosphere"): {100.0: 8.1e-3, 1000.0: 8.3e-3},
+    ("fixed", "mixed", "irregular"): {100.0: 0.43, 1000.0: 0.69},
+    ("deformable", "mixed", "icosphere"): {100.0: 1.34e-2, 300.0: 3.96e-2, 1000.0: 0.131},
+    ("deformable", "mixed", "irregular"): {100.0: 1.87e-2, 1000.0: 0.185},
+    ("fixed", "direct", "icosphere"): {10.0: 4.1e-3, 30.0: 7.3e-3, 100.0: 2.08e-2, 300.0: 0.132, 1000.0: 0.415},
+    ("fixed", "direct", "irregular"): {5.0: 1.14e-2, 10.0: 1.98e-2, 20.0: 0.71, 30.0: 0.77, 100.0: 19.7},
+}
+
+#: Largest η_b/η_s of the usable range: E2 ≤ 1e-2 at about 2500 nodes on both the icosphere
+#: and the irregular sphere, both modes, with "auto" (measured at 30: fixed 7.6e-3 / 9.6e-3,
+#: deformable 4.3e-3 / 5.8e-3).  Above it the mixed formulation stays second order on the
+#: fixed icosphere (8.3e-3 at 1e3) but not on irregular meshes (fixed 0.43 at 100), and the
+#: deformable shell carries flows ∝ ζ̄/η_s driven by the uniform part of ζ on the fitted
+#: mean curvature (which varies by O(h²) between nodes), whose size relative to the true flow
+#: (∝ 1/η_b) grows like η_b/η_s.
+USABLE_RATIO = 30.0
+
+
+def bulk_accuracy_warning(eta_s: float, eta_b: float, fixed_shape: bool, bulk: str = "auto") -> str | None:
+    """Why a solve at this η_b/η_s is outside the measured usable range, or None inside it.
+
+    Usable: η_b/η_s ≤ :data:`USABLE_RATIO` with the mixed formulation ("auto" above
+    :data:`cortex.assembly.MIXED_BULK_RATIO`); η_b/η_s ≤ MIXED_BULK_RATIO with "direct", which
+    locks above it (see :data:`MEASURED_E2`).
+
+    >>> bulk_accuracy_warning(1.0, 30.0, fixed_shape=False) is None
+    True
+    >>> bulk_accuracy_warning(1.0, 1e3, fixed_shape=True, bulk="direct").split(":")[0]
+    'eta_b/eta_s = 1000 with the direct bulk formulation locks'
+    """
+    ratio = eta_b / eta_s
+    used = bulk_formulation(eta_s, eta_b, bulk)
+    mode = "fixed" if fixed_shape else "deformable"
+    if used == "direct" and ratio > MIXED_BULK_RATIO:
+        return (f"eta_b/eta_s = {ratio:g} with the direct bulk formulation locks: "
+                f"{_measured('fixed', 'direct', ratio)} on the fixed validation sphere, and "
+                "E2 = 4.5e-2 at eta_b/eta_s = 10 on the deformable one with eta_cb = 0.01 "
+                f"(icosphere, 2562 nodes); usable up to eta_b/eta_s = {MIXED_BULK_RATIO:g} "
+                "(use bulk='auto' or 'mixed')")
+    if ratio > USABLE_RATIO:
+        return (f"eta_b/eta_s = {ratio:g} is above the usable range eta_b/eta_s <= {USABLE_RATIO:g} "
+                f"(E2 <= 1e-2 at ~2500 nodes): {_measured(mode, used, ratio)} on the {mode} "
+                "validation sphere")
+    return None
+
+
+def _measured(mode: str, bulk: str, ratio: float) -> str:
+    """'measured E2 = … (icosphere) and … (irregular) at η_b/η_s = …' for the nearest measured ratio."""
+    parts = []
+    for mesh in ("icosphere", "irregular"):
+        table = MEASURED_E2[(mode, bulk, mesh)]
+        key = min(table, key=lambda r: abs(np.log(r / ratio)))
+        parts.append(f"{table[key]:.2g} at eta_b/eta_s = {key:g} ({mesh}, ~2500 nodes)")
+    return "measured E2 = " + " and ".join(parts)

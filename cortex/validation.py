@@ -275,19 +275,21 @@ RATIO_MAP_VARIABLES = {
 
 
 def viscosity_ratio_map(sizes=(642, 2562), ratios=VISCOSITY_RATIOS, modes=MODES, bulks=("auto",),
-                        method: str = "collocation", seed: int = 1, eta_cb: float = 0.0):
+                        method: str = "collocation", seed: int = 1, eta_cb: float = 0.0,
+                        kind: str = "icosphere"):
     """E2 and E∞ of the sphere validation case against η_b/η_s, N, mode and bulk formulation.
 
-    One :func:`cortex.solve_flow` per cell on the icosphere of the validation sweep (ζ = 1 +
-    the l = 2..4 mixture ``seed``, η_s = 1, exact flow of :func:`cortex.exact.sphere_test_case`).
+    One :func:`cortex.solve_flow` per cell on the sphere of the validation sweep (ζ = 1 + the
+    l = 2..4 mixture ``seed``, η_s = 1, exact flow of :func:`cortex.exact.sphere_test_case`).
 
     Parameters
     ----------
-    sizes : icosphere node counts 10·4^k + 2.
+    sizes : node counts (icosphere: 10·4^k + 2).
     ratios : η_b/η_s > 0.
     modes : subset of :data:`MODES`.
     bulks : subset of :data:`cortex.assembly.BULK_FORMULATIONS` ("auto", "direct", "mixed").
     method, seed, eta_cb : as in :func:`validate_case`.
+    kind : "icosphere" or "irregular" (:func:`cortex.mesh.irregular_sphere` with seed 0).
 
     Returns
     -------
@@ -308,10 +310,13 @@ def viscosity_ratio_map(sizes=(642, 2562), ratios=VISCOSITY_RATIOS, modes=MODES,
     from cortex import __version__, exact
     from cortex.assembly import BULK_FORMULATIONS, MIXED_BULK_RATIO, bulk_formulation
     from cortex.fit import Geometry
-    from cortex.flow import DEFORMABLE_RATIO_LIMIT, solve_flow
-    from cortex.mesh import icosphere
+    from cortex.flow import USABLE_RATIO, solve_flow
+    from cortex.mesh import icosphere, irregular_sphere
     from cortex.solve import METHODS
 
+    meshes = {"icosphere": icosphere, "irregular": lambda n: irregular_sphere(n, seed=0)}
+    if kind not in meshes:
+        raise ValueError(f"kind must be one of {tuple(meshes)}, got {kind!r}")
     sizes = [checks.integer("sizes", n, 4) for n in np.atleast_1d(sizes).tolist()]
     ratios = [checks.positive("ratios", r) for r in np.atleast_1d(ratios).tolist()]
     modes, bulks = list(modes), list(bulks)
@@ -329,7 +334,7 @@ def viscosity_ratio_map(sizes=(642, 2562), ratios=VISCOSITY_RATIOS, modes=MODES,
     text = {k: np.full(shape, "", dtype=object) for k in ("formulation", "status", "reason")}
     edge = np.zeros(len(sizes))
     for i, n in enumerate(sizes):
-        mesh = icosphere(n)
+        mesh = meshes[kind](n)
         geo = Geometry(mesh)
         edge[i] = mesh.mean_edge_length
         for j, mode in enumerate(modes):
@@ -366,9 +371,9 @@ def viscosity_ratio_map(sizes=(642, 2562), ratios=VISCOSITY_RATIOS, modes=MODES,
     data["mean_edge_length"] = xr.Variable(("n_nodes",), edge, attrs={"units": "R", "long_name": "mean edge length"})
     coords = {"n_nodes": sizes, "mode": modes, "bulk": bulks, "eta_b_ratio": ratios}
     attrs = dict(
-        Conventions="CF-1.11", title="cortex sphere validation: E2 against eta_b/eta_s",
+        Conventions="CF-1.11", title=f"cortex sphere validation ({kind}): E2 against eta_b/eta_s",
         method=method, seed=seed, eta_s=ETA_S, eta_cb=eta_cb, zeta0=ZETA0, l_values=list(L_VALUES),
-        radius=1.0, mixed_bulk_ratio=MIXED_BULK_RATIO, deformable_ratio_limit=DEFORMABLE_RATIO_LIMIT,
+        radius=1.0, mixed_bulk_ratio=MIXED_BULK_RATIO, usable_ratio=USABLE_RATIO, mesh_kind=kind,
         cortex_version=__version__, created=_now(),
     )
     return xr.Dataset(data, coords=coords, attrs=attrs)
