@@ -197,8 +197,8 @@ MEASURED_E2 = {
     ("fixed", "mixed", "irregular"): {100.0: 0.43, 1000.0: 0.69},
     ("deformable", "mixed", "icosphere"): {100.0: 1.34e-2, 300.0: 3.96e-2, 1000.0: 0.131},
     ("deformable", "mixed", "irregular"): {100.0: 1.87e-2, 1000.0: 0.185},
-    ("fixed", "direct", "icosphere"): {10.0: 4.1e-3, 30.0: 7.3e-3, 100.0: 2.08e-2, 300.0: 0.132, 1000.0: 0.415},
-    ("fixed", "direct", "irregular"): {5.0: 1.14e-2, 10.0: 1.98e-2, 20.0: 0.71, 30.0: 0.77, 100.0: 19.7},
+    ("fixed", "direct", "icosphere"): {0.01: 6.3e-3, 0.1: 5.9e-3, 10.0: 4.1e-3, 30.0: 7.3e-3, 100.0: 2.08e-2, 300.0: 0.132, 1000.0: 0.415},
+    ("fixed", "direct", "irregular"): {0.01: 6.06e-2, 0.1: 1.01e-2, 5.0: 1.14e-2, 10.0: 1.98e-2, 20.0: 0.71, 30.0: 0.77, 100.0: 19.7},
 }
 
 #: Largest η_b/η_s of the usable range: E2 ≤ 1e-2 at about 2500 nodes on both the icosphere
@@ -210,11 +210,18 @@ MEASURED_E2 = {
 #: (∝ 1/η_b) grows like η_b/η_s.
 USABLE_RATIO = 30.0
 
+#: Smallest η_b/η_s of the usable range of a fixed shape (the deformable shell is unaffected:
+#: E2 = 1.6e-3 at 0.01 on the irregular sphere).  Below it the irregular sphere loses accuracy
+#: (fixed, 2500 nodes: 1.0e-2 at 0.1, 6.1e-2 at 0.01; 10000 nodes: 1.8e-2 at 0.01) while the
+#: icosphere does not (6.3e-3 at 0.01, 2562 nodes).
+USABLE_RATIO_MIN = 0.1
+
 
 def bulk_accuracy_warning(eta_s: float, eta_b: float, fixed_shape: bool, bulk: str = "auto") -> str | None:
     """Why a solve at this η_b/η_s is outside the measured usable range, or None inside it.
 
-    Usable: η_b/η_s ≤ :data:`USABLE_RATIO` with the mixed formulation ("auto" above
+    Usable: η_b/η_s ≤ :data:`USABLE_RATIO` (and ≥ :data:`USABLE_RATIO_MIN` for a fixed shape)
+    with the mixed formulation ("auto" above
     :data:`cortex.assembly.MIXED_BULK_RATIO`); η_b/η_s ≤ MIXED_BULK_RATIO with "direct", which
     locks above it (see :data:`MEASURED_E2`).
 
@@ -232,6 +239,10 @@ def bulk_accuracy_warning(eta_s: float, eta_b: float, fixed_shape: bool, bulk: s
                 "E2 = 4.5e-2 at eta_b/eta_s = 10 on the deformable one with eta_cb = 0.01 "
                 f"(icosphere, 2562 nodes); usable up to eta_b/eta_s = {MIXED_BULK_RATIO:g} "
                 "(use bulk='auto' or 'mixed')")
+    if fixed_shape and ratio < USABLE_RATIO_MIN:
+        return (f"eta_b/eta_s = {ratio:g} is below the usable range eta_b/eta_s >= {USABLE_RATIO_MIN:g} "
+                f"of a fixed shape (E2 <= 1e-2 at ~2500 nodes): {_measured(mode, used, ratio)} on the "
+                "fixed validation sphere")
     if ratio > USABLE_RATIO:
         return (f"eta_b/eta_s = {ratio:g} is above the usable range eta_b/eta_s <= {USABLE_RATIO:g} "
                 f"(E2 <= 1e-2 at ~2500 nodes): {_measured(mode, used, ratio)} on the {mode} "

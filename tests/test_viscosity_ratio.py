@@ -180,3 +180,11 @@ def test_viscosity_ratio_map(tmp_path):
         viscosity_ratio_map(sizes=(42,), ratios=(1.0,), modes=("rigid",))
     with pytest.raises(ValueError, match="kind"):
         viscosity_ratio_map(sizes=(42,), ratios=(1.0,), kind="torus")
+
+
+def test_small_ratio_on_fixed_irregular_mesh_warns():
+    with pytest.warns(UserWarning, match="below the usable range eta_b/eta_s >= 0.1 of a fixed shape"):
+        _, e2, _ = _solve("irregular", 2500, True, 0.01)
+    assert e2 > 0.04  # the documented miss (measured 6.1e-2; icosphere 2562: 6.3e-3)
+    _, e2_deformable, _ = _quiet("irregular", 2500, False, 0.01)
+    assert e2_deformable <= 2e-3  # the deformable shell is unaffected (measured 1.6e-3)
