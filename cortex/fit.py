@@ -99,7 +99,7 @@ def local_frames(normals: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return np.stack([xi, eta, n], axis=1)
 
 
-def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: int = 2):
+def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: int = 2, check: bool = True):
     """Least-squares polynomial-fit weights from local in-plane coordinates.
 
     Parameters
@@ -112,7 +112,9 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
     Returns
     -------
     weights : (N, 6, K+1) derivative weights (see module docstring).
-    condition : (N,) condition number of the (scaled) normal matrix α of S1.7.
+    condition : (N,) condition number of the (scaled) normal matrix α of S1.7 (None with
+        ``check=False``: the eigenvalues are then skipped unless the solve fails, a fit whose
+        weights are only an intermediate, e.g. the first pass of :func:`fit_surface`).
     """
     u = local[..., 0] / scale[:, None]
     w = local[..., 1] / scale[:, None]
@@ -122,16 +124,26 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
     fit_mask = mask.copy()
     fit_mask[:, 0] = False
     basis = basis * fit_mask[..., None]
-    alpha = np.einsum("nak,nal->nkl", basis, basis)  # (N, 5, 5), S1.7
-    eig = np.linalg.eigvalsh(alpha)
-    condition = eig[:, -1] / np.maximum(eig[:, 0], np.finfo(float).tiny)
-    if np.any(eig[:, 0] <= 1e-12 * eig[:, -1]):
-        bad = np.flatnonzero(eig[:, 0] <= 1e-12 * eig[:, -1])
-        raise ValueError(
-            f"degree-{degree} fit is singular at nodes {bad[:10].tolist()}: their stencils do not "
-            f"determine the {basis.shape[-1]} coefficients (degenerate or too small neighbourhood)"
-        )
-    coeff = np.linalg.solve(alpha, np.swapaxes(basis, 1, 2))[:, :5]  # (N, 5, K+1): β·Φᵀ, S1.8
+    alpha = np.matmul(np.swapaxes(basis, 1, 2), basis)  # (N, 5, 5), S1.7
+    condition = None
+    coeff = None
+    if not check:
+        try:
+            coeff = np.linalg.solve(alpha, np.swapaxes(basis, 1, 2))[:, :5]
+        except np.linalg.LinAlgError:
+            coeff = None
+        if coeff is not None and not np.all(np.isfinite(coeff)):
+            coeff = None
+    if coeff is None:  # checked: the condition numbers, a clear error for a singular fit
+        eig = np.linalg.eigvalsh(alpha)
+        condition = eig[:, -1] / np.maximum(eig[:, 0], np.finfo(float).tiny)
+        if np.any(eig[:, 0] <= 1e-12 * eig[:, -1]):
+            bad = np.flatnonzero(eig[:, 0] <= 1e-12 * eig[:, -1])
+            raise ValueError(
+                f"degree-{degree} fit is singular at nodes {bad[:10].tolist()}: their stencils do not "
+                f"determine the {basis.shape[-1]} coefficients (degenerate or too small neighbourhood)"
+            )
+        coeff = np.linalg.solve(alpha, np.swapaxes(basis, 1, 2))[:, :5]  # (N, 5, K+1): β·Φᵀ, S1.8
     # f_ν enters through (f_a − f_ν): its weight is minus the sum of the others (S1.14).
     coeff[:, :, 0] = -coeff[:, :, 1:].sum(axis=2)
     inv = 1.0 / scale[:, None]
@@ -154,10 +166,10 @@ class LocalFit:
     shape: np.ndarray  # (N, 6) height h and its fitted derivatives (h, A, B, C, D, E)
 
 
-def _fit_in_frame(points, stencil, mask, frame, scale, degree) -> LocalFit:
+def _fit_in_frame(points, stencil, mask, frame, scale, degree, check=True) -> LocalFit:
     offsets = points[stencil] - points[:, None, :]  # (N, K+1, 3)
-    local = np.einsum("nai,nji->naj", offsets, frame)  # (N, K+1, 3): ξ, η, h
-    weights, condition = fit_weights(local[..., :2], mask, scale, degree)
+    local = np.matmul(offsets, np.swapaxes(frame, 1, 2))  # (N, K+1, 3): ξ, η, h
+    weights, condition = fit_weights(local[..., :2], mask, scale, degree, check)
     shape = np.einsum("nka,na->nk", weights, local[..., 2] * mask)
     return LocalFit(stencil, mask, frame, weights, condition, shape)
 
@@ -187,7 +199,9 @@ def fit_surface(mesh, reference_neighbour: int = 0, realign: bool = True, degree
     reference = reference_directions(mesh, int(reference_neighbour))
     dist = np.linalg.norm(mesh.points[stencil] - mesh.points[:, None, :], axis=2)
     scale = np.where(mask, dist, 0.0).max(axis=1)
-    fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(mesh.vertex_normals, reference), scale, degree)
+    # the first pass only orients the frame of the second: its conditioning is checked there
+    fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(mesh.vertex_normals, reference), scale, degree,
+                        check=not realign)
     if realign:
         normal = chart_normals(fit.frame, fit.shape)
         fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(normal, reference), scale, degree)
@@ -248,7 +262,7 @@ class Geometry:
         self.mean_curvature = np.einsum("nab,nab->n", self.inv_metric, self.curvature)
         dual = np.einsum("nab,nbi->nai", self.inv_metric, self.tangents)  # e^α
         self.dual_tangents = dual
-        self.curvature_tensor = np.einsum("nab,nai,nbj->nij", self.curvature, dual, dual)
+        self.curvature_tensor = np.matmul(np.swapaxes(dual, 1, 2), np.matmul(self.curvature, dual))  # Σ C_ab e^a_i e^b_j
 
     # ---- derivative operators -------------------------------------------------------------
     @property
@@ -262,7 +276,9 @@ class Geometry:
         """
         field = np.asarray(field, dtype=float)
         gathered = field[self.fit.stencil]  # (N, K+1, …)
-        return np.einsum("nka,na...->nk...", self.fit.weights, gathered)
+        n, width = gathered.shape[:2]
+        flat = np.matmul(self.fit.weights, gathered.reshape(n, width, -1))  # (N, 6, prod(…))
+        return flat.reshape((n, self.fit.weights.shape[1]) + gathered.shape[2:])
 
     @cached_property
     def operators(self) -> list[sp.csr_matrix]:
@@ -286,7 +302,7 @@ class Geometry:
     def inv_metric_derivative(self) -> np.ndarray:
         """∂_γ g^αβ, (N, γ, α, β) = −g^αμ ∂_γ g_μν g^νβ."""
         gi = self.inv_metric
-        return -np.einsum("nam,ngmv,nvb->ngab", gi, self.metric_derivative, gi)
+        return -np.matmul(np.matmul(gi[:, None], self.metric_derivative), gi[:, None])
 
     @cached_property
     def christoffel(self) -> np.ndarray:
@@ -308,8 +324,9 @@ class Geometry:
         """∂_γ C_δε (N, γ, δ, ε), with the Cartesian curvature tensor's gradient from the stencil."""
         dcart = self.derivatives(self.curvature_tensor)[:, D_XI : D_ETA + 1]  # (N, 2, 3, 3)
         cc, e, x2 = self.curvature_tensor, self.tangents, self.second
-        t1 = np.einsum("ndgi,nij,nej->ngde", x2, cc, e)
-        t2 = np.einsum("ndi,ngij,nej->ngde", e, dcart, e)
+        et = np.swapaxes(e, 1, 2)[:, None]  # (N, 1, 3, ε)
+        t1 = np.swapaxes(np.matmul(np.matmul(x2, cc[:, None]), et), 1, 2)  # Σ ∂_δγX_i C_ij e_εj → (N, γ, δ, ε)
+        t2 = np.matmul(np.matmul(e[:, None], dcart), et)  # Σ e_δi ∂_γC_ij e_εj
         return t1 + t2 + np.swapaxes(t1, 2, 3)
 
     @cached_property
@@ -319,7 +336,7 @@ class Geometry:
         c_gi = np.einsum("nmv,nvb->nmb", c, gi)
         cup = np.einsum("nam,nmb->nab", gi, c_gi)
         half = np.einsum("ngam,nmb->ngab", dgi, c_gi)  # ∂g^αμ C_μν g^νβ; its transpose is the third term
-        dcup = half + np.swapaxes(half, 2, 3) + np.einsum("nam,ngmv,nvb->ngab", gi, dc, gi)
+        dcup = half + np.swapaxes(half, 2, 3) + np.matmul(np.matmul(gi[:, None], dc), gi[:, None])
         return cup, dcup
 
     @cached_property
