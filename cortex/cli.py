@@ -4,6 +4,7 @@
     cortex bench flow [--sizes 162 642 ...] [--large] [--repeats 3] [--methods ...] [--modes ...] [--csv FILE]
     cortex bench axisym [--repeats 3] [--csv FILE]
     cortex bench furrow [--sizes 642 2562] [--steps 20] [--integrator NAME] [--csv FILE]
+    cortex export-vtk RUN.nc OUT/ [--n-phi 64]
 
 Bad arguments give an argparse usage message (exit 2); an invalid value rejected by the library
 (ValueError) gives ``error: <message>`` on stderr (exit 1).
@@ -83,6 +84,15 @@ def build_parser() -> argparse.ArgumentParser:
     furrow.add_argument("--csv", default=None, metavar="FILE", help="also write the rows as CSV")
     furrow.set_defaults(func=_cmd_bench_furrow)
     bench.set_defaults(func=lambda args: _missing(bench, "a benchmark (flow, axisym or furrow)"))
+
+    vtk = commands.add_parser(
+        "export-vtk", help="write a trajectory as a ParaView time series (.pvd + one .vtp per frame)",
+        description="Write OUT/<run>.pvd and OUT/<run>_<frame>.vtp (point data zeta, velocity, normal_velocity) "
+                    "from a trajectory NetCDF file; a 1D run becomes its surface of revolution.")
+    vtk.add_argument("run", metavar="RUN.nc", help="trajectory file written by cortex simulate")
+    vtk.add_argument("out", metavar="OUT", help="output folder (created if needed)")
+    vtk.add_argument("--n-phi", type=int, default=64, help="azimuthal samples of a 1D run's surface (default 64)")
+    vtk.set_defaults(func=_cmd_export_vtk)
     parser.set_defaults(func=lambda args: _missing(parser, "a command"))
     return parser
 
@@ -170,6 +180,17 @@ def _cmd_bench_axisym(args) -> int:
 
     rows = bench_axisym(repeats=args.repeats, csv_path=args.csv)
     return 0 if all(r.get("meets_target") is not False for r in rows) else 1
+
+
+# --------------------------------------------------------------------------- export
+
+
+def _cmd_export_vtk(args) -> int:
+    from cortex.export import export_vtk
+
+    pvd = export_vtk(args.run, args.out, n_phi=args.n_phi)
+    print(pvd)
+    return 0
 
 
 # --------------------------------------------------------------------------- main

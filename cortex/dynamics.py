@@ -15,12 +15,26 @@ sparsity pattern) is computed on the first step and shared by every moved mesh
 
 Diagnostics of every step: ``volume``, ``area``, ``furrow_radius``, ``pole_distance``,
 ``pressure``, ``max_speed``, ``max_normal_speed``, ``residual``, ``fit_condition``,
-``triangle_quality``, ``grid_mode``, ``solve_time`` (see :data:`cortex.trajectory.VARIABLES`).
+``triangle_quality``, ``grid_mode``, ``solve_time`` (see :data:`cortex.trajectory.VARIABLES`),
+plus the scene's observables (:data:`cortex.scenes.OBSERVABLES`): ``orientation`` —
+``division_axis(time, xyz)``, ``long_axis(time, xyz)``, ``axis_angle``,
+``long_axis_inclination``, ``division_axis_inclination`` (and the furrow radius and pole
+distance about the current division axis); ``folds`` — ``folded_area``, ``min_mean_curvature``.
+
+Outer fluid (MODEL.md §2): with ``physics.friction`` γ > 0 the force density −γ(v − u_ext) acts
+on the cortex, u_ext = γ̇ (X·e_z) e_x the simple shear of ``physics.shear_rate`` γ̇
+(:meth:`SurfaceModel.external_flow`).
+
+Initial mesh: the icosphere of ``mesh.n_nodes`` or ``mesh.file`` (relative to the config's
+``base_dir``) centred on its centroid and scaled to the volume-equivalent radius
+R = (3V/4π)^(1/3) (:func:`load_mesh`; attributes ``mesh_file_radius`` and ``mesh_file_centroid``).
 """
 
 from __future__ import annotations
 
+import os
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,7 +43,7 @@ from cortex import scenes
 from cortex.assembly import assemble
 from cortex.fit import Geometry
 from cortex.flow import Flow, solve_assembled
-from cortex.mesh import Mesh, icosphere
+from cortex.mesh import Mesh, icosphere, read_mesh
 from cortex.simulation import Model
 
 
@@ -117,13 +131,113 @@ def grid_mode(mesh: Mesh, vn: np.ndarray) -> float:
     return float(np.max(np.abs(vn - ring_mean(mesh, vn))) / scale)
 
 
+def ring_plane_normal(mesh: Mesh, zeta: np.ndarray, zeta0: float, reference) -> np.ndarray:
+    """The division axis: the normal of the best-fit plane through the contractile-ring nodes.
+
+    Weights w_ν = A_ν (ζ_ν − ζ_0)² on the nodes whose ring excess ζ_ν − ζ_0 is at least half the
+    largest (the ring's core; ζ stays attached to the nodes, so the ring moves with the surface);
+    the normal is the eigenvector of the smallest eigenvalue of Σ w (X − X̄)(X − X̄)ᵀ, signed so that
+    its dot product with ``reference`` is ≥ 0.  NaN if there is no ring (ζ uniform).
+
+    >>> m = icosphere(642)
+    >>> a = scenes.tilted_axis([0, 0, 1], 30.0)
+    >>> z = scenes.initial_tension({"zeta0": 1.0, "zeta_hat": 9.0, "sigma": 10.0, "p": 2.0},
+    ...                            scenes.polar_angle(m.points, a))
+    >>> bool(np.degrees(np.arccos(ring_plane_normal(m, z, 1.0, [0, 0, 1]) @ a)) < 0.5)
+    True
+    """
+    excess = np.asarray(zeta, dtype=float) - float(zeta0)
+    top = float(np.max(excess)) if excess.size else 0.0
+    if not top > 0:
+        return np.full(3, np.nan)
+    core = excess >= 0.5 * top
+    w = mesh.node_areas[core] * excess[core] ** 2
+    x = mesh.points[core]
+    c = w @ x / w.sum()
+    d = x - c
+    cov = np.einsum("n,ni,nj->ij", w, d, d)
+    normal = np.linalg.eigh(cov)[1][:, 0]
+    return normal if normal @ np.asarray(reference, dtype=float) >= 0 else -normal
+
+
+def gyration_tensor(mesh: Mesh) -> np.ndarray:
+    """Surface gyration tensor Σ A_ν (X_ν − X̄)(X_ν − X̄)ᵀ / Σ A_ν (node areas, X̄ their centroid), R²."""
+    a = mesh.node_areas
+    c = a @ mesh.points / a.sum()
+    d = mesh.points - c
+    return np.einsum("n,ni,nj->ij", a, d, d) / a.sum()
+
+
+def long_axis(mesh: Mesh, reference) -> np.ndarray:
+    """The principal axis of the largest eigenvalue of :func:`gyration_tensor`, signed so that its
+    dot product with ``reference`` is ≥ 0 (ties: the largest |component| positive).
+
+    >>> from cortex.mesh import ellipsoid
+    >>> long_axis(ellipsoid(642, axes=(1.0, 1.2, 0.9)), [0, 0, 1]).round(6).tolist()
+    [0.0, 1.0, 0.0]
+    """
+    axis = np.linalg.eigh(gyration_tensor(mesh))[1][:, -1]
+    side = axis @ np.asarray(reference, dtype=float)
+    if abs(side) < 1e-12:
+        side = axis[np.argmax(np.abs(axis))]
+    return axis if side >= 0 else -axis
+
+
+def inclination(vector) -> float:
+    """Signed angle (degrees, in (−90°, 90°]) of the line along ``vector`` projected on the x–z
+    plane, measured from e_z toward e_x (the shear plane of u_ext = γ̇ z e_x).
+
+    >>> inclination([1.0, 0.0, 1.0]), inclination([-1.0, 5.0, 1.0]), inclination([1.0, 0.0, -1.0])
+    (45.0, -45.0, -45.0)
+    """
+    v = np.asarray(vector, dtype=float)
+    angle = float(np.degrees(np.arctan2(v[0], v[2])))
+    if angle > 90.0:
+        angle -= 180.0
+    elif angle <= -90.0:
+        angle += 180.0
+    return angle
+
+
+def line_angle(a, b) -> float:
+    """Angle between the lines along ``a`` and ``b`` (degrees, 0..90)."""
+    a, b = unit(a), unit(b)
+    return float(np.degrees(np.arccos(np.clip(abs(a @ b), 0.0, 1.0))))
+
+
+def folded_area(mesh: Mesh, mean_curvature: np.ndarray) -> float:
+    """Node area where the mean curvature H (outward normal; sphere 2/R) is negative, R²."""
+    return float(mesh.node_areas[np.asarray(mean_curvature) < 0].sum())
+
+
 # ---------------------------------------------------------------------------- the model
-def initial_mesh(config: dict) -> Mesh:
-    """The mesh of ``config['mesh']``: an icosphere of ``n_nodes`` (unit radius)."""
+def load_mesh(config: dict) -> tuple[Mesh, dict]:
+    """The initial mesh of ``config['mesh']`` and the attributes describing it.
+
+    ``mesh.file`` (a relative path is relative to ``config['base_dir']``, the config file's
+    folder; :func:`cortex.mesh.read_mesh`, which flips an inside-out file with a warning) is
+    translated to its centroid and scaled by its volume-equivalent radius R = (3V/4π)^(1/3):
+    lengths are in units of R.  Otherwise the unit icosphere of ``mesh.n_nodes``.
+    """
     mcfg = config["mesh"]
-    if mcfg.get("file"):
-        raise ValueError("mesh.file: reading a mesh from a file is not supported by this version yet")
-    return icosphere(int(mcfg["n_nodes"]))
+    name = mcfg.get("file")
+    if not name:
+        return icosphere(int(mcfg["n_nodes"])), {}
+    path = name if os.path.isabs(name) else os.path.join(config.get("base_dir") or os.getcwd(), name)
+    try:
+        raw = read_mesh(path)
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"mesh.file: cannot use {name!r}: {exc}") from None
+    radius = float((3.0 * raw.volume / (4.0 * np.pi)) ** (1.0 / 3.0))
+    center = np.array(raw.centroid, dtype=float)
+    mesh = Mesh((raw.points - center) / radius, raw.faces)
+    return mesh, dict(mesh_file=str(name), mesh_file_radius=radius, mesh_file_centroid=center)
+
+
+def initial_mesh(config: dict) -> Mesh:
+    """The mesh of ``config['mesh']``: an icosphere of ``n_nodes`` (unit radius) or ``file``
+    scaled to unit volume-equivalent radius (:func:`load_mesh`)."""
+    return load_mesh(config)[0]
 
 
 class SurfaceModel(Model):
@@ -141,8 +255,15 @@ class SurfaceModel(Model):
         self.method = solver["method"]
         self.fit = dict(reference_neighbour=int(solver.get("reference_neighbour", 0)),
                         degree=int(solver.get("fit_degree", 2)), rings=int(solver.get("fit_rings", 1)))
-        self.axis = unit(active.get("axis") or (0.0, 0.0, 1.0))
-        self.mesh0 = initial_mesh(config)
+        self.shear_rate = float(phys.get("shear_rate") or 0.0)
+        if self.shear_rate != 0.0 and self.friction <= 0.0:
+            raise ValueError(f"physics.shear_rate: the outer shear flow acts only through friction; "
+                             f"needs physics.friction > 0, got friction {self.friction:g} with shear_rate "
+                             f"{self.shear_rate:g}")
+        self.axis = scenes.tilted_axis(active.get("axis") or (0.0, 0.0, 1.0), float(active.get("tilt") or 0.0))
+        self.zeta0 = float(active.get("zeta0", 1.0))
+        self.observables = tuple(scenes.SCENES.get(config.get("scene"), {}).get("observables", ()))
+        self.mesh0, self.mesh_info = load_mesh(config)
         self.solver_reuse: dict = {}  # factorisations/preconditioners kept across the steps (cortex.solve)
 
     # -- pieces -------------------------------------------------------------------------
@@ -155,8 +276,14 @@ class SurfaceModel(Model):
         return SurfaceState(mesh, zeta)
 
     def external_flow(self, state):
-        """The outer fluid's velocity at the nodes (None: at rest)."""
-        return None
+        """The outer fluid's velocity at the nodes, (N, 3) [R/t_a]: the simple shear
+        u_ext = γ̇ (X·e_z) e_x of ``physics.shear_rate`` (X from the origin, where the initial
+        mesh is centred); None when at rest (γ̇ = 0)."""
+        if self.shear_rate == 0.0:
+            return None
+        u = np.zeros_like(state.mesh.points)
+        u[:, 0] = self.shear_rate * state.mesh.points[:, 2]
+        return u
 
     def build(self, state: SurfaceState) -> Built:
         t0 = time.perf_counter()
@@ -188,9 +315,20 @@ class SurfaceModel(Model):
         mesh, geo = state.mesh, solution.geometry
         vn = solution.normal_velocity
         timings = solution.timings
+        extra, axis = {}, self.axis
+        if "orientation" in self.observables:
+            axis = ring_plane_normal(mesh, state.zeta, self.zeta0, self.axis)
+            if not np.all(np.isfinite(axis)):
+                axis = self.axis
+            longest = long_axis(mesh, axis)
+            extra.update(division_axis=axis, long_axis=longest, axis_angle=line_angle(axis, longest),
+                         long_axis_inclination=inclination(longest), division_axis_inclination=inclination(axis))
+        if "folds" in self.observables:
+            h = geo.mean_curvature
+            extra.update(folded_area=folded_area(mesh, h), min_mean_curvature=float(np.min(h)))
         return dict(
             volume=float(mesh.volume), area=float(mesh.area),
-            furrow_radius=furrow_radius(mesh, self.axis), pole_distance=pole_distance(mesh, self.axis),
+            furrow_radius=furrow_radius(mesh, axis), pole_distance=pole_distance(mesh, axis),
             pressure=float(solution.pressure),
             max_speed=float(np.max(np.linalg.norm(solution.velocity, axis=1))),
             max_normal_speed=float(np.max(np.abs(vn))),
@@ -199,6 +337,7 @@ class SurfaceModel(Model):
             solve_time=float(sum(timings.get(k, 0.0) for k in ("geometry", "assembly", "solve"))),
             geometry_time=float(timings.get("geometry", 0.0)), assembly_time=float(timings.get("assembly", 0.0)),
             linear_solve_time=float(timings.get("solve", 0.0)), update_time=float(state.extra.get("update_time", 0.0)),
+            **extra,
         )
 
     def frame(self, state: SurfaceState, solution: Flow) -> dict:
@@ -207,6 +346,7 @@ class SurfaceModel(Model):
             "velocity": (("node", "xyz"), np.array(solution.velocity)),
             "normal_velocity": (("node",), np.array(solution.normal_velocity)),
             "zeta": (("node",), np.array(state.zeta)),
+            "mean_curvature": (("node",), np.array(solution.geometry.mean_curvature)),
         }
 
     def static(self) -> dict:
@@ -217,4 +357,4 @@ class SurfaceModel(Model):
     def attributes(self) -> dict:
         m = self.mesh0
         return dict(n_nodes=int(m.n_nodes), n_faces=int(m.n_faces), mean_edge_length=float(m.mean_edge_length),
-                    division_axis=np.asarray(self.axis, dtype=float))
+                    division_axis=np.asarray(self.axis, dtype=float), **self.mesh_info)

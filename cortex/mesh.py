@@ -34,6 +34,7 @@ and where (the first few offending node/face indices):
 from __future__ import annotations
 
 import os
+import warnings
 from functools import cached_property
 
 import numpy as np
@@ -848,6 +849,10 @@ def read_mesh(path) -> Mesh:
     ----------
     path : str or os.PathLike
 
+    A closed, consistently oriented mesh that is inside-out (faces clockwise
+    seen from outside) is flipped with a UserWarning; :class:`Mesh` given
+    such arrays refuses them.
+
     Raises
     ------
     FileNotFoundError if ``path`` does not exist; ValueError if the content is
@@ -880,4 +885,14 @@ def read_mesh(path) -> Mesh:
             "guess -- triangulate first (e.g. pyvista.read(path).triangulate())"
         )
     faces = np.asarray(data.regular_faces, dtype=np.int64)
-    return Mesh(np.asarray(data.points, dtype=np.float64), faces)
+    points = np.asarray(data.points, dtype=np.float64)
+    try:
+        return Mesh(points, faces)
+    except ValueError as exc:
+        # closed and consistently oriented (the inside-out test comes last), only the wrong way
+        # round (e.g. pyvista's ParametricEllipsoid): flip it, as a file's orientation is a convention
+        if not str(exc).startswith("mesh is inside-out"):
+            raise
+    warnings.warn(f"read_mesh: {path!r} is inside-out (its faces are clockwise seen from outside); "
+                  "flipped the orientation of every face", UserWarning, stacklevel=2)
+    return Mesh(points, faces[:, ::-1])

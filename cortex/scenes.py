@@ -11,7 +11,7 @@ Adding a scene = adding an entry here (and, if it needs a new kind of ζ pattern
 :func:`initial_tension` driven by its ``active`` keys, not by its name).
 
 >>> sorted(SCENES)
-['furrow', 'sphere-harmonics']
+['folds', 'furrow', 'furrow-shear', 'sphere-harmonics']
 >>> SCENES["furrow"]["defaults"]["active"]["zeta_hat"]
 9.0
 """
@@ -42,7 +42,54 @@ SCENES: dict[str, dict] = {
             "time": {"t_end": 1.0e-3, "dt": 1.0e-3, "furrow_stop": 0.0, "save_every": 1},
         },
     },
+    "furrow-shear": {
+        "description": "the furrow with friction gamma against an outer fluid in simple shear "
+                       "u_ext = shear_rate (X.e_z) e_x, the division axis tilted about e_y toward e_x by "
+                       "active.tilt degrees; observable: the orientation of the division and long axes (MODEL.md §5)",
+        "models": ("3d",),
+        "axisymmetric": False,
+        "observables": ("orientation", "folds"),
+        "defaults": {
+            "physics": {"friction": 1.0, "shear_rate": 1.0},
+            "active": {"zeta0": 1.0, "zeta_hat": 9.0, "sigma": 10.0, "p": 2.0, "tilt": 30.0},
+            "time": {"dt": 2.0e-3, "t_end": 1.5, "furrow_stop": 0.3, "save_every": 25},
+        },
+    },
+    "folds": {
+        "description": "two contractile rings at polar angles 55 and 125 degrees about the axis that "
+                       "pinch the surface into three lobes (negative mean curvature in the necks); "
+                       "observables: folded area (H < 0) and the minimum mean curvature (MODEL.md §5)",
+        "models": ("3d",),
+        "axisymmetric": False,
+        "observables": ("folds",),
+        "defaults": {
+            "active": {"zeta0": 1.0, "zeta_hat": 9.0, "sigma": 20.0, "p": 2.0,
+                       "rings": [{"position": 55.0}, {"position": 125.0}]},
+            "time": {"dt": 1.0e-3, "t_end": 1.0, "furrow_stop": 0.0, "save_every": 25},
+        },
+    },
 }
+
+#: observables a scene records beyond the common diagnostics (see :mod:`cortex.dynamics`):
+#: ``orientation`` (division_axis, long_axis, axis_angle, inclinations; the furrow radius and pole
+#: distance measured about the current division axis), ``folds`` (folded_area, min_mean_curvature).
+OBSERVABLES = ("orientation", "folds")
+
+
+def tilted_axis(axis, tilt_degrees: float) -> np.ndarray:
+    """``axis`` (normalised) rotated about e_y by ``tilt_degrees``, e_z toward e_x.
+
+    >>> tilted_axis([0, 0, 1], 90.0).round(12).tolist()
+    [1.0, 0.0, 0.0]
+    >>> tilted_axis([0, 0, 1], 30.0).round(6).tolist()
+    [0.5, 0.0, 0.866025]
+    """
+    a = np.asarray(axis, dtype=float)
+    a = a / np.linalg.norm(a)
+    t = np.radians(float(tilt_degrees))
+    c, s = np.cos(t), np.sin(t)
+    rot = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    return rot @ a
 
 
 def polar_angle(points: np.ndarray, axis, center=None) -> np.ndarray:
@@ -77,15 +124,21 @@ def initial_tension(active: dict, theta: np.ndarray, points: np.ndarray | None =
     ``theta``: polar angle about the division axis on the initial unit sphere (s = Rθ, R = 1);
     ``points``: the unit-sphere positions (needed only for harmonic patterns, 3D).
 
-    ζ = ζ_0 + ζ̂ exp(−σ|s − π/2|^p) + Σ_rings ζ̂_k exp(−σ_k|s − s_k|^p_k) + Σ c_lm Y_lm.
+    ζ = ζ_0 + ζ̂ exp(−σ|s − π/2|^p) + Σ c_lm Y_lm without ``active.rings``, and
+    ζ = ζ_0 + Σ_rings ζ̂_k exp(−σ_k|s − s_k|^p_k) + Σ c_lm Y_lm with them (the rings replace
+    the single equatorial ring, as the run schema says; s_k = the ring's ``position`` in radians).
 
     >>> z = initial_tension({"zeta0": 1.0, "zeta_hat": 9.0, "sigma": 10.0, "p": 2.0}, np.array([0.0, np.pi / 2]))
     >>> z.round(6).tolist()
     [1.0, 10.0]
+    >>> rings = [{"position": 45.0, "zeta_hat": 2.0, "sigma": 10.0, "p": 2.0}]
+    >>> initial_tension({"zeta0": 1.0, "zeta_hat": 9.0, "sigma": 10.0, "p": 2.0, "rings": rings},
+    ...                 np.radians([45.0, 90.0])).round(4).tolist()
+    [3.0, 1.0042]
     """
     theta = np.asarray(theta, dtype=float)
     zeta = np.full(theta.shape, float(active.get("zeta0", 1.0)))
-    if active.get("zeta_hat"):
+    if active.get("zeta_hat") and not active.get("rings"):
         zeta += ring_tension(theta, float(active["zeta_hat"]), float(active["sigma"]), float(active["p"]))
     for ring in active.get("rings") or ():
         zeta += ring_tension(theta, float(ring["zeta_hat"]), float(ring["sigma"]), float(ring["p"]),

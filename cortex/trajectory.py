@@ -57,6 +57,20 @@ VARIABLES: dict[str, tuple[str, str]] = {
     "assembly_time": ("wall time of the assembly of the step's linear system", "s"),
     "linear_solve_time": ("wall time of the step's sparse linear solve", "s"),
     "update_time": ("wall time of the surface update that produced this state", "s"),
+    # scene observables (cortex.dynamics)
+    "division_axis": ("division axis: unit normal of the best-fit plane of the contractile-ring nodes "
+                      "(weights node area x (zeta - zeta0)^2 on the ring core)", "1"),
+    "long_axis": ("unit principal axis of the largest eigenvalue of the surface gyration tensor, "
+                  "signed along the division axis", "1"),
+    "axis_angle": ("angle between the lines of the division axis and the long axis", "degree"),
+    "long_axis_inclination": ("signed angle of the long axis projected on the x-z shear plane, "
+                              "from e_z toward e_x, in (-90, 90]", "degree"),
+    "division_axis_inclination": ("signed angle of the division axis projected on the x-z shear plane, "
+                                  "from e_z toward e_x, in (-90, 90]", "degree"),
+    "folded_area": ("surface area where the mean curvature is negative (node areas) in units of R^2", "1"),
+    "min_mean_curvature": ("smallest nodal mean curvature H (outward normal, sphere 2/R) in units of 1/R", "1"),
+    "mean_curvature": ("mean curvature H = trace of the curvature tensor (outward normal, sphere 2/R) "
+                       "in units of 1/R", "1"),
     # 3D node fields
     "position": ("node position in units of R", "1"),
     "velocity": ("node velocity in units of R/t_a", "1"),
@@ -119,7 +133,8 @@ class Recorder:
         return len(self.steps.get("time", ()))
 
     def record_step(self, values: dict) -> None:
-        """One computed step: a dict of scalars including ``time`` and ``step``."""
+        """One computed step: a dict of scalars including ``time`` and ``step``; a value with
+        shape (3,) (a vector diagnostic) is stored on ``(time, xyz)``."""
         for key, value in values.items():
             self.steps.setdefault(key, []).append(value)
 
@@ -146,7 +161,13 @@ class Recorder:
             arr = np.asarray(values)
             if arr.dtype.kind == "b":
                 arr = arr.astype(np.int8)
-            data_vars[key] = (("time",), arr)
+            if arr.ndim == 2 and arr.shape[1] == 3:
+                data_vars[key] = (("time", "xyz"), arr)
+            elif arr.ndim == 1:
+                data_vars[key] = (("time",), arr)
+            else:
+                raise ValueError(f"Recorder: step value {key!r} must be a scalar or a 3-vector, got shape "
+                                 f"{arr.shape[1:]}")
         coords["frame_time"] = ("frame", np.asarray(self.frames.get("frame_time", []), dtype=float))
         for key, dims in self.frame_dims.items():
             data_vars[key] = (("frame",) + dims, np.stack(self.frames[key]))
