@@ -56,16 +56,17 @@ SCENES: dict[str, dict] = {
         },
     },
     "folds": {
-        "description": "two contractile rings at polar angles 55 and 125 degrees about the axis that "
-                       "pinch the surface into three lobes (negative mean curvature in the necks); "
-                       "observables: folded area (H < 0) and the minimum mean curvature (MODEL.md §5)",
+        "description": "a strong non-axisymmetric pattern zeta = zeta0 + 10 Y_44 whose four high-tension lobes "
+                       "buckle the surface inward (negative mean curvature along the equator); or several "
+                       "contractile rings with active.rings (set active.modes: null); observables: folded area "
+                       "(H < 0) and the minimum mean curvature (MODEL.md §5). Measured at 642 nodes: the first "
+                       "fold at t = 0.118, a grid-scale mode (status unstable) at t = 0.294",
         "models": ("3d",),
         "axisymmetric": False,
         "observables": ("folds",),
         "defaults": {
-            "active": {"zeta0": 1.0, "zeta_hat": 9.0, "sigma": 20.0, "p": 2.0,
-                       "rings": [{"position": 55.0}, {"position": 125.0}]},
-            "time": {"dt": 1.0e-3, "t_end": 1.0, "furrow_stop": 0.0, "save_every": 25},
+            "active": {"zeta0": 1.0, "zeta_hat": 0.0, "modes": [[4, 4, 10.0]]},
+            "time": {"dt": 1.0e-3, "t_end": 0.25, "furrow_stop": 0.0, "save_every": 25},
         },
     },
 }

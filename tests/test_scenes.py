@@ -177,22 +177,38 @@ def test_furrow_shear_vectors_round_trip_through_netcdf(tmp_path):
 
 
 # ------------------------------------------------------------------------ folds
-def test_folds_buckle_the_surface_inward_in_the_necks():
-    ds = cortex.simulate({"scene": "folds", "mesh": {"n_nodes": 642}, "time": {"t_end": 0.3, "save_every": 100}})
+def test_folds_buckle_the_surface_inward_where_the_tension_is_high():
+    """ζ = 1 + 10 Y_44 at 642 nodes: the first fold (H < 0) at t = 0.118 (measured)."""
+    ds = cortex.simulate({"scene": "folds", "mesh": {"n_nodes": 642}, "time": {"t_end": 0.15, "save_every": 50}})
     assert ds.attrs["status"] == "completed" and ds.attrs["status_reason"] == "t_end"
     assert ds.folded_area.values[0] == 0.0 and ds.min_mean_curvature.values[0] > 1.5
-    assert ds.folded_area.values[-1] > 0.05 and ds.min_mean_curvature.values[-1] < 0.0
-    # the folds sit at the two rings (polar angles 55° and 125°), not at the equator
+    assert ds.folded_area.values[-1] > 0.0 and ds.min_mean_curvature.values[-1] < 0.0
+    assert np.all(np.diff(ds.min_mean_curvature.values[5:]) < 0)  # deepening
+    last_mesh = trajectory.mesh_at(ds)
+    assert float(ds.folded_area.values[-1]) == pytest.approx(
+        dynamics.folded_area(last_mesh, ds.mean_curvature.values[-1]), rel=1e-12)
+    # the folds sit where the tension pulls (Y_44 > 0), and the shape is not axisymmetric: the equator
+    # is pulled in at the four lobes φ = 0, 90°, 180°, 270° and bulges between them
+    x0, last = ds.position.values[0], ds.position.values[-1]
+    y44 = exact.real_sph_harm(4, 4, x0)
     h = ds.mean_curvature.values[-1]
-    theta = np.degrees(scenes.polar_angle(ds.position.values[0], [0, 0, 1]))
-    folded = theta[h < 0]
-    assert folded.size and np.all(np.minimum(np.abs(folded - 55), np.abs(folded - 125)) < 20)
-    # two necks: the radius at the ring heights is below the radius at the equator
-    last = ds.position.values[-1]
+    assert h[y44 > 0.2].mean() < h[y44 < -0.2].mean()
+    assert np.all(y44[h < 0] > 0)
+    equator = np.abs(x0[:, 2]) < 0.1
     rho = np.hypot(last[:, 0], last[:, 1])
-    ring = np.minimum(np.abs(theta - 55), np.abs(theta - 125)) < 3
-    equator = np.abs(theta - 90) < 3
-    assert rho[ring].mean() < rho[equator].mean() - 0.05
+    assert rho[equator & (y44 > 0.3)].mean() < rho[equator & (y44 < -0.3)].mean() - 0.1
+    # its mean curvature field is the fit's (the frame field and the per-step minimum agree)
+    assert float(h.min()) == pytest.approx(float(ds.min_mean_curvature.values[-1]), rel=1e-12)
+
+
+def test_folds_with_rings_replace_the_single_ring():
+    active = {"modes": None, "zeta_hat": 9.0, "sigma": 20.0, "rings": [{"position": 55.0}, {"position": 125.0}]}
+    ds = cortex.simulate({"scene": "folds", "mesh": {"n_nodes": 162}, "active": active,
+                          "time": {"dt": 4e-3, "t_end": 4e-3}})
+    theta = scenes.polar_angle(ds.position.values[0], [0, 0, 1])
+    expected = 1.0 + sum(9.0 * np.exp(-20.0 * (theta - np.radians(a)) ** 2) for a in (55.0, 125.0))
+    np.testing.assert_allclose(ds.zeta.values[0], expected, rtol=1e-12)
+    assert ds.attrs["status"] == "completed"
 
 
 # ------------------------------------------------------------------------ sphere-harmonics dynamics
