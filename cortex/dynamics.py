@@ -327,6 +327,8 @@ class SurfaceModel(Model):
                                reuse=self.solver_reuse)
 
     def advance(self, state: SurfaceState, solution: Flow, dt: float) -> SurfaceState:
+        if self.fixed_shape:  # physics.fixed_shape: the shape does not move (v^n ≡ 0 is imposed)
+            return SurfaceState(state.mesh, state.zeta, state.t + dt, state.step + 1, {"update_time": 0.0})
         return self.moved(state, solution.normal_velocity, solution.geometry.normal, dt)
 
     def moved(self, state, vn, normal, dt) -> SurfaceState:

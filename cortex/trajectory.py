@@ -135,7 +135,7 @@ class Recorder:
         for name, var in ds.variables.items():
             if name.startswith("ckpt_"):
                 continue
-            if var.dims == ("time",):
+            if var.dims in (("time",), ("time", "xyz")):  # scalars and vector diagnostics
                 rec.steps[name] = list(var.values)
             elif var.dims and var.dims[0] == "frame":
                 if name != "frame_time":

@@ -333,12 +333,16 @@ def test_export_vtk_of_a_1d_run_is_its_surface_of_revolution(tmp_path):
 # ------------------------------------------------------------------------ 3D vs 1D
 def test_furrow_vs_axisym_side_by_side():
     ds3 = furrow(162, 4e-3, t_end=0.2)
-    ds1 = compare.run_axisym(9.0, 1.0, t_end=0.2, dt=1e-2)
+    ds1 = compare.run_axisym(9.0, 1.0, t_end=0.2, dt=2e-3)
     cmp = compare.furrow_vs_axisym(9.0, 1.0, ds3d=ds3, ds1d=ds1)
     np.testing.assert_allclose(cmp.time.values, ds3.time.values)
     np.testing.assert_allclose(cmp.furrow_radius_3d.values, ds3.furrow_radius.values)
-    on_1d = cmp.furrow_radius_1d.sel(time=ds1.time.values, method="nearest").values
-    np.testing.assert_allclose(on_1d, ds1.furrow_radius.values, rtol=1e-10)
+    # at the 1D steps (every 3D step here) the 1D curve is the 1D trajectory itself
+    t1 = np.round(ds1.time.values, 9)
+    common = np.isin(np.round(cmp.time.values, 9), t1)
+    assert common.sum() == cmp.sizes["time"] == ds3.sizes["time"]
+    np.testing.assert_allclose(cmp.furrow_radius_1d.values[common],
+                               ds1.furrow_radius.values[np.isin(t1, np.round(cmp.time.values, 9))], rtol=1e-10)
     np.testing.assert_allclose(cmp.relative_difference, cmp.furrow_radius_3d / cmp.furrow_radius_1d - 1)
     assert 0 < abs(cmp.attrs["final_relative_difference"]) < 0.05
     assert cmp.attrs["n_nodes"] == 162 and cmp.furrow_radius_1d.attrs["units"] == "1"
@@ -350,3 +354,25 @@ def test_furrow_error_against_1d_at_642_nodes_to_t_half():
     cmp = compare.furrow_vs_axisym(9.0, 1.0, n_nodes=642, dt=2e-3, t_end=0.5)
     assert cmp.attrs["status_3d"] == "completed"
     assert abs(float(cmp.relative_difference.sel(time=0.5, method="nearest"))) <= 0.07
+
+
+def test_furrow_shear_resumes_with_its_vector_diagnostics(tmp_path):
+    from cortex import config
+    from cortex.simulation import run
+
+    resolved = config.resolve({"scene": "furrow-shear", "mesh": {"n_nodes": 42},
+                               "time": {"dt": 4e-3, "t_end": 0.04, "save_every": 4},
+                               "output": {"checkpoint_every": 3}})
+    full = run(resolved, output=tmp_path / "full.nc")
+
+    def interrupt(info):
+        if info["step"] == 7:
+            raise KeyboardInterrupt("test")
+
+    out = tmp_path / "part.nc"
+    assert run(resolved, output=out, progress=interrupt).attrs["status"] == "interrupted"
+    resumed = run(resolved, output=out, resume=True, log=lambda line: None)
+    assert resumed.attrs["resumed_from_step"] == 6
+    for name in ("division_axis", "long_axis", "long_axis_inclination", "furrow_radius"):
+        np.testing.assert_array_equal(resumed[name].values, full[name].values)
+    assert resumed.division_axis.dims == ("time", "xyz")
