@@ -7,6 +7,10 @@ plus the models that can run it.  The active-tension pattern of a scene is built
 the polar angle about the division axis on the initial unit sphere (and, for harmonic
 patterns, the positions).
 
+An entry's ``observables`` (:data:`OBSERVABLES`) name the extra per-step diagnostics the 3D
+model records for it (:mod:`cortex.dynamics`).  The division axis of every 3D scene is
+``active.axis`` rotated about e_y toward e_x by ``active.tilt`` degrees (:func:`tilted_axis`).
+
 Adding a scene = adding an entry here (and, if it needs a new kind of ζ pattern, a branch of
 :func:`initial_tension` driven by its ``active`` keys, not by its name).
 

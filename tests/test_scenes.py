@@ -351,7 +351,7 @@ def test_furrow_vs_axisym_side_by_side():
 @pytest.mark.slow
 def test_furrow_error_against_1d_at_642_nodes_to_t_half():
     """Target (issue 8): ≤ 7 % at t = 0.5 for 642 nodes (ζ̂ = 9, η_b = η_s)."""
-    cmp = compare.furrow_vs_axisym(9.0, 1.0, n_nodes=642, dt=2e-3, t_end=0.5)
+    cmp = compare.furrow_vs_axisym(9.0, 1.0, n_nodes=642, dt=2e-3, t_end=0.5, dt_1d=2e-3)
     assert cmp.attrs["status_3d"] == "completed"
     assert abs(float(cmp.relative_difference.sel(time=0.5, method="nearest"))) <= 0.07
 
@@ -376,3 +376,11 @@ def test_furrow_shear_resumes_with_its_vector_diagnostics(tmp_path):
     for name in ("division_axis", "long_axis", "long_axis_inclination", "furrow_radius"):
         np.testing.assert_array_equal(resumed[name].values, full[name].values)
     assert resumed.division_axis.dims == ("time", "xyz")
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="measured +52.5 % at t = 0.5 (+8.6 % at t = 0.2) at 642 nodes for zeta_hat = 9, "
+                                       "eta_b/eta_s = 0.5 (+79 % at 162 nodes): target <= 7 %")
+def test_furrow_error_against_1d_at_low_bulk_viscosity():
+    cmp = compare.furrow_vs_axisym(9.0, 0.5, n_nodes=642, dt=2e-3, t_end=0.5, dt_1d=2e-3)
+    assert abs(float(cmp.relative_difference.sel(time=0.5, method="nearest"))) <= 0.07
