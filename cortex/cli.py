@@ -6,6 +6,7 @@
     cortex bench furrow [--sizes 642 2562] [--steps 20] [--integrator NAME] [--csv FILE]
     cortex bench scaling [--sizes 162 ... 40962] [--steps 10] [--solvers] [--csv FILE]
     cortex simulate CONFIG.yaml -o run.nc [--set section.key=value ...] [--quiet | --progress] [--dry-run] [--resume]
+    cortex export-vtk RUN.nc OUT/ [--n-phi 64]
 
 Bad arguments give an argparse usage message (exit 2); an invalid value rejected by the library
 (ValueError) gives ``error: <message>`` on stderr (exit 1).
@@ -129,6 +130,14 @@ def build_parser() -> argparse.ArgumentParser:
                      help="continue from RUN.nc.ckpt.nc (written every output.checkpoint_every steps) when it "
                           "belongs to this config; otherwise start afresh (one line says why)")
     sim.set_defaults(func=_cmd_simulate)
+    vtk = commands.add_parser(
+        "export-vtk", help="write a trajectory as a ParaView time series (.pvd + one .vtp per frame)",
+        description="Write OUT/<run>.pvd and OUT/<run>_<frame>.vtp (point data zeta, velocity, normal_velocity) "
+                    "from a trajectory NetCDF file; a 1D run becomes its surface of revolution.")
+    vtk.add_argument("run", metavar="RUN.nc", help="trajectory file written by cortex simulate")
+    vtk.add_argument("out", metavar="OUT", help="output folder (created if needed)")
+    vtk.add_argument("--n-phi", type=int, default=64, help="azimuthal samples of a 1D run's surface (default 64)")
+    vtk.set_defaults(func=_cmd_export_vtk)
     parser.set_defaults(func=lambda args: _missing(parser, "a command"))
     return parser
 
@@ -384,6 +393,16 @@ def _cmd_simulate(args) -> int:
         prefix = "error: " if code == 1 else ""
         print(f"{prefix}{status}{reason}{when}{message}; wrote {args.output}", file=sys.stderr)
     return code
+
+# --------------------------------------------------------------------------- export
+
+
+def _cmd_export_vtk(args) -> int:
+    from cortex.export import export_vtk
+
+    pvd = export_vtk(args.run, args.out, n_phi=args.n_phi)
+    print(pvd)
+    return 0
 
 
 # --------------------------------------------------------------------------- main
