@@ -356,7 +356,8 @@ class _Counters(dict):
 def _reuse_key(system, method):
     """What must match for an old factorisation to precondition this system."""
     return (method, system.matrix.shape[0], system.multipliers.shape[1], system.dofs_per_node,
-            system.has_moment, id(getattr(system.mesh, "topology_cache", system.mesh)))
+            system.has_moment, getattr(system, "has_bulk_tension", False),
+            id(getattr(system.mesh, "topology_cache", system.mesh)))
 
 
 def _krylov_solution(system, precondition, max_iterations: int, converged: float, guess=None):
