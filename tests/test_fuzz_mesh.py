@@ -44,7 +44,7 @@ def _mutate(points, faces, kind, i, j, value):
     elif kind == "swap":
         f[[i, j]] = f[[j, i]]
     elif kind == "extra_node":
-        p = np.concatenate([p, [[value, value, value]]])
+        p = np.concatenate([p, np.full((1, p.shape[1]), value)])
     elif kind == "inside_out":
         f = f[:, ::-1]
     elif kind == "split":
