@@ -42,7 +42,11 @@ KILLING_FACTOR = 1e-3
 
 @dataclass
 class LinearSystem:
-    """K x + G p = rhs,  B x = 0  (square when the multipliers p match the constraints)."""
+    """K x + G p = rhs,  B x = c  (square when the multipliers p match the constraints).
+
+    ``constraint_rhs`` c: None means 0 (the model's constraints); a time integrator may set it
+    (e.g. a volume rate that restores the initial volume).
+    """
 
     matrix: sp.csc_matrix  # K, (n, n)
     multipliers: np.ndarray  # G, (n, m)
@@ -56,6 +60,14 @@ class LinearSystem:
     mesh: object  # the cortex.Mesh (node positions and graph, for the fill-reducing ordering)
     coefficients: ForceCoefficients  # the local force-balance coefficients the matrix was built from
     info: dict = field(default_factory=dict)
+    constraint_rhs: np.ndarray | None = None  # c, (m,)
+
+    @property
+    def constraint_values(self) -> np.ndarray:
+        """c as an array (zeros when unset)."""
+        if self.constraint_rhs is None:
+            return np.zeros(self.constraints.shape[0])
+        return np.asarray(self.constraint_rhs, dtype=float)
 
 
 def active_force(geo, coeffs: ForceCoefficients, zeta: np.ndarray) -> np.ndarray:

@@ -204,7 +204,10 @@ def shape_operator(geo, coefficients, n_unknowns: int | None = None) -> sp.csc_m
 # ------------------------------------------------------------------------------ time steps
 def lagged_coefficients(model, geo, zeta, previous) -> np.ndarray:
     """Normal-force coefficients with the tension of ``previous`` (a Flow: its velocity and
-    bending moment, re-fitted on ``geo``) — the lagged total tension of a linearly implicit step."""
+    bending moment, re-fitted on ``geo``; None: the active tension alone) — the lagged total
+    tension of a linearly implicit step."""
+    if previous is None:
+        return normal_force_coefficients(geo, np.zeros((geo.n_nodes, 3)), zeta, None, model.eta_s, model.eta_b)
     moment = previous.moment if getattr(model, "eta_cb", 0.0) > 0 else None
     return normal_force_coefficients(geo, previous.velocity, zeta, moment, model.eta_s, model.eta_b)
 
@@ -226,46 +229,49 @@ def add_shape_term(system, geo, coefficients, factor: float, shift=None) -> None
         system.rhs[: 3 * geo.n_nodes] -= df.ravel()
 
 
-def surface_gradient(geo, field) -> np.ndarray:
-    """Cartesian surface gradient ∇_s f = g^ab ∂_b f e_a (N, 3) of a nodal field (fitted)."""
-    d = geo.derivatives(field)[:, D_XI : D_ETA + 1]
-    return np.einsum("nab,nb,nai->ni", geo.inv_metric, d, geo.tangents)
-
-
 def polyhedron_volume(points, faces) -> float:
     """Enclosed volume Σ_f x_0·(x_1 × x_2)/6 of a closed outward-oriented triangle mesh [R³]."""
     p = np.asarray(points, dtype=float)[faces]
     return float(np.einsum("fi,fi->f", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6.0)
 
 
-def restore_volume(points, faces, normals, volume: float, max_iterations: int = 6) -> tuple[np.ndarray, float]:
-    """The conservative volume correction: shift every node by the same distance δ along
-    ``normals`` (N,3) so that the enclosed volume is ``volume``.
-
-    δ from Newton steps on V(X + δn) = volume, dV/dδ = Σ_ν n_ν·∂V/∂X_ν (∂V/∂X_ν = Σ over the
-    faces of ν of (x_j × x_k)/6, the ccw face (ν, j, k)), until the relative volume error is
-    below 1e-14 (one or two steps for the drift of a time step).  Returns (points, δ).  A uniform normal shift changes the shape by
-    δ H/2-relative only: it removes the volume error without moving the furrow pattern.
+def volume_gradient(points, faces) -> np.ndarray:
+    """∂V/∂X_ν (N, 3) of the polyhedral volume: Σ over the faces (ν, j, k) of ν of (x_j × x_k)/6.
 
     >>> from cortex.mesh import icosphere
-    >>> m = icosphere(162)
-    >>> p, d = restore_volume(0.99 * m.points, m.faces, m.vertex_normals, m.volume)
-    >>> round(polyhedron_volume(p, m.faces) / m.volume, 12), round(d, 4)
-    (1.0, 0.01)
+    >>> m = icosphere(642)
+    >>> g = volume_gradient(m.points, m.faces)
+    >>> bool(np.allclose(np.einsum("ni,ni->n", g, m.vertex_normals), m.node_areas, rtol=5e-3))
+    True
     """
     faces = np.asarray(faces)
-    x = np.array(points, dtype=float)
+    p = np.asarray(points, dtype=float)[faces]
+    grad = np.zeros((len(points), 3))
+    for k in range(3):
+        np.add.at(grad, faces[:, k], np.cross(p[:, (k + 1) % 3], p[:, (k + 2) % 3]) / 6.0)
+    return grad
+
+
+def set_volume_constraint(system, normals, midpoint, faces, start_volume: float, target_volume: float,
+                          step: float) -> None:
+    """Make the volume row of ``system`` (multiplier ``pressure``) conserve the polyhedral volume
+    of a normal move X ← X_s + step·v^n n (``normals`` n, (N,3)):
+
+        Σ_ν (∂V/∂X_ν(M)·n_ν) v^n_ν = (V_target − V(X_s)) / step,
+
+    with ∂V/∂X at the move's ``midpoint`` M (midpoint quadrature of the swept volume, exact to
+    O(step³)).  Replaces ∮ v^n dS = 0, whose node-area weights differ from ∂V/∂X by O(h²)
+    and ignore the area change along the move (the source of the O(Δt) volume drift).
+    """
+    if "pressure" not in system.multiplier_names:
+        raise ValueError("the system has no volume constraint (multiplier 'pressure')")
+    j = system.multiplier_names.index("pressure")
     n = np.asarray(normals, dtype=float)
-    shift = 0.0
-    for _ in range(max_iterations):
-        error = volume - polyhedron_volume(x, faces)
-        if abs(error) <= 1e-14 * abs(volume):
-            break
-        p = x[faces]
-        grad = np.zeros_like(x)
-        for k in range(3):  # ∂V/∂x_k of each face = (x_{k+1} × x_{k+2})/6
-            np.add.at(grad, faces[:, k], np.cross(p[:, (k + 1) % 3], p[:, (k + 2) % 3]) / 6.0)
-        step = error / float(np.einsum("ni,ni->", grad, n))
-        x += step * n
-        shift += step
-    return x, shift
+    q = np.einsum("ni,ni->n", volume_gradient(midpoint, faces), n)
+    row = np.zeros(system.constraints.shape[1])
+    row[: 3 * len(n)] = (q[:, None] * n).ravel()
+    system.constraints = np.array(system.constraints)
+    system.constraints[j] = row
+    rhs = np.array(system.constraint_values)
+    rhs[j] = (float(target_volume) - float(start_volume)) / float(step)
+    system.constraint_rhs = rhs

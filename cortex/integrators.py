@@ -92,6 +92,13 @@ def _move_to(model, state, points, dt):
     return model.moved(state, np.ones(len(x)), (points - x) / dt, dt)
 
 
+#: The start step of the linearly implicit integrators is repeated (at most START_PASSES solves)
+#: until its move changes the volume by at most START_VOLUME (relative).  Measured on the 642-node
+#: furrow at Δt = 1/36: 1.4e-3, 1.1e-3, 4.2e-5, 1.7e-5 after 1–4 solves.
+START_PASSES = 5
+START_VOLUME = 2e-5
+
+
 class _LinearlyImplicit(Integrator):
     """One-leg linearly implicit step of the 3D model (the operator: :mod:`cortex.implicit`).
 
@@ -99,21 +106,29 @@ class _LinearlyImplicit(Integrator):
     taken at the shape Z = Y_Z + γ Δt v^n n_P, linearised about a predicted shape P (built and
     fitted: n_P its normals) with the tension t^ab of the previous step's flow held:
 
-        K(P) v + G p + γΔt N_P[n_P·v] = b(P) − N_P[n_P·(Y_Z − P)],   B(P) v = 0
+        K(P) v + G p + γΔt N_P[n_P·v] = b(P) − N_P[n_P·(Y_Z − P)],   B(P) v = c
 
     (K, G, B, b: the assembled force balance on P; N_P the normal-force linearisation
     n_ν t^ab ∂_a∂_b w + … of :func:`cortex.implicit.normal_force_coefficients`).  The
     linearisation error is (J − N)·(Z − P): first order when P = X^k, second order when P is a
-    second-order predictor of Z, whatever N leaves out (its tangential part).  The first step
-    of a run (no previous position) and a step after a change of Δt use the scheme's start
-    plan.  ``time.volume_correction: true`` (default False) adds the conservative correction of
-    :func:`cortex.implicit.restore_volume` after every step: a uniform normal shift back to the
-    initial volume.  On the first step the lagged tension comes from one extra explicit solve.
+    second-order predictor of Z, whatever N leaves out (its tangential part).
+
+    Volume (``time.volume_correction``, default true): the volume row of B becomes the
+    polyhedral volume of the move itself, Σ_ν ∂V/∂X_ν(M)·n_P,ν v^n_ν = (V_0 − V(Y))/(βΔt)
+    with M the predicted midpoint of the move (:func:`cortex.implicit.set_volume_constraint`):
+    the pressure keeps the mesh volume at its initial value to O(Δt³) per step, without
+    accumulation.  False: the model's ∮ v^n dS = 0 on P (O(Δt) drift for every scheme here,
+    see the measurements in the report of issue 7).
+
+    Start (first step, or after a change of Δt): a linearly implicit Euler step (L-stable: the
+    initial transient of the stiff modes is damped, not reflected), solved first with the
+    tension of the last flow (at t = 0 the active tension alone), then repeated with the
+    tension and the predicted midpoint of the previous solve (START_PASSES, START_VOLUME).
     """
 
     order = 1
     models = ("3d",)
-    volume_correction = False
+    volume_correction = True
 
     def __init__(self, config: dict):
         super().__init__(config)
@@ -123,59 +138,84 @@ class _LinearlyImplicit(Integrator):
                 raise ValueError(f"time.volume_correction must be true or false, got {value!r}")
             self.volume_correction = value
 
-    def plan(self, x, x_old):
-        """(P, Y_Z, γ, Y, β, tilt) from the positions of this step and the last (x_old None: start).
-
-        P None: the state itself; Y_Z, Y None: x.  ``tilt``: move along n − ½Δt ∇_s v^n (the
-        normal at mid-step) instead of n_P."""
+    def plan(self, x, x_old, u, dt):
+        """(P, Y_Z, γ, Y, β, M) from the positions x of this step and x_old of the last and
+        u = v^n n of the last flow.  P None: the state itself; Y_Z, Y None: x; M the predicted
+        midpoint of the move from Y to X^{k+1}."""
         raise NotImplementedError
 
-    def solve(self, model, state, dt, history):
+    def _solve_plan(self, model, state, dt, history, plan, previous, volume=True):
         import time
 
         import numpy as np
 
         from cortex import implicit
 
+        predictor, y_z, gamma, y, beta, midpoint = plan
+        at = state if predictor is None else _move_to(model, state, predictor, dt)
+        built = model.build(at)
+        geo = built.geometry
+        t0 = time.perf_counter()
+        coefficients = implicit.lagged_coefficients(model, geo, state.zeta, previous)
+        shift = None if y_z is None else np.einsum("ni,ni->n", y_z - at.mesh.points, geo.normal)
+        implicit.add_shape_term(built.system, geo, coefficients, gamma * dt, shift)
+        if self.volume_correction and volume:
+            start = state.mesh.points if y is None else y
+            implicit.set_volume_constraint(built.system, geo.normal, midpoint, state.mesh.faces,
+                                           implicit.polyhedron_volume(start, state.mesh.faces),
+                                           history["volume0"], beta * dt)
+        built.timings["assembly"] = built.timings.get("assembly", 0.0) + time.perf_counter() - t0
+        return model.solve(at, built, previous)
+
+    def solve(self, model, state, dt, history):
+        import numpy as np
+
         if getattr(model, "fixed_shape", False):
             raise ValueError(f"time.integrator: {self.name} moves the surface; physics.fixed_shape must be false")
         history.setdefault("volume0", float(state.mesh.volume))
         last = history.get("last")
         fresh = last is None or last["step"] != state.step - 1 or not np.isclose(last["dt"], dt, rtol=1e-12, atol=0)
-        plan = self.plan(state.mesh.points, None if fresh else last["points"])
-        history["plan"] = plan
-        predictor, y_z, gamma = plan[:3]
-        at = state if predictor is None else _move_to(model, state, predictor, dt)
-        built = model.build(at)
-        geo = built.geometry
         previous = history.get("previous")
-        if previous is None:
-            previous = model.solve(at, built)
-        t0 = time.perf_counter()
-        coefficients = implicit.lagged_coefficients(model, geo, state.zeta, previous)
-        shift = None if y_z is None else np.einsum("ni,ni->n", y_z - at.mesh.points, geo.normal)
-        implicit.add_shape_term(built.system, geo, coefficients, gamma * dt, shift)
-        built.timings["assembly"] = built.timings.get("assembly", 0.0) + time.perf_counter() - t0
-        solution = model.solve(at, built, previous)
+        x = state.mesh.points
+        if fresh:
+            solution = self._start(model, state, dt, history, previous)
+            history["previous"] = solution
+            return solution
+        u = previous.normal_velocity[:, None] * previous.geometry.normal
+        plan = self.plan(x, last["points"], u, dt)
+        history["plan"] = plan
+        solution = self._solve_plan(model, state, dt, history, plan, previous)
         history["previous"] = solution
+        return solution
+
+    def _start(self, model, state, dt, history, flow):
+        """The start step: linearly implicit Euler, iterated on the lagged tension and the
+        predicted midpoint until the volume of the move is within START_VOLUME of V_0."""
+        import numpy as np
+
+        from cortex import implicit
+
+        x, faces = state.mesh.points, state.mesh.faces
+        for _ in range(START_PASSES):
+            u = 0.0 if flow is None else flow.normal_velocity[:, None] * flow.geometry.normal
+            plan = (None, None, 1.0, None, 1.0, x + 0.5 * dt * u)
+            solution = self._solve_plan(model, state, dt, history, plan, flow, volume=flow is not None)
+            moved = x + dt * solution.normal_velocity[:, None] * solution.geometry.normal
+            drift = implicit.polyhedron_volume(moved, faces) / history["volume0"] - 1.0
+            done = flow is not None and (not self.volume_correction or abs(drift) <= START_VOLUME)
+            flow = solution
+            if done:
+                break
+        history["plan"] = plan
         return solution
 
     def advance(self, model, state, solution, dt, history):
         import numpy as np
 
-        from cortex import implicit
-
-        _, _, _, y, beta, tilt = history["plan"]
-        geo, vn = solution.geometry, solution.normal_velocity
-        direction = geo.normal
-        if tilt:
-            direction = direction - 0.5 * dt * implicit.surface_gradient(geo, vn)
-        points = (state.mesh.points if y is None else y) + beta * dt * vn[:, None] * direction
+        _, _, _, y, beta, _ = history["plan"]
+        points = (state.mesh.points if y is None else y) + beta * dt * solution.normal_velocity[:, None] * \
+            solution.geometry.normal
         history["last"] = {"points": np.array(state.mesh.points), "step": state.step, "dt": dt}
-        if self.volume_correction:
-            normals = state.mesh.moved(points).vertex_normals
-            points, history["volume_shift"] = implicit.restore_volume(points, state.mesh.faces, normals,
-                                                                      history["volume0"])
         return _move_to(model, state, points, dt)
 
 
@@ -189,8 +229,8 @@ class LinearlyImplicitEuler(_LinearlyImplicit):
 
     order = 1
 
-    def plan(self, x, x_old):
-        return (None, None, 1.0, None, 1.0, False)
+    def plan(self, x, x_old, u, dt):
+        return (None, None, 1.0, None, 1.0, x + 0.5 * dt * u)
 
 
 @register("implicit-midpoint")
@@ -199,16 +239,15 @@ class LinearlyImplicitMidpoint(_LinearlyImplicit):
 
     P = X^k + ½(X^k − X^{k−1}) (extrapolated midpoint);  v: flow with the normal force at
     ½(X^k + X^{k+1}) = X^k + ½Δt v^n n_P, linearised about P;  X^{k+1} = X^k + Δt v^n n_P.
-    Start: P = X^k (force at X^k + ½Δt v^n n), X^{k+1} = X^k + Δt v^n (n − ½Δt ∇_s v^n).
+    Start: one linearly implicit Euler step.
     Its stiffest modes are reflected (R(∞) = −1), not damped: on fine meshes prefer bdf2.
     """
 
     order = 2
 
-    def plan(self, x, x_old):
-        if x_old is None:
-            return (None, None, 0.5, None, 1.0, True)
-        return (1.5 * x - 0.5 * x_old, x, 0.5, x, 1.0, False)
+    def plan(self, x, x_old, u, dt):
+        p = 1.5 * x - 0.5 * x_old
+        return (p, x, 0.5, x, 1.0, p)
 
 
 @register("bdf2")
@@ -224,8 +263,6 @@ class LinearlyImplicitBDF2(_LinearlyImplicit):
 
     order = 2
 
-    def plan(self, x, x_old):
-        if x_old is None:
-            return (None, None, 1.0, None, 1.0, False)
-        y = (4.0 * x - x_old) / 3.0
-        return (2.0 * x - x_old, y, 2.0 / 3.0, y, 2.0 / 3.0, False)
+    def plan(self, x, x_old, u, dt):
+        y, p = (4.0 * x - x_old) / 3.0, 2.0 * x - x_old
+        return (p, y, 2.0 / 3.0, y, 2.0 / 3.0, 0.5 * (y + p))

@@ -216,7 +216,7 @@ def _relative_residuals(system, x, p):
     k, g, b, rhs = system.matrix, system.multipliers, system.constraints, system.rhs
     kx = k @ x
     res_force = rhs - kx - g @ p
-    res_constraint = -(b @ x)
+    res_constraint = system.constraint_values - b @ x
     scale_f = max(np.linalg.norm(rhs), np.linalg.norm(kx), np.finfo(float).tiny)
     scale_c = max(float(np.max(np.abs(b) @ np.abs(x), initial=0.0)), np.finfo(float).tiny)
     rel = max(np.linalg.norm(res_force) / scale_f, float(np.max(np.abs(res_constraint), initial=0.0)) / scale_c)
@@ -229,7 +229,7 @@ def _refined_solution(system, solve, refinements: int, converged: float = 1e-13)
 
     Returns (x, p, force residual, worst of the force and constraint residuals), all relative.
     """
-    x, p = solve(system.rhs, np.zeros(system.constraints.shape[0]))
+    x, p = solve(system.rhs, system.constraint_values)
     for step in range(refinements + 1):
         res_force, res_constraint, force_rel, worst = _relative_residuals(system, x, p)
         if step == refinements or worst <= converged:
@@ -270,7 +270,7 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
         raise SingularSystem(f"the linear solve did not converge (relative residual {worst:.2e})")
     info = {
         "residual": residual,
-        "constraint_residual": float(np.max(np.abs(system.constraints @ x), initial=0.0)),
+        "constraint_residual": float(np.max(np.abs(system.constraints @ x - system.constraint_values), initial=0.0)),
         "linear_solve": t_solve,
         "lu_fill": lu.fill,
         "pivoting": lu.pivoting,

@@ -74,9 +74,32 @@ def test_operator_is_the_finite_difference_of_the_force(flowing):
     assert stiff642 > 0.5  # the O(w) terms matter: without them the operator is wrong by O(1)
 
 
-def test_restore_volume_is_exact_and_uniform():
+def test_volume_gradient_and_the_volume_row():
     m = ellipsoid(642, axes=(1.0, 0.9, 1.15))
-    p, shift = implicit.restore_volume(1.001 * m.points, m.faces, m.vertex_normals, m.volume)
-    assert abs(implicit.polyhedron_volume(p, m.faces) / m.volume - 1) < 1e-13
-    assert np.allclose(np.einsum("ni,ni->n", p - 1.001 * m.points, m.vertex_normals), shift)
-    assert -1.2e-3 < shift < -0.8e-3
+    grad = implicit.volume_gradient(m.points, m.faces)
+    d = np.random.default_rng(0).standard_normal(m.points.shape)
+    eps = 1e-6
+    fd = (implicit.polyhedron_volume(m.points + eps * d, m.faces)
+          - implicit.polyhedron_volume(m.points - eps * d, m.faces)) / (2 * eps)
+    assert np.sum(grad * d) == pytest.approx(fd, rel=1e-7)
+    assert implicit.polyhedron_volume(m.points, m.faces) == pytest.approx(m.volume, rel=1e-13)
+    # a flow solved with the volume row keeps the volume of the move (to O(step³)); the plain
+    # ∮v^n dS = 0 does not (O(step²) from the area change along the move, plus the O(h²) weights)
+    geo = Geometry(m)
+    zeta = 1.0 + 0.5 * m.points[:, 2] ** 2
+    from cortex.assembly import assemble
+    from cortex.flow import solve_assembled
+
+    plain_vn = solve_assembled(geo, assemble(geo, zeta, ETA_S, ETA_B, 0.0, False), zeta).normal_velocity
+    errors = []
+    for step in (0.08, 0.04):
+        system = assemble(geo, zeta, ETA_S, ETA_B, 0.0, False)
+        mid = m.points + 0.5 * step * plain_vn[:, None] * geo.normal
+        implicit.set_volume_constraint(system, geo.normal, mid, m.faces, m.volume, m.volume, step)
+        vn = solve_assembled(geo, system, zeta).normal_velocity
+        drift = [abs(implicit.polyhedron_volume(m.points + step * v[:, None] * geo.normal, m.faces) / m.volume - 1)
+                 for v in (vn, plain_vn)]
+        errors.append(drift)
+    errors = np.array(errors)
+    assert np.all(errors[:, 0] < errors[:, 1] / 10)
+    assert errors[0, 0] / errors[1, 0] > 6

@@ -202,11 +202,12 @@ properties:
         default: explicit-euler
       volume_correction:
         description: >-
-          After every step of a linearly implicit integrator, shift all nodes by one common
-          normal distance back to the initial enclosed volume (cortex.implicit.restore_volume),
-          removing the integrator's volume drift.
+          Linearly implicit integrators only: the volume constraint of every step keeps the
+          polyhedral mesh volume at its initial value (the pressure enforces the volume of the
+          step's own move, cortex.implicit.set_volume_constraint) instead of the model's
+          integral of v_n dS = 0, which drifts at O(dt).
         type: boolean
-        default: false
+        default: true
       dt:
         description: Time step [t_a], > 0 (the initial step when adaptive).
         type: number
