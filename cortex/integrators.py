@@ -92,9 +92,11 @@ def _move_to(model, state, points, dt):
     return model.moved(state, np.ones(len(x)), (points - x) / dt, dt)
 
 
-#: The start step of the linearly implicit integrators is repeated (at most START_PASSES solves)
-#: until its move changes the volume by at most START_VOLUME (relative).  Measured on the 642-node
-#: furrow at Δt = 1/36: 1.4e-3, 1.1e-3, 4.2e-5, 1.7e-5 after 1–4 solves.
+#: A step of the linearly implicit integrators is repeated (at most START_PASSES solves) while its
+#: move misses the initial volume by more than START_VOLUME (relative): with the midpoint of the
+#: last solve as the new midpoint of the volume row (and, at the start, its tension).  Only the
+#: start and the steps of the initial transient need it.  Measured on the 642-node furrow at
+#: Δt = 1/36, start step: 1.4e-3, 1.1e-3, 4.2e-5, 1.7e-5 after 1–4 solves.
 START_PASSES = 5
 START_VOLUME = 2e-5
 
@@ -123,7 +125,8 @@ class _LinearlyImplicit(Integrator):
     Start (first step, or after a change of Δt): a linearly implicit Euler step (L-stable: the
     initial transient of the stiff modes is damped, not reflected), solved first with the
     tension of the last flow (at t = 0 the active tension alone), then repeated with the
-    tension and the predicted midpoint of the previous solve (START_PASSES, START_VOLUME).
+    tension and the predicted midpoint of the previous solve (START_PASSES, START_VOLUME; later
+    steps repeat with a corrected midpoint only when their move misses the volume).
     """
 
     order = 1
@@ -183,25 +186,37 @@ class _LinearlyImplicit(Integrator):
             return solution
         u = previous.normal_velocity[:, None] * previous.geometry.normal
         plan = self.plan(x, last["points"], u, dt)
+        for _ in range(START_PASSES):  # repeated only while the predicted midpoint is poor
+            solution = self._solve_plan(model, state, dt, history, plan, previous)
+            moved = self._moved_points(state, plan, solution, dt)
+            if not self.volume_correction or abs(self._drift(moved, state, history)) <= START_VOLUME:
+                break
+            plan = plan[:5] + (0.5 * (moved + (x if plan[3] is None else plan[3])),)
         history["plan"] = plan
-        solution = self._solve_plan(model, state, dt, history, plan, previous)
         history["previous"] = solution
         return solution
+
+    @staticmethod
+    def _moved_points(state, plan, solution, dt):
+        y, beta = plan[3], plan[4]
+        return (state.mesh.points if y is None else y) + beta * dt * solution.normal_velocity[:, None] * \
+            solution.geometry.normal
+
+    @staticmethod
+    def _drift(points, state, history):
+        from cortex import implicit
+
+        return implicit.polyhedron_volume(points, state.mesh.faces) / history["volume0"] - 1.0
 
     def _start(self, model, state, dt, history, flow):
         """The start step: linearly implicit Euler, iterated on the lagged tension and the
         predicted midpoint until the volume of the move is within START_VOLUME of V_0."""
-        import numpy as np
-
-        from cortex import implicit
-
-        x, faces = state.mesh.points, state.mesh.faces
+        x = state.mesh.points
         for _ in range(START_PASSES):
             u = 0.0 if flow is None else flow.normal_velocity[:, None] * flow.geometry.normal
             plan = (None, None, 1.0, None, 1.0, x + 0.5 * dt * u)
             solution = self._solve_plan(model, state, dt, history, plan, flow, volume=flow is not None)
-            moved = x + dt * solution.normal_velocity[:, None] * solution.geometry.normal
-            drift = implicit.polyhedron_volume(moved, faces) / history["volume0"] - 1.0
+            drift = self._drift(self._moved_points(state, plan, solution, dt), state, history)
             done = flow is not None and (not self.volume_correction or abs(drift) <= START_VOLUME)
             flow = solution
             if done:
@@ -212,9 +227,7 @@ class _LinearlyImplicit(Integrator):
     def advance(self, model, state, solution, dt, history):
         import numpy as np
 
-        _, _, _, y, beta, _ = history["plan"]
-        points = (state.mesh.points if y is None else y) + beta * dt * solution.normal_velocity[:, None] * \
-            solution.geometry.normal
+        points = self._moved_points(state, history["plan"], solution, dt)
         history["last"] = {"points": np.array(state.mesh.points), "step": state.step, "dt": dt}
         return _move_to(model, state, points, dt)
 
