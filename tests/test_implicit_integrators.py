@@ -81,7 +81,7 @@ def test_furrow_at_ten_times_the_explicit_limit():
     assert float(ds["grid_mode"].max()) < 0.2
     rf, rf_ref = float(ds["furrow_radius"][-1]), float(ref["furrow_radius"][-1])
     assert abs(rf / rf_ref - 1) < 1e-3
-    assert float(np.abs(ds["volume_drift"]).max()) < 1e-3  # the start transient (measured 3.7e-4)
+    assert float(np.abs(ds["volume_drift"]).max()) < 1e-4  # measured 1.9e-5 (start transient)
     assert abs(float(ds["volume_drift"][-1])) < 1e-5
 
 
