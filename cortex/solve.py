@@ -91,12 +91,17 @@ def _node_order(mesh, reach: int) -> np.ndarray:
     return nested_dissection(mesh.points, np.stack([rows[mask], ring[mask]], axis=1))
 
 
-def dof_permutation(node_order: np.ndarray, dofs_per_node: int, has_moment: bool) -> np.ndarray:
-    """Expand a node ordering to the unknowns: each node's velocity (and moment) unknowns together."""
+def dof_permutation(node_order: np.ndarray, dofs_per_node: int, has_moment: bool,
+                    has_bulk_tension: bool = False) -> np.ndarray:
+    """Expand a node ordering to the unknowns: each node's velocity (moment, bulk tension)
+    unknowns together."""
     n = len(node_order)
     parts = [node_order[:, None] * dofs_per_node + np.arange(dofs_per_node)]
-    if has_moment:
-        parts.append(n * dofs_per_node + node_order[:, None])
+    offset = n * dofs_per_node
+    for present in (has_moment, has_bulk_tension):
+        if present:
+            parts.append(offset + node_order[:, None])
+            offset += n
     return np.concatenate(parts, axis=1).ravel()
 
 
@@ -330,7 +335,7 @@ def _relative_residuals(system, x, p):
     k, g, b, rhs = system.matrix, system.multipliers, system.constraints, system.rhs
     kx = k @ x
     res_force = rhs - kx - g @ p
-    res_constraint = -(b @ x)
+    res_constraint = system.constraint_values - b @ x
     scale_f = max(np.linalg.norm(rhs), np.linalg.norm(kx), np.finfo(float).tiny)
     scale_c = max(float(np.max(np.abs(b) @ np.abs(x), initial=0.0)), np.finfo(float).tiny)
     rel = max(np.linalg.norm(res_force) / scale_f, float(np.max(np.abs(res_constraint), initial=0.0)) / scale_c)
@@ -343,7 +348,7 @@ def _refined_solution(system, solve, refinements: int, converged: float = 1e-13)
 
     Returns (x, p, force residual, worst of the force and constraint residuals), all relative.
     """
-    x, p = solve(system.rhs, np.zeros(system.constraints.shape[0]))
+    x, p = solve(system.rhs, system.constraint_values)
     for step in range(refinements + 1):
         res_force, res_constraint, force_rel, worst = _relative_residuals(system, x, p)
         if step == refinements or worst <= converged:
@@ -381,7 +386,8 @@ class _Counters(dict):
 def _reuse_key(system, method):
     """What must match for an old factorisation to precondition this system."""
     return (method, system.matrix.shape[0], system.multipliers.shape[1], system.dofs_per_node,
-            system.has_moment, id(getattr(system.mesh, "topology_cache", system.mesh)))
+            system.has_moment, getattr(system, "has_bulk_tension", False),
+            id(getattr(system.mesh, "topology_cache", system.mesh)))
 
 
 def _krylov_solution(system, precondition, max_iterations: int, converged: float, guess=None):
@@ -527,7 +533,8 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     if backend == "pardiso" and not pardiso_available():
         raise ValueError("backend 'pardiso' needs the optional package pypardiso (pip install 'cortex[pardiso]')")
     reach = 1 if method == "collocation" else 2
-    perm = dof_permutation(node_order(system.mesh, reach), system.dofs_per_node, system.has_moment)
+    perm = dof_permutation(node_order(system.mesh, reach), system.dofs_per_node, system.has_moment,
+                           getattr(system, "has_bulk_tension", False))
     t0 = time.perf_counter()
     stats = None
     mode, iterations = "factorised", 0
@@ -569,7 +576,7 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
         reuse["solutions"].append((_reuse_key(system, method), x, p))
     info = {
         "residual": residual,
-        "constraint_residual": float(np.max(np.abs(system.constraints @ x), initial=0.0)),
+        "constraint_residual": float(np.max(np.abs(system.constraints @ x - system.constraint_values), initial=0.0)),
         "linear_solve": t_solve,
         "lu_fill": lu.fill,
         "pivoting": lu.pivoting,
