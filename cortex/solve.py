@@ -213,8 +213,13 @@ class PardisoFactorisation:
         self._token = object()
         self._solver._cortex_factor = self._token  # which matrix the handle holds now
 
+    @property
+    def valid(self) -> bool:
+        """False once a later factorisation of the same pattern took over the shared handle."""
+        return getattr(self._solver, "_cortex_factor", None) is self._token
+
     def solve(self, rhs: np.ndarray) -> np.ndarray:
-        if getattr(self._solver, "_cortex_factor", None) is not self._token:
+        if not self.valid:
             raise RuntimeError("this PARDISO factorisation was replaced by a later one of the same pattern")
         self._solver.set_phase(33)
         b = np.asfortranarray(rhs, dtype=float)
@@ -471,19 +476,19 @@ def _fresh_solution(builders, method, system, perm, refinements, tolerance, back
 
 
 def default_backend(n_unknowns: int, trajectory: bool = True) -> str:
-    """The sparse LU used when none is asked for (see :data:`BACKENDS`).
+    """The sparse LU used when none is asked for (see :data:`BACKENDS`): SuperLU.
 
-    In a trajectory (a ``reuse`` dict): PARDISO where the optional ``pypardiso`` is installed
-    (measured 0.35–0.6× SuperLU's fresh factorisation from 642 nodes, the faster preconditioner
-    at 10242; its symbolic analysis is done once), else SuperLU.  A single cold solve uses
-    SuperLU (loading MKL and the analysis are not amortised there).  The environment variable
-    ``CORTEX_LU=superlu|pardiso`` overrides both."""
+    PARDISO (optional ``pypardiso``) is opt-in, ``backend="pardiso"`` or the environment variable
+    ``CORTEX_LU=pardiso``: measured 0.35–0.6× SuperLU's fresh factorisation from 642 nodes, but
+    a whole furrow step with SuperLU + Krylov reuse costs the same within the noise at 2562
+    nodes (0.14–0.16 s CPU both), and PARDISO crashed (segfault inside MKL) when one analysed
+    handle served a cold solve and a trajectory in turn; so it is not the default."""
     forced = os.environ.get("CORTEX_LU", "").strip().lower()
     if forced:
         if forced not in BACKENDS:
             raise ValueError(f"CORTEX_LU must be one of {BACKENDS}, got {forced!r}")
         return forced
-    return "pardiso" if trajectory and pardiso_available() else "superlu"
+    return "superlu"
 
 
 def solve_system(system, method: str = "collocation", refinements: int = 2, tolerance: float = 1e-9,
@@ -543,7 +548,7 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
         key = _reuse_key(system, method)
         previous = reuse.get("preconditioner")
         krylov = reuse.get("krylov", system.matrix.shape[0] >= REUSE_MIN_UNKNOWNS[backend])
-        if (krylov and previous is not None and previous[0] == key
+        if (krylov and previous is not None and previous[0] == key and getattr(previous[1].lu, "valid", True)
                 and not reuse.get("stale", False)):
             _, lu, precondition = previous
             max_it = int(reuse.get("max_iterations", REUSE_MAX_ITERATIONS))

@@ -142,18 +142,37 @@ def test_bad_backend_is_refused(trajectory):
         solve_system(trajectory[0][0], backend="mumps")
 
 
+PARDISO_CHECK = """
+import numpy as np
+from tests.test_solver_reuse import furrow_systems
+from cortex.solve import solve_system
+systems, fresh = furrow_systems()
+for krylov in (False, True):
+    reuse = {"krylov": krylov, "backend": "pardiso"}
+    for k, (system, (x_ref, _)) in enumerate(zip(systems[:3], fresh)):
+        x, _, info = solve_system(system, reuse=reuse)
+        assert info["backend"] == "pardiso", info
+        assert info["reuse"] == ("krylov" if krylov and k else "factorised"), info
+        assert info["lu_fill"] > system.matrix.nnz, info  # the factors' non-zeros, reported
+        assert np.abs(x - x_ref).max() <= 1e-9 * np.abs(x_ref).max()
+# one symbolic analysis for the whole trajectory (on the shared topology cache)
+cache = systems[0].mesh.topology_cache
+entries = [key for key in cache if isinstance(key, tuple) and key[0] == "pardiso"]
+assert len(entries) == 1, entries
+print("ok")
+"""
+
+
 @pytest.mark.skipif(not solve.pardiso_available(), reason="optional pypardiso not installed")
-def test_pardiso_backend_gives_the_superlu_answer_and_reuses_its_analysis(trajectory):
-    systems, fresh = trajectory
-    for krylov in (False, True):
-        reuse = {"krylov": krylov, "backend": "pardiso"}
-        for k, (system, (x_ref, _)) in enumerate(zip(systems[:3], fresh)):
-            x, _, info = solve_system(system, reuse=reuse)
-            assert info["backend"] == "pardiso"
-            assert info["reuse"] == ("krylov" if krylov and k else "factorised")
-            assert info["lu_fill"] > system.matrix.nnz  # the factors' non-zeros, reported
-            assert np.abs(x - x_ref).max() <= 1e-9 * np.abs(x_ref).max()
-    # one symbolic analysis for the whole trajectory (on the shared topology cache)
-    cache = systems[0].mesh.topology_cache
-    entries = [key for key in cache if isinstance(key, tuple) and key[0] == "pardiso" and key[1][0] == "collocation"]
-    assert len(entries) == 1
+def test_pardiso_backend_gives_the_superlu_answer_and_reuses_its_analysis():
+    """In a child process: a crash inside MKL fails this test instead of ending the test run."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")]))
+    out = subprocess.run([sys.executable, "-c", PARDISO_CHECK], cwd=root, env=env, capture_output=True,
+                         text=True, timeout=600)
+    assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stderr[-2000:]
