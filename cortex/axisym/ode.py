@@ -63,7 +63,8 @@ import numpy as np
 
 from .shape import Geometry
 
-__all__ = ["N_STATE", "STATE_NAMES", "deformable_coefficients", "fixed_coefficients", "Viscosities"]
+__all__ = ["N_STATE", "STATE_NAMES", "deformable_coefficients", "fixed_coefficients", "Viscosities",
+           "hoop_tension", "normal_force_linearisation", "normal_force_source"]
 
 STATE_NAMES = ("v_s", "tension_ss", "v_n", "dv_n", "bending_moment", "normal_tension", "volume_rate")
 N_STATE = len(STATE_NAMES)
@@ -82,7 +83,7 @@ class Viscosities:
         self.K = 4.0 * self.eta_s * self.eta_b / self.e
 
 
-def deformable_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities):
+def deformable_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities, points_first: bool = False):
     """Coefficients of y' = A y + b + d P for the deformable shell.
 
     Parameters
@@ -90,6 +91,8 @@ def deformable_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities)
     geom : Geometry at m points
     zeta : array (m,), active tension at the same points
     visc : Viscosities
+    points_first : bool
+        Return A as (m, 7, 7) and b, d as (m, 7) (C-contiguous) instead of (7, 7, m), (7, m).
 
     Returns
     -------
@@ -99,67 +102,70 @@ def deformable_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities)
     m = geom.s.size
     e, r, K, eta_cb = visc.e, visc.r, visc.K, visc.eta_cb
     c, c1, c2 = geom.c, geom.c1, geom.c2
-    A = np.zeros((N_STATE, N_STATE, m))
-    b = np.zeros((N_STATE, m))
-    d = np.zeros((N_STATE, m))
+    A = np.zeros((m, N_STATE, N_STATE))
+    b = np.zeros((m, N_STATE))
+    d = np.zeros((m, N_STATE))
     # v^s' = (T - zeta - C1 M)/e - r (c v^s + C2 v^n) - C1 v^n
-    A[VS, VS] = -r * c
-    A[VS, T] = 1.0 / e
-    A[VS, VN] = -r * c2 - c1
-    A[VS, M] = -c1 / e
-    b[VS] = -zeta / e
+    A[:, VS, VS] = -r * c
+    A[:, VS, T] = 1.0 / e
+    A[:, VS, VN] = -r * c2 - c1
+    A[:, VS, M] = -c1 / e
+    b[:, VS] = -zeta / e
     # T' = -c [(1 - r)(T - zeta - C1 M) + (C1 - C2) M - K (c v^s + C2 v^n)] - C1 Q
-    A[T, VS] = K * c * c
-    A[T, T] = -(1.0 - r) * c
-    A[T, VN] = K * c * c2
-    A[T, M] = -c * ((c1 - c2) - (1.0 - r) * c1)
-    A[T, Q] = -c1
-    b[T] = (1.0 - r) * c * zeta
+    A[:, T, VS] = K * c * c
+    A[:, T, T] = -(1.0 - r) * c
+    A[:, T, VN] = K * c * c2
+    A[:, T, M] = -c * ((c1 - c2) - (1.0 - r) * c1)
+    A[:, T, Q] = -c1
+    b[:, T] = (1.0 - r) * c * zeta
     # v^n' = w
-    A[VN, W] = 1.0
+    A[:, VN, W] = 1.0
     # w' = -c w - (C1^2 + C2^2) v^n + H' v^s - M / eta_cb
-    A[W, W] = -c
-    A[W, VN] = -(c1 * c1 + c2 * c2)
-    A[W, VS] = geom.dH
-    A[W, M] = -1.0 / eta_cb
+    A[:, W, W] = -c
+    A[:, W, VN] = -(c1 * c1 + c2 * c2)
+    A[:, W, VS] = geom.dH
+    A[:, W, M] = -1.0 / eta_cb
     # M' = Q
-    A[M, Q] = 1.0
+    A[:, M, Q] = 1.0
     # Q' = C1 T + C2 [zeta + C2 M + r (T - zeta - C1 M) + K (c v^s + C2 v^n)] - P - c Q
-    A[Q, T] = c1 + r * c2
-    A[Q, M] = c2 * (c2 - r * c1)
-    A[Q, VS] = K * c * c2
-    A[Q, VN] = K * c2 * c2
-    A[Q, Q] = -c
-    b[Q] = (1.0 - r) * c2 * zeta
-    d[Q] = -1.0
+    A[:, Q, T] = c1 + r * c2
+    A[:, Q, M] = c2 * (c2 - r * c1)
+    A[:, Q, VS] = K * c * c2
+    A[:, Q, VN] = K * c2 * c2
+    A[:, Q, Q] = -c
+    b[:, Q] = (1.0 - r) * c2 * zeta
+    d[:, Q] = -1.0
     # V' = 2 pi x v^n
-    A[V, VN] = 2.0 * np.pi * geom.x
+    A[:, V, VN] = 2.0 * np.pi * geom.x
     if np.any(geom.pole):
         _pole_limits(A, b, d, geom.pole, c1, zeta, visc)
-    A *= geom.jac
-    b *= geom.jac
-    d *= geom.jac
-    return A, b, d
+    jac = geom.jac
+    A *= jac[:, None, None]
+    b *= jac[:, None]
+    d *= jac[:, None]
+    if points_first:
+        return A, b, d
+    return np.moveaxis(A, 0, 2), b.T, d.T
 
 
 def _pole_limits(A, b, d, pole, kappa_all, zeta_all, visc: Viscosities) -> None:
-    """Overwrite the columns at the pole points by the regular limits (in place)."""
+    """Overwrite the rows at the pole points by the regular limits (in place; points-first layout)."""
     kappa = kappa_all[pole]
     zeta = zeta_all[pole]
     two_eta_b = 2.0 * visc.eta_b
-    A[:, :, pole] = 0.0
-    b[:, pole] = 0.0
-    d[:, pole] = 0.0
-    A[VS, T, pole] = 1.0 / two_eta_b
-    A[VS, M, pole] = -kappa / two_eta_b
-    A[VS, VN, pole] = -kappa
-    b[VS, pole] = -zeta / two_eta_b
-    A[VN, W, pole] = 1.0
-    A[W, VN, pole] = -kappa * kappa
-    A[W, M, pole] = -0.5 / visc.eta_cb
-    A[M, Q, pole] = 1.0
-    A[Q, T, pole] = kappa
-    d[Q, pole] = -0.5
+    A[pole] = 0.0
+    b[pole] = 0.0
+    d[pole] = 0.0
+    A[pole, VS, T] = 1.0 / two_eta_b
+    A[pole, VS, M] = -kappa / two_eta_b
+    A[pole, VS, VN] = -kappa
+    b[pole, VS] = -zeta / two_eta_b
+    A[pole, VN, W] = 1.0
+    A[pole, W, VN] = -kappa * kappa
+    A[pole, W, M] = -0.5 / visc.eta_cb
+    A[pole, M, Q] = 1.0
+    A[pole, Q, T] = kappa
+    d[pole, Q] = -0.5
 
 
 def fixed_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities):
@@ -187,3 +193,68 @@ def fixed_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities):
     A *= geom.jac
     b *= geom.jac
     return A, b
+
+
+# ---------------------------------------------------------------------------------------------
+# The normal force at a moved shape (used by the implicit integrators)
+#
+# Displacing the shape along its normal by u(s) changes the curvatures by (first order, arc
+# length sigma, ' = d/dsigma)
+#
+#     dC1 = -(u'' + C1^2 u),      dC2 = -((cos psi / x) u' + C2^2 u),
+#
+# (their sum is dH = -(Delta_s + C:C) u, AXISYM.md section 2), so the normal force C_ab t^ab of
+# the Q row, at fixed tensions T = t_s^s and t_phi^phi, changes by  T dC1 + t_phi^phi dC2.  With
+# u = (a time step) x v^n, u' = w and u'' = v^n'' = f_W (the w row of the system), this is linear
+# in the state. At the pole (c u' -> u''(0), t_phi^phi = T, and the Q row halved) it reads
+# -T (u''(0) + kappa^2 u), with u''(0) the pole limit of the w row.
+
+
+def hoop_tension(geom: Geometry, zeta: np.ndarray, y: np.ndarray, visc: Viscosities) -> np.ndarray:
+    """The azimuthal tension t_phi^phi (eta_s / t_a) from the state y (rows as STATE_NAMES, m points).
+
+    t_phi^phi = zeta + C2 M + r (T - zeta - C1 M) + K (c v^s + C2 v^n); at the pole t_phi^phi = T.
+    """
+    tilde = y[T] - zeta - geom.c1 * y[M]
+    u_phi = geom.c * y[VS] + geom.c2 * y[VN]
+    hoop = zeta + geom.c2 * y[M] + visc.r * tilde + visc.K * u_phi
+    return np.where(geom.pole, y[T], hoop)
+
+
+def normal_force_linearisation(geom: Geometry, a: np.ndarray, tension: np.ndarray, hoop: np.ndarray) -> np.ndarray:
+    """Row G (m, k): J (T dC1[v^n] + t_phi^phi dC2[v^n]) = G y for a unit-time normal displacement v^n.
+
+    Parameters
+    ----------
+    geom : Geometry at m points
+    a : array (m, k, k), k >= 6: the label-form coefficients J A (rows/columns as STATE_NAMES)
+    tension, hoop : arrays (m,): the (frozen) tensions t_s^s, t_phi^phi
+
+    Adding dt * G to the Q row of J A makes the normal balance act on the shape moved by
+    dt v^n n, linearised (fixed tensions). Units: G y in eta_s / (R^2 t_a) per t_a.
+    """
+    jac, c1, c2 = geom.jac, geom.c1, geom.c2
+    g = -tension[:, None] * a[:, W, :]
+    g[:, VN] -= jac * (tension * c1 * c1 + hoop * c2 * c2)
+    g[:, W] -= jac * hoop * geom.c
+    pole = geom.pole
+    if np.any(pole):
+        g[pole] = -tension[pole, None] * a[pole, W, :]
+        g[pole, VN] -= (jac * tension * c1 * c1)[pole]
+    return g
+
+
+def normal_force_source(geom: Geometry, tension: np.ndarray, hoop: np.ndarray, u: np.ndarray,
+                        du: np.ndarray, ddu: np.ndarray) -> np.ndarray:
+    """J (T dC1[u] + t_phi^phi dC2[u]) for a given normal displacement field u (m,).
+
+    u, du, ddu : u and its first and second derivatives along the arc length at the points.
+    The Q-row source of the same linearisation as :func:`normal_force_linearisation`.
+    """
+    jac, c1, c2 = geom.jac, geom.c1, geom.c2
+    src = -jac * (tension * (ddu + c1 * c1 * u) + hoop * (geom.c * du + c2 * c2 * u))
+    pole = geom.pole
+    if np.any(pole):
+        src[pole] = -(jac * tension * (ddu + c1 * c1 * u))[pole]
+    return src
+

@@ -1,9 +1,14 @@
 """The instantaneous flow: the boundary value problem on the half meridian.
 
 ``solve_flow(shape, zeta, ...)`` solves the linear first-order system of
-:mod:`cortex.axisym.ode` with ``scipy.integrate.solve_bvp`` (4th-order Lobatto
-IIIA collocation with residual control, the algorithm of MATLAB's bvp4c used by
-the seed) on 0 <= s <= L_h, with the boundary conditions (S4.7, S4.8)
+:mod:`cortex.axisym.ode` by 4th-order Lobatto IIIA collocation with residual
+control (the algorithm of MATLAB's bvp4c used by the seed) on 0 <= s <= L_h:
+``method="linear"`` (default) writes the collocation equations of this linear
+system down directly and solves them by one banded LU per mesh
+(:mod:`cortex.axisym.collocation`); ``method="solve_bvp"`` hands the same
+discretisation to ``scipy.integrate.solve_bvp`` (a general nonlinear solver: Newton,
+its own Jacobian assembly, sparse LU), kept as the cross-check. The boundary
+conditions (S4.7, S4.8) are
 
     pole    s = 0:    v^s = 0,  v^n' = 0,  M' = 0,  V = 0
     equator s = L_h:  v^s = 0,  v^n' = 0,  M' = 0,  V = 0
@@ -22,12 +27,15 @@ from typing import Callable
 import numpy as np
 from scipy.integrate import solve_bvp
 
+from .collocation import CollocationSystem, HermiteSolution, refined_mesh
 from .ode import N_STATE, Q, STATE_NAMES, V, VN, VS, W, Viscosities, deformable_coefficients, fixed_coefficients
 from .shape import Shape
 from .splines import EVEN, ParitySpline
 
-__all__ = ["FlowSolution", "SolveError", "solve_flow", "active_tension_spline", "check_viscosities"]
+__all__ = ["FlowSolution", "SolveError", "solve_flow", "active_tension_spline", "check_viscosities", "METHODS"]
 
+METHODS = ("linear", "solve_bvp")
+DEFAULT_METHOD = "linear"
 DEFAULT_RTOL = 1e-4
 DEFAULT_ATOL = 1e-6
 DEFAULT_MAX_NODES = 5000
@@ -57,8 +65,12 @@ class FlowSolution:
     n_nodes : size of the final collocation mesh
     max_rms_residual : largest relative rms residual over the mesh intervals
     solve_time : wall time of the solve (seconds)
-    message : solve_bvp's message
-    rms_residuals : solve_bvp's relative rms residual per final mesh interval
+    message : the solver's message
+    rms_residuals : relative rms residual per final mesh interval (solve_bvp's estimate)
+    method : "linear" or "solve_bvp"
+    system : the CollocationSystem of the final mesh (method "linear"; None otherwise)
+    nodal : (Y (k, n), F (k, n)) the collocation unknowns [y, P] and their derivative at
+        the mesh nodes (method "linear"; None otherwise)
     """
 
     shape: Shape
@@ -81,6 +93,9 @@ class FlowSolution:
     interpolant: Callable = field(repr=False)
     mesh: np.ndarray = field(repr=False)
     rms_residuals: np.ndarray | None = field(default=None, repr=False)
+    method: str = "solve_bvp"
+    system: object = field(default=None, repr=False)
+    nodal: tuple | None = field(default=None, repr=False)
 
     def state(self, s) -> np.ndarray:
         """The state vector at points s: array (7, m) (fixed: (2, m)), rows as in ode.STATE_NAMES."""
@@ -298,7 +313,7 @@ def _initial_guess(shape: Shape, mesh: np.ndarray, n_state: int, guess: FlowSolu
 def solve_flow(shape: Shape, zeta, *, eta_s: float = 1.0, eta_b: float = 1.0, eta_cb: float = 1e-6,
                fixed: bool = False, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
                max_nodes: int = DEFAULT_MAX_NODES,
-               guess: FlowSolution | None = None, mesh=None) -> FlowSolution:
+               guess: FlowSolution | None = None, mesh=None, method: str = DEFAULT_METHOD) -> FlowSolution:
     """Solve the instantaneous flow on an axisymmetric, up-down symmetric shape.
 
     Parameters
@@ -323,12 +338,16 @@ def solve_flow(shape: Shape, zeta, *, eta_s: float = 1.0, eta_b: float = 1.0, et
         Largest collocation mesh allowed before the solve is declared failed.
     guess : FlowSolution, optional
         Warm start, e.g. the solution of the previous time step (rescaled to the
-        new half length).
+        new half length). Method "linear" needs no initial state and uses only the
+        guess's mesh.
     mesh : array, optional
         Initial collocation mesh on [0, L_h]. Default: the mesh of ``guess``
         rescaled to the new half length (its refinement is usually still needed),
         without nodes where the previous residual was far below rtol (never
         coarser than the knots), else the shape knots.
+    method : "linear" (default) or "solve_bvp"
+        The linear banded collocation solve or scipy's solve_bvp (same
+        discretisation, same residual control; see the module docstring).
 
     Returns
     -------
@@ -347,8 +366,12 @@ def solve_flow(shape: Shape, zeta, *, eta_s: float = 1.0, eta_b: float = 1.0, et
     scale = atol / rtol
     if int(max_nodes) != max_nodes or max_nodes < shape.s.size:
         raise ValueError(f"max_nodes: need an integer >= the number of knots {shape.s.size}, got {max_nodes!r}")
+    if method not in METHODS:
+        raise ValueError(f"method: must be one of {', '.join(METHODS)}, got {method!r}")
     zeta_spline = active_tension_spline(shape, zeta)
     mesh = _initial_mesh(shape, guess) if mesh is None else _checked_mesh(shape, mesh)
+    if method == "linear":
+        return _solve_linear(shape, zeta_spline, visc, bool(fixed), float(rtol), float(atol), int(max_nodes), mesh)
     n_state = 2 if fixed else N_STATE
     start = time.perf_counter()
     cache = _CoefficientCache(shape, zeta_spline, visc, fixed)
@@ -379,6 +402,61 @@ def solve_flow(shape: Shape, zeta, *, eta_s: float = 1.0, eta_b: float = 1.0, et
         solve_time=elapsed, message=str(result.message), viscosities=visc,
         interpolant=_ScaledInterpolant(result.sol, scale), mesh=result.x,
         rms_residuals=result.rms_residuals,
+    )
+
+
+class _LinearInterpolant:
+    """The Hermite interpolant of the collocation solution without the P component."""
+
+    def __init__(self, sol: HermiteSolution, n_state: int):
+        self.sol, self.n_state = sol, n_state
+
+    def __call__(self, s, nu: int = 0):
+        return self.sol(s, nu)[:self.n_state]
+
+
+def _solve_linear(shape: Shape, zeta_spline: ParitySpline, visc: Viscosities, fixed: bool, rtol: float,
+                  atol: float, max_nodes: int, mesh: np.ndarray, system: CollocationSystem | None = None) -> FlowSolution:
+    """Linear collocation with solve_bvp's residual control and mesh refinement.
+
+    ``system``: an already built CollocationSystem on ``mesh`` (its first pass).
+    """
+    start = time.perf_counter()
+    scale = atol / rtol
+    passes = 0
+    while True:
+        passes += 1
+        if system is None or passes > 1:
+            system = CollocationSystem(shape, zeta_spline, visc, mesh, fixed)
+        try:
+            y, f = system.solve()
+        except np.linalg.LinAlgError as exc:
+            raise SolveError(f"linear collocation failed: {exc} ({mesh.size} nodes)") from exc
+        if not np.all(np.isfinite(y)):
+            raise SolveError(f"linear collocation returned non-finite values ({mesh.size} nodes)")
+        rms = system.rms_residuals(y, f, scale)
+        if np.max(rms) <= rtol:
+            break
+        mesh = refined_mesh(mesh, rms, rtol)
+        if mesh.size > max_nodes:
+            raise SolveError(f"linear collocation did not converge (the maximum number of mesh nodes "
+                             f"{max_nodes} is exceeded; {mesh.size} nodes needed after {passes} passes)")
+    elapsed = time.perf_counter() - start
+    n_state = 2 if fixed else N_STATE
+    interp = _LinearInterpolant(HermiteSolution(mesh, y, f), n_state)
+    at_knots = y[:n_state] if np.array_equal(mesh, shape.s) else interp(shape.s)
+    zeros = np.zeros(shape.s.size)
+    pressure = float("nan") if fixed else float(y[N_STATE, 0])
+    return FlowSolution(
+        shape=shape, s=shape.s.copy(), v_s=at_knots[VS],
+        v_n=zeros if fixed else at_knots[VN], tension_ss=at_knots[1],
+        bending_moment=zeros if fixed else at_knots[4], normal_tension=zeros if fixed else at_knots[Q],
+        volume_rate=zeros if fixed else at_knots[V],
+        pressure=pressure, fixed=fixed, rtol=rtol, atol=atol,
+        n_nodes=int(mesh.size), max_rms_residual=float(np.max(rms)), solve_time=elapsed,
+        message=f"linear collocation converged ({passes} pass{'es' if passes > 1 else ''})",
+        viscosities=visc, interpolant=interp, mesh=mesh, rms_residuals=rms,
+        method="linear", system=system, nodal=(y, f),
     )
 
 

@@ -39,6 +39,7 @@ ODD = -1
 _B5_AT_INTEGERS = np.array([1.0, 26.0, 66.0, 26.0, 1.0]) / 120.0
 _DEGREE = 5
 _OFFSETS = np.arange(-2, 4)  # B-splines centred at j-2 .. j+3 are non-zero on [j, j+1]
+_LOW = 3  # intervals below the pole kept in the interval table (the pole zone is 3 spacings)
 
 
 def _piece_matrix() -> np.ndarray:
@@ -169,20 +170,34 @@ class ParitySpline:
         samples = _extend_by_reflections(values, pole, equator, int(product[0]))
         self.period_intervals = samples.shape[0]
         self.coefficients = _periodic_quintic_coefficients(samples)  # (P, ...) centred at the knots
-        # power-basis coefficients per interval [j h, (j + 1) h]: (P, 6, ...), t = s/h - j
-        neighbours = self.coefficients[_neighbour_index(self.period_intervals)]  # (P, 6 offsets, ...)
-        if neighbours.ndim == 2:
-            self._polynomials = neighbours @ _PIECES  # (P, 6 powers)
-        else:
-            self._polynomials = np.ascontiguousarray(np.swapaxes(_PIECES, 0, 1) @ neighbours)  # (P, 6 powers, d)
+        # power-basis coefficients per interval [j h, (j + 1) h], t = s/h - j, for the intervals
+        # j = -3 .. N that evaluations on [0, L_h] (and at -s near the pole) need; others lazily
+        self._polynomials = self._interval_polynomials(np.arange(-_LOW, n + 1))  # (N + 4, 6, ...)
+        self._full_polynomials = None
+        self._n = n
         self._pole_zone = 3.0 * self.spacing
+
+    def _interval_polynomials(self, intervals: np.ndarray) -> np.ndarray:
+        index = _neighbour_index(self.period_intervals)[intervals % self.period_intervals]
+        neighbours = self.coefficients[index]  # (m, 6 offsets, ...)
+        if neighbours.ndim == 2:
+            return neighbours @ _PIECES  # (m, 6 powers)
+        return np.ascontiguousarray(np.swapaxes(_PIECES, 0, 1) @ neighbours)  # (m, 6 powers, d)
+
+    def _polynomials_of(self, j: np.ndarray) -> np.ndarray:
+        """Power-basis coefficients of the intervals j (any integers), (m, 6[, d])."""
+        if j.size == 0 or (j.min() >= -_LOW and j.max() <= self._n):
+            return self._polynomials.take(j + _LOW, axis=0)
+        if self._full_polynomials is None:
+            self._full_polynomials = self._interval_polynomials(np.arange(self.period_intervals))
+        return self._full_polynomials.take(j % self.period_intervals, axis=0)
 
     def _evaluate_raw(self, s: np.ndarray, max_order: int) -> np.ndarray:
         """Derivatives 0..max_order of the periodic spline S at s (no parity symmetrisation)."""
         u = s / self.spacing
         j = np.floor(u)
         t = u - j
-        poly = self._polynomials.take(j.astype(np.intp) % self.period_intervals, axis=0)  # (m, 6, ...)
+        poly = self._polynomials_of(j.astype(np.intp))  # (m, 6, ...)
         powers = np.empty((s.size, _DEGREE + 1))
         powers[:, 0] = 1.0
         powers[:, 1] = t
