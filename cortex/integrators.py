@@ -179,18 +179,52 @@ class _LinearlyImplicit(Integrator):
         return _move_to(model, state, points, dt)
 
 
+class _Axisymmetric(Integrator):
+    """A scheme of :mod:`cortex.axisym.integrators` on the 1D model: ``solve`` is the model's flow on
+    the state (the solution recorded at t), ``advance`` the scheme's step from it."""
+
+    models = ("axisymmetric",)
+    scheme = "?"
+
+    def solve(self, model, state, dt, history):
+        solution = model.solve(state, model.build(state), history.get("previous"))
+        history["previous"] = solution
+        return solution
+
+    def advance(self, model, state, solution, dt, history):
+        from cortex.axisym.integrators import ADVANCE
+
+        return ADVANCE[self.scheme](model, state, solution, dt)
+
+
 @register("linearly-implicit")
 class LinearlyImplicitEuler(_LinearlyImplicit):
-    """Linearly implicit Euler (θ = 1), first order, L-stable for the shape modes (3D).
+    """Linearly implicit Euler (θ = 1), first order, L-stable for the shape modes.
 
-    v^k: flow with the normal force at X^k + Δt v^n n (linearised, tension of step k−1);
+    3D: v^k: flow with the normal force at X^k + Δt v^n n (linearised, tension of step k−1);
     X^{k+1} = X^k + Δt v^n(k) n(X^k).   (P = Y_Z = Y = X^k, γ = β = 1.)
+    1D (cortex.axisym.integrators.linearly_implicit): k = flow with the normal force at
+    X^k + Δt k (linearised, tensions of the flow at t_k), X^{k+1} = X^k + Δt k in material
+    labels, ζ remapped semi-Lagrangian; re-parametrised to arc length.
     """
 
     order = 1
+    models = ("3d", "axisymmetric")
 
     def plan(self, x, x_old):
         return (None, None, 1.0, None, 1.0, False)
+
+    def solve(self, model, state, dt, history):
+        if model.name == "axisymmetric":
+            return _Axisymmetric.solve(self, model, state, dt, history)
+        return super().solve(model, state, dt, history)
+
+    def advance(self, model, state, solution, dt, history):
+        if model.name == "axisymmetric":
+            from cortex.axisym.integrators import linearly_implicit
+
+            return linearly_implicit(model, state, solution, dt)
+        return super().advance(model, state, solution, dt, history)
 
 
 @register("implicit-midpoint")
@@ -229,3 +263,18 @@ class LinearlyImplicitBDF2(_LinearlyImplicit):
             return (None, None, 1.0, None, 1.0, False)
         y = (4.0 * x - x_old) / 3.0
         return (2.0 * x - x_old, y, 2.0 / 3.0, y, 2.0 / 3.0, False)
+
+
+@register("rosenbrock2")
+class Rosenbrock2(_Axisymmetric):
+    """Two-stage Rosenbrock-W scheme ROS2 (γ = 1 − 1/√2), second order for any W, L-stable (1D).
+
+    (I − γΔt W) k1 = F(U^k);  (I − γΔt W) k2 = F(U^k + Δt k1) − 2 k1;  U^{k+1} = U^k + Δt (3/2 k1 + 1/2 k2),
+    U the meridian knots in material labels, F their velocity v^s e_s + v^n n, W the response of the
+    flow to the normal force at the moved shape (linearised at the tensions of step k); ζ remapped
+    semi-Lagrangian along the characteristics (trapezoidal); re-parametrised to arc length
+    (cortex.axisym.stepping).  Embedded error estimate Δt/2 |k1 + k2|.
+    """
+
+    order = 2
+    scheme = "rosenbrock2"

@@ -175,6 +175,26 @@ class CollocationSystem:
         self.geom_nodes = _slice_geometry(c[5], slice(bounds[0], bounds[1]))
         self.geom_mid = _slice_geometry(c[5], slice(bounds[1], bounds[2]))
         self._lobatto = parts[2:] if lobatto else None
+        # where the shape's knots are mesh nodes (to round-off), their node indices
+        knots = shape.s
+        index = np.clip(np.searchsorted(self.mesh, knots - 1e-12 * shape.half_length), 0, n - 1)
+        self.knot_index = index if np.all(np.abs(self.mesh[index] - knots) <= 1e-10 * shape.half_length) else None
+        self._knot_geometry = None
+
+    def knot_geometry(self):
+        """The shape's Geometry at its knots (a slice of the nodes' where the knots are nodes)."""
+        if self._knot_geometry is None:
+            if self.knot_index is not None:
+                self._knot_geometry = _slice_geometry(self.geom_nodes, self.knot_index)
+            else:
+                self._knot_geometry = self.shape.geometry(self.shape.s)
+        return self._knot_geometry
+
+    def at_knots(self, y: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """Rows of a solution (y, f) at the shape's knots: nodal values, or the Hermite interpolant."""
+        if self.knot_index is not None:
+            return y[:, self.knot_index]
+        return HermiteSolution(self.mesh, y, f)(self.shape.s)
 
     # ------------------------------------------------------------------ coefficients
     def _coefficients(self, s: np.ndarray):
@@ -202,8 +222,20 @@ class CollocationSystem:
         h = self.h[:, None, None]
         ai, aj = a_nodes[:-1], a_nodes[1:]
         eye = np.eye(self.k)
-        left = -eye - h / 6.0 * (ai + 2.0 * a_mid + 0.5 * h * (a_mid @ ai))
-        right = eye - h / 6.0 * (aj + 2.0 * a_mid - 0.5 * h * (a_mid @ aj))
+        half_h = 0.5 * h
+        mid2 = 2.0 * a_mid
+        left = a_mid @ ai
+        left *= half_h
+        left += ai
+        left += mid2
+        left *= -h / 6.0
+        left -= eye
+        right = a_mid @ aj
+        right *= -half_h
+        right += aj
+        right += mid2
+        right *= -h / 6.0
+        right += eye
         idx_left, idx_right, idx_bc, band_shape = _band_index(self.n, self.k, *self.bc)
         ab = np.zeros(band_shape)
         flat = ab.reshape(-1)
@@ -225,7 +257,7 @@ class CollocationSystem:
         a_mid = factors["a_mid"]
         h = self.h[:, None]
         bi, bj = b_nodes[:-1], b_nodes[1:]
-        const = h / 6.0 * (bi + bj + 4.0 * b_mid - 0.5 * h * np.einsum("mij,mj->mi", a_mid, bj - bi))
+        const = h / 6.0 * (bi + bj + 4.0 * b_mid - 0.5 * h * _matvec(a_mid, bj - bi))
         rhs = np.zeros((self.k * self.n, 1))
         p = len(self.bc[0])
         rhs[p:p + self.k * (self.n - 1), 0] = const.reshape(-1)
@@ -233,7 +265,7 @@ class CollocationSystem:
         if info != 0:
             raise np.linalg.LinAlgError(f"dgbtrs failed (info={info})")
         y = x[:, 0].reshape(self.n, self.k)
-        f = np.einsum("mij,mj->mi", factors["a_nodes"], y) + b_nodes
+        f = _matvec(factors["a_nodes"], y) + b_nodes
         return y, f
 
     def _flux_integral(self, y, f):
@@ -274,6 +306,22 @@ class CollocationSystem:
         return self.solve_factored(self.factor(shift), b_nodes, b_mid)
 
     # ------------------------------------------------------------------ accuracy
+    def equation_residual(self, y: np.ndarray, f: np.ndarray) -> float:
+        """Relative max-norm residual of the collocation equations for a plain solution (y, f).
+
+        max_i |Y_{i+1} - Y_i - h/6 (F_i + 4 F(Y_m) + F_{i+1})| / max_i |Y_{i+1} - Y_i| over the
+        collocated states: the round-off of the banded solve (the discrete force balance), ~1e-12.
+        """
+        k = self.k
+        ym = self.midpoint_state(y[:k], f[:k])
+        fm = _matvec(self.a_mid, ym.T).T + self.b_mid.T
+        if not self.fixed:
+            fm = fm + self.d_mid.T * y[-1, 0]
+        res = y[:k, 1:] - y[:k, :-1] - self.h / 6.0 * (f[:k, :-1] + 4.0 * fm + f[:k, 1:])
+        scale = np.max(np.abs(y[:k, 1:] - y[:k, :-1]), axis=1, keepdims=True)
+        scale = np.where(scale > 0, scale, 1.0)
+        return float(np.max(np.abs(res) / scale))
+
     def midpoint_state(self, y: np.ndarray, f: np.ndarray) -> np.ndarray:
         """The collocation solution at the interval midpoints (rows of y), shape (rows, n-1)."""
         return 0.5 * (y[:, :-1] + y[:, 1:]) - self.h / 8.0 * (f[:, 1:] - f[:, :-1])
@@ -295,13 +343,18 @@ class CollocationSystem:
         r2 = []
         for (a, b, d, flux, _), pts in zip(self._lobatto, (middle - offset, middle + offset)):
             yy = sol(pts)
-            fy = np.einsum("mij,jm->im", a, yy[:self.k]) + b.T
+            fy = _matvec(a, yy[:self.k].T).T + b.T
             if not self.fixed:
                 fy = fy + d.T * y[-1, 0]
                 fy = np.concatenate([fy, (flux * yy[VN])[None]])
             r = (sol(pts, 1) - fy) / (scale + np.abs(fy))
             r2.append(np.sum(r * r, axis=0))
         return np.sqrt(0.5 * 49.0 / 90.0 * (r2[0] + r2[1]))
+
+
+def _matvec(a: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Stacked matrix-vector products a[m] @ x[m]: (m, k, k), (m, k) -> (m, k) (matmul, not einsum: 10x faster)."""
+    return (a @ x[:, :, None])[:, :, 0]
 
 
 def _slice_geometry(geom, part: slice):

@@ -444,7 +444,7 @@ def _solve_linear(shape: Shape, zeta_spline: ParitySpline, visc: Viscosities, fi
     elapsed = time.perf_counter() - start
     n_state = 2 if fixed else N_STATE
     interp = _LinearInterpolant(HermiteSolution(mesh, y, f), n_state)
-    at_knots = y[:n_state] if np.array_equal(mesh, shape.s) else interp(shape.s)
+    at_knots = system.at_knots(y, f)[:n_state]
     zeros = np.zeros(shape.s.size)
     pressure = float("nan") if fixed else float(y[N_STATE, 0])
     return FlowSolution(

@@ -1,63 +1,71 @@
-r"""Time steps of the axisymmetric cortex beyond explicit Euler.
+r"""Time steps of the axisymmetric cortex beyond explicit Euler: the pieces.
 
-The dynamics in normal-motion labels
-====================================
-Between two re-parametrisations the knots are labels s_i that move with the normal
-velocity only, as ζ's carriers in S4.10 (and as the nodes of the 3D model, MODEL.md
-section 4): the shape U = (x_i, z_i) and the active tension zeta_i at the labels evolve by
+The dynamics in material labels
+===============================
+Between two re-parametrisations the knots are *material* labels s_i: the shape
+U = (x_i, z_i) moves with the flow, and the active tension, attached to points that
+move along the normal only (S4.10), is seen by a material point to change as
 
-    dX/dt    = v^n n,          dzeta/dt = 0,
+    dX/dt = v^s e_s + v^n n   (S4.9),        dzeta/dt = (v^s / J) dzeta/ds   (J = dsigma/ds),
 
-with v^n the flow on the current shape (the BVP; the label need not be arc length,
-the ODE is written in the label). The tangential flow v^s only re-parametrises the
-curve, so the shape is the one of S4.9 (which moves it with v^s e_s + v^n n), and
-zeta stays attached to points that move along the normal (S4.10) exactly, with no
-advection term to limit the step (a material-label form, dzeta/dt = v^s dzeta/dsigma,
-is an explicit advection and was unstable at dt = 5e-3). After each step the knots
-are re-parametrised to uniform arc length (quintic parity splines, as the explicit
-rule); zeta is interpolated there, a semi-Lagrangian remap. Explicit Euler on this
-system is S4.9/S4.10 up to O(dt^2) per step (cortex.axisym.update).
+with (v^s, v^n) the flow on the current shape (the BVP; the label need not be arc
+length, the ODE is written in the label). The shape equation is integrated by the
+schemes below; the zeta equation, a pure advection, semi-Lagrangian: zeta^{n+1}(s) =
+zeta^n(s + D(s)) with D the label displacement of the characteristic over the step
+(trapezoidal rule with the speeds at the start and at the predicted end,
+:func:`characteristic_shift`), interpolated by the quintic parity spline. (Treating
+either advection explicitly is unstable: dzeta/dt = (v^s/J) zeta_s in a Runge-Kutta
+stage blew up at dt = 5e-3, t = 1.1, and normal-motion labels, in which the bending
+moment M = eta_cb DH/Dt carries the curvature along with v^s, blew up at t = 1.4.)
+After each step the knots are re-parametrised to uniform arc length (as the explicit
+rule, cortex.axisym.update).
 
 Stiffness and the approximate Jacobian W
 =======================================
-The stiff part of F is the relaxation of short shape modes by the active tension:
-the normal force C_ab t^ab of the normal balance depends on the shape. Moving the
-shape by a normal displacement u changes it, at fixed tensions, by
+The stiff part of the shape equation is the relaxation of short shape modes by the
+active tension: the normal force C_ab t^ab of the normal balance depends on the shape.
+Moving the shape by a normal displacement u changes it, at fixed tensions, by
 T dC1[u] + t_phi^phi dC2[u] (:func:`cortex.axisym.ode.normal_force_linearisation`).
 Let L y = source be the collocated flow BVP on the current shape; then
 
-    W u := z^n n for the BVP solution z of
-           L z = G[u_n] e_Q  (homogeneous BCs, its own P; u_n = u . n),
+    W u := the velocity v^s e_s + v^n n of the BVP solution z of
+           L z = G[u_n] e_Q  (homogeneous BCs, its own P; u_n = u . n)
 
-is the part of dF/dU due to that force (the changes of the tensions and of the
-other coefficients with the shape are left out). Solving (I - g W) k = r costs
-one BVP solve with the same banded structure: k = r + g W k gives
+is the part of dU'/dU due to that force (the changes of the tensions and of the other
+coefficients with the shape are left out). Measured on the furrow at R_f = 0.6 for a
+normal displacement u: |W u - J u| / |J u| = 0.2 % for a bump of width 0.03 (|J u| ~ 500,
+the stiff part) and 2 % for cos(12 s); for cos(2 s) 16 % (a non-stiff mode).
+Solving (I - g W) k = r costs one back-substitution with the banded LU of L - g G:
 
-    (L - g G) z = G[r_n] e_Q,        k = r + g W-part of z,
+    (L - g G) z = G[r_n] e_Q,        k = r + g (z^s e_s + z^n n),
 
-i.e. the normal balance taken at the shape moved by g k (linearised) — the 1D form
-of the 3D prototype's step (issue 7 (b): the total tensions of the current flow).
+and for r = U' itself k is directly the flow with the normal balance taken at the shape
+moved by g k (linearised) — the 1D form of the 3D prototype's step (issue 7 (b), the
+total tensions of the current flow).
 
-Schemes
-=======
-* ``linearly-implicit`` (theta = 1): k = (I - dt W)^{-1} F(U^n), U^{n+1} = U^n + dt k.
-  First order, damps the stiff modes (L-stable for W = dF/dU).
-* ``rosenbrock2`` (ROS2 of Verwer, Spee, Blom & Hundsdorfer, SIAM J. Sci. Comput. 20,
-  1999), gamma = 1 + 1/sqrt(2):
+Schemes (cortex.axisym.integrators)
+===================================
+* linearly implicit Euler: k = (I - dt W)^{-1} U'(U^n), U^{n+1} = U^n + dt k. First order.
+* ROS2 (Verwer, Spee, Blom & Hundsdorfer, SIAM J. Sci. Comput. 20, 1999):
 
-      (I - gamma dt W) k1 = F(U^n)
-      (I - gamma dt W) k2 = F(U^n + dt k1) - 2 k1
+      (I - gamma dt W) k1 = U'(U^n)
+      (I - gamma dt W) k2 = U'(U^n + dt k1) - 2 k1
       U^{n+1} = U^n + dt (3/2 k1 + 1/2 k2),     error estimate dt/2 (k1 + k2)
 
-  Second order for *any* W (the order conditions do not involve W), L-stable for the
-  exact Jacobian. Per step: the flow at U^n (needed anyway for the diagnostics and the
-  frozen tensions), one factorisation of L - gamma dt G with two back-substitutions, and
-  the flow at the stage shape U^n + dt k1: three banded LUs.
+  second order for *any* W (the order conditions do not involve W), L-stable for the
+  exact Jacobian for gamma = 1 +- 1/sqrt 2. gamma = 1 - 1/sqrt 2 is used: the stability
+  function's error constant gamma - gamma^2 - 1/6 is 0.04 against -1.37 for gamma =
+  1 + 1/sqrt 2 (Verwer's choice, made for positivity), and with the stiff modes at
+  |dt lambda| ~ 1 that decides the accuracy: at dt = 5e-3 the furrow radius at t = 0.5
+  was 2.5e-5 from the dt -> 0 limit against 1.6e-4 with gamma = 1 + 1/sqrt 2, the volume
+  drift 2.7e-5 against 1.0e-4. Per step: the flow at U^n (the diagnostics, the frozen
+  tensions), one LU of L - gamma dt G with two back-substitutions, the flow at the stage
+  shape: three banded LUs.
 
-Volume: every stage velocity has zero volume flux (V(L_h) = 0 for each BVP solve), so
-the volume changes only through the scheme's truncation error: O(dt) drift for the
-first-order schemes, O(dt^2) for ROS2. An optional conservative correction moves the
-new shape along its normal by the uniform dV / A (``volume_correction``).
+Volume: every stage velocity has zero volume flux (V(L_h) = 0 in each BVP solve), so the
+volume changes only through the scheme's truncation error: O(dt) drift for the first-order
+schemes, O(dt^2) for ROS2. The optional conservative correction (time.volume_correction,
+AxisymmetricModel.corrected) moves each new shape along its normal by (V_0 - V)/A.
 
 Units: lengths R, times t_a, tensions eta_s / t_a.
 """
@@ -66,25 +74,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from .collocation import CollocationSystem, HermiteSolution
+from .collocation import CollocationSystem
 from .ode import Q, VN, VS, hoop_tension, normal_force_linearisation, normal_force_source
 from .shape import Shape
 from .splines import EVEN, ODD, ParitySpline
 from .update import curve_spline, cumulative_arc_length, invert_arc_length
 
 __all__ = ["ROS2_GAMMA", "knot_rates", "frozen_tensions", "normal_force_shift", "normal_force_rhs",
-           "reparametrise", "labelled_shape", "volume_corrected"]
+           "reparametrise", "advected", "characteristic_shift"]
 
 ROS2_GAMMA = 1.0 - 1.0 / np.sqrt(2.0)
-
-
-def _at_knots(system: CollocationSystem, y: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """The collocation unknowns at the shape knots (nodal values where the knots are nodes)."""
-    knots = system.shape.s
-    mesh = system.mesh
-    if mesh.size == knots.size and np.array_equal(mesh, knots):
-        return y
-    return HermiteSolution(mesh, y, f)(knots)
 
 
 def knot_rates(system: CollocationSystem, y: np.ndarray, f: np.ndarray, knot_geometry=None,
@@ -98,8 +97,8 @@ def knot_rates(system: CollocationSystem, y: np.ndarray, f: np.ndarray, knot_geo
     when not given).
     """
     shape = system.shape
-    geom = knot_geometry if knot_geometry is not None else shape.geometry(shape.s)
-    vals = _at_knots(system, y, f)
+    geom = knot_geometry if knot_geometry is not None else system.knot_geometry()
+    vals = system.at_knots(y, f)
     vs, vn = (vals[VS] if tangential else 0.0), vals[VN]
     out = np.empty((3, shape.s.size))
     out[0] = vs * geom.cos_psi + vn * geom.sin_psi
@@ -111,10 +110,10 @@ def knot_rates(system: CollocationSystem, y: np.ndarray, f: np.ndarray, knot_geo
     return out
 
 
-def advected(zeta_knots: np.ndarray, half_length: float, shift: np.ndarray) -> np.ndarray:
-    """zeta(s_i + shift_i) for zeta given at uniform labels (even/even parity spline)."""
-    label = np.linspace(0.0, half_length, zeta_knots.size)
-    return ParitySpline(zeta_knots, half_length, EVEN, EVEN)(label + shift)
+def advected(zeta: ParitySpline, shift: np.ndarray) -> np.ndarray:
+    """zeta(s_i + shift_i) at the knots s_i of the spline (semi-Lagrangian remap)."""
+    label = np.linspace(0.0, zeta.half_length, zeta.values.shape[0])
+    return zeta(label + shift)
 
 
 def characteristic_shift(rate_start: np.ndarray, rate_end: np.ndarray, half_length: float, dt: float) -> np.ndarray:
@@ -169,14 +168,6 @@ def normal_force_rhs(system: CollocationSystem, tensions, u_knots: np.ndarray):
     return tuple(out)
 
 
-def labelled_shape(x: np.ndarray, z: np.ndarray, half_length: float) -> Shape:
-    """A Shape whose knots are the given points at uniform *labels* on [0, half_length].
-
-    The label need not be arc length (the stages of a step keep the labels of its start).
-    """
-    return Shape(x, z, half_length)
-
-
 def reparametrise(x: np.ndarray, z: np.ndarray, zeta: np.ndarray, half_length: float) -> tuple[Shape, np.ndarray]:
     """New knots uniform in arc length for a shape and tension given at uniform labels.
 
@@ -204,18 +195,3 @@ def reparametrise(x: np.ndarray, z: np.ndarray, zeta: np.ndarray, half_length: f
     xz = curve(lab)
     new_zeta = ParitySpline(zeta, half_length, EVEN, EVEN)(lab)
     return Shape(xz[:, 0], xz[:, 1], new_half_length), new_zeta
-
-
-def volume_corrected(shape: Shape, target_volume: float) -> Shape:
-    """The shape moved along its normal by the uniform distance (V_target - V) / A (one Newton step).
-
-    Conservative correction of the volume drift of a time step (O(dt^2) per step for a
-    first-order scheme); the knots are re-parametrised to arc length afterwards.
-    """
-    geom = shape.geometry(shape.s)
-    delta = (target_volume - shape.volume) / shape.area
-    x = shape.x + delta * geom.sin_psi
-    z = shape.z - delta * geom.cos_psi
-    new, _ = reparametrise(x, z, np.zeros_like(x), shape.half_length)
-    return new
-

@@ -194,11 +194,13 @@ properties:
         description: >-
           Time integrator (cortex.integrators.INTEGRATORS). explicit-euler: the paper's rule,
           nodes move along their fitted normals (MODEL.md section 4), stable only for dt ~ h^2;
-          linearly-implicit (first order), implicit-midpoint and bdf2 (second order; bdf2 also
-          damps the stiffest modes): 3D model only, the normal force taken at the moved shape
-          and linearised (cortex.implicit), stable far beyond the explicit step limit.
+          linearly-implicit (first order; both models), implicit-midpoint and bdf2 (second order;
+          bdf2 also damps the stiffest modes; 3D model): the normal force taken at the moved shape
+          and linearised (cortex.implicit, cortex.axisym.stepping), stable far beyond the explicit
+          step limit; rosenbrock2 (axisymmetric model): the two-stage Rosenbrock-W scheme ROS2 on
+          the same linearisation, second order, stable to dt = 0.02 on the furrow.
         type: string
-        enum: [explicit-euler, linearly-implicit, implicit-midpoint, bdf2]
+        enum: [explicit-euler, linearly-implicit, implicit-midpoint, bdf2, rosenbrock2]
         default: explicit-euler
       volume_correction:
         description: >-
@@ -308,6 +310,14 @@ properties:
         type: integer
         minimum: 9
         default: 5000
+      bvp_method:
+        description: >-
+          Collocation solve of the axisymmetric BVP: linear (the banded Lobatto IIIA system solved
+          directly, cortex.axisym.collocation; needed by the implicit integrators) or solve_bvp
+          (scipy's nonlinear solver on the same discretisation, the cross-check).
+        type: string
+        enum: [linear, solve_bvp]
+        default: linear
   output:
     description: What the NetCDF file holds and how it is written.
     type: object
