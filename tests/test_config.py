@@ -223,7 +223,7 @@ REFUSALS = [
     ({"active": {"degrees": [0]}}, "active.degrees[0]: must be >= 1, got 0"),
     ({"scene": "blob"}, "scene: unknown scene 'blob' (choose from sphere-harmonics, furrow, furrow-shear, folds)"),
     ({"time": {"integrator": "rk4"}},
-     "time.integrator: unknown integrator 'rk4' (choose from explicit-euler, linearly-implicit, implicit-midpoint, bdf2)"),
+     "time.integrator: unknown integrator 'rk4' (choose from explicit-euler, linearly-implicit, implicit-midpoint, bdf2, rosenbrock2)"),
     ({"model": "auto"}, "model: must be one of 3d, axisymmetric, got 'auto'"),
     ({"mesh": {"n_nodes": 100}}, "mesh.n_nodes: must be one of 42, 162, 642, 2562, 10242, 40962, 163842, got 100"),
     ({"solver": {"fit_degree": 5}}, "solver.fit_degree: must be one of 2, 3, 4, got 5"),
@@ -441,4 +441,4 @@ def test_hash_changes_with_every_value(plain_scenes):
         assert h not in seen, path
         seen.add(h)
         count += 1
-    assert count == 2 + 3 + 6 + 10 + 13 + 7 + 4  # every leaf but base_dir: top, mesh, physics, active, time, solver, output
+    assert count == 2 + 3 + 6 + 10 + 13 + 8 + 4  # every leaf but base_dir: top, mesh, physics, active, time, solver, output

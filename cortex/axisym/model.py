@@ -294,7 +294,7 @@ class AxisymmetricModel(Model):
         """Per-step scalars (names as cortex.trajectory.VARIABLES, plus DIAGNOSTICS).
 
         ``residual``: the collocation equations' relative residual after the banded solve (the
-        discrete force balance; NaN for solve_bvp); ``bvp_residual``: the rms collocation residual
+        discrete force balance; absent for solve_bvp); ``bvp_residual``: the rms collocation residual
         estimate that the mesh refinement keeps below solver.rtol; ``grid_mode``: the 1D analogue
         of the 3D indicator, max|v^n_i - (v^n_{i-1} + v^n_{i+1})/2| / max|v^n| over the knots.
         """
@@ -305,12 +305,15 @@ class AxisymmetricModel(Model):
         vn = flow.v_n
         ext = np.concatenate([vn[1:2], vn, vn[-2:-1]])  # even about pole and equator
         grid = np.max(np.abs(vn - 0.5 * (ext[:-2] + ext[2:]))) / max(np.max(np.abs(vn)), 1e-300)
-        return dict(volume=volume, area=area, furrow_radius=shape.furrow_radius, pole_distance=shape.pole_distance,
-                    pressure=float(solution.pressure), max_speed=float(np.max(speed)),
-                    max_normal_speed=float(np.max(np.abs(vn))), residual=float(solution.residual),
-                    bvp_residual=float(flow.max_rms_residual), grid_mode=float(grid),
-                    solve_time=float(solution.solve_time), bvp_nodes=int(flow.n_nodes),
-                    half_length=shape.half_length, update_time=float(state.carry.get("update_time", 0.0)))
+        out = dict(volume=volume, area=area, furrow_radius=shape.furrow_radius, pole_distance=shape.pole_distance,
+                   pressure=float(solution.pressure), max_speed=float(np.max(speed)),
+                   max_normal_speed=float(np.max(np.abs(vn))), residual=float(solution.residual),
+                   bvp_residual=float(flow.max_rms_residual), grid_mode=float(grid),
+                   solve_time=float(solution.solve_time), bvp_nodes=int(flow.n_nodes),
+                   half_length=shape.half_length, update_time=float(state.carry.get("update_time", 0.0)))
+        if not np.isfinite(out["residual"]):  # solve_bvp: no equation residual
+            del out["residual"]
+        return out
 
     def frame(self, state: State, solution: Solution) -> dict:
         """Profiles on the full meridian (pole -> equator -> pole), each (s_index,)."""

@@ -41,8 +41,12 @@ DEFAULT_ATOL = 1e-6
 DEFAULT_MAX_NODES = 5000
 
 
-class SolveError(RuntimeError):
-    """The boundary value problem did not converge (or produced non-finite values)."""
+class SolveError(np.linalg.LinAlgError, RuntimeError):
+    """The boundary value problem did not converge (or produced non-finite values).
+
+    A LinAlgError, so that the simulation layer reports it as ``status = failed``,
+    ``status_reason = solver``.
+    """
 
 
 @dataclass
