@@ -179,12 +179,24 @@ class _LinearlyImplicit(Integrator):
         return _move_to(model, state, points, dt)
 
 
+def _check_linear_bvp(integrator, config: dict) -> None:
+    """The 1D implicit schemes factor the collocation matrix themselves: solver.bvp_method linear."""
+    method = ((config or {}).get("solver") or {}).get("bvp_method", "linear")
+    if (config or {}).get("model", "axisymmetric") == "axisymmetric" and method != "linear":
+        raise ValueError(f"solver.bvp_method: the {integrator.name} integrator of the axisymmetric model needs "
+                         f"the linear collocation solve, got {method!r}")
+
+
 class _Axisymmetric(Integrator):
     """A scheme of :mod:`cortex.axisym.integrators` on the 1D model: ``solve`` is the model's flow on
     the state (the solution recorded at t), ``advance`` the scheme's step from it."""
 
     models = ("axisymmetric",)
     scheme = "?"
+
+    def __init__(self, config: dict):
+        super().__init__(config)
+        _check_linear_bvp(self, config)
 
     def solve(self, model, state, dt, history):
         solution = model.solve(state, model.build(state), history.get("previous"))
@@ -210,6 +222,11 @@ class LinearlyImplicitEuler(_LinearlyImplicit):
 
     order = 1
     models = ("3d", "axisymmetric")
+
+    def __init__(self, config: dict):
+        super().__init__(config)
+        if (config or {}).get("model") == "axisymmetric":
+            _check_linear_bvp(self, config)
 
     def plan(self, x, x_old):
         return (None, None, 1.0, None, 1.0, False)
