@@ -44,17 +44,18 @@ def unit_sphere():
     return sphere(1.0, 200)
 
 
+@pytest.mark.parametrize("method", ["linear", "solve_bvp"])
 @pytest.mark.parametrize("eta_b", [0.5, 1.0, 2.0])
 @pytest.mark.parametrize("l", [2, 4, None])
-def test_deformable_sphere_matches_exact(unit_sphere, l, eta_b):
+def test_deformable_sphere_matches_exact(unit_sphere, l, eta_b, method):
     modes = MODES if l is None else {l: MODES[l]}
     zeta = zeta_on(unit_sphere, modes)
     # eta_cb -> 0 (S2.27); at l = 4 the default eta_cb = 1e-6 still changes v^n by 2e-4
-    sol = solve_flow(unit_sphere, zeta, eta_s=1.0, eta_b=eta_b, eta_cb=1e-8)  # S4 tolerances
+    sol = solve_flow(unit_sphere, zeta, eta_s=1.0, eta_b=eta_b, eta_cb=1e-8, method=method)  # S4 tolerances
     _, vn_limit = exact_flow(unit_sphere, 1.0, eta_b, 0.0, False, modes)
     assert rel_max(sol.v_n, vn_limit) <= 1e-4
     # the eta_cb-corrected solution, at tight tolerance: agreement far below the eta_cb effect
-    tight = solve_flow(unit_sphere, zeta, eta_b=eta_b, eta_cb=1e-6, rtol=1e-6, atol=1e-8)
+    tight = solve_flow(unit_sphere, zeta, eta_b=eta_b, eta_cb=1e-6, rtol=1e-6, atol=1e-8, method=method)
     vs_ex, vn_ex = exact_flow(unit_sphere, 1.0, eta_b, 1e-6, False, modes)
     assert rel_max(tight.v_n, vn_ex) <= 1e-7
     assert np.max(np.abs(tight.v_s - vs_ex)) <= 1e-9
@@ -62,15 +63,16 @@ def test_deformable_sphere_matches_exact(unit_sphere, l, eta_b):
     assert abs(sol.volume_rate[-1]) <= 1e-6
 
 
+@pytest.mark.parametrize("method", ["linear", "solve_bvp"])
 @pytest.mark.parametrize("eta_b", [0.5, 1.0, 2.0])
 @pytest.mark.parametrize("l", [2, 4, None])
-def test_fixed_sphere_matches_exact(unit_sphere, l, eta_b):
+def test_fixed_sphere_matches_exact(unit_sphere, l, eta_b, method):
     modes = MODES if l is None else {l: MODES[l]}
     zeta = zeta_on(unit_sphere, modes)
-    sol = solve_flow(unit_sphere, zeta, eta_b=eta_b, fixed=True)
+    sol = solve_flow(unit_sphere, zeta, eta_b=eta_b, fixed=True, method=method)
     vs_ex, _ = exact_flow(unit_sphere, 1.0, eta_b, 0.0, True, modes)
     assert rel_max(sol.v_s, vs_ex) <= 1e-4
-    tight = solve_flow(unit_sphere, zeta, eta_b=eta_b, fixed=True, rtol=1e-6, atol=1e-8)
+    tight = solve_flow(unit_sphere, zeta, eta_b=eta_b, fixed=True, rtol=1e-6, atol=1e-8, method=method)
     assert rel_max(tight.v_s, vs_ex) <= 1e-7
     assert np.all(sol.v_n == 0) and np.isnan(sol.pressure)
 
@@ -140,6 +142,7 @@ def test_nonuniform_zeta_on_deformed_shape_conserves_volume():
     (dict(eta_cb=0.0), "eta_cb"),
     (dict(eta_b=float("nan")), "eta_b"),
     (dict(rtol=0.0), "rtol"),
+    (dict(method="newton"), "method"),
 ])
 def test_bad_solver_input_is_refused(unit_sphere, kwargs, name):
     with pytest.raises(ValueError, match=name):
