@@ -232,18 +232,69 @@ class _LinearlyImplicit(Integrator):
         return _move_to(model, state, points, dt)
 
 
+def _check_linear_bvp(integrator, config: dict) -> None:
+    """The 1D implicit schemes factor the collocation matrix themselves: solver.bvp_method linear."""
+    method = ((config or {}).get("solver") or {}).get("bvp_method", "linear")
+    if (config or {}).get("model", "axisymmetric") == "axisymmetric" and method != "linear":
+        raise ValueError(f"solver.bvp_method: the {integrator.name} integrator of the axisymmetric model needs "
+                         f"the linear collocation solve, got {method!r}")
+
+
+class _Axisymmetric(Integrator):
+    """A scheme of :mod:`cortex.axisym.integrators` on the 1D model: ``solve`` is the model's flow on
+    the state (the solution recorded at t), ``advance`` the scheme's step from it."""
+
+    models = ("axisymmetric",)
+    scheme = "?"
+
+    def __init__(self, config: dict):
+        super().__init__(config)
+        _check_linear_bvp(self, config)
+
+    def solve(self, model, state, dt, history):
+        solution = model.solve(state, model.build(state), history.get("previous"))
+        history["previous"] = solution
+        return solution
+
+    def advance(self, model, state, solution, dt, history):
+        from cortex.axisym.integrators import ADVANCE
+
+        return ADVANCE[self.scheme](model, state, solution, dt)
+
+
 @register("linearly-implicit")
 class LinearlyImplicitEuler(_LinearlyImplicit):
-    """Linearly implicit Euler (θ = 1), first order, L-stable for the shape modes (3D).
+    """Linearly implicit Euler (θ = 1), first order, L-stable for the shape modes.
 
-    v^k: flow with the normal force at X^k + Δt v^n n (linearised, tension of step k−1);
+    3D: v^k: flow with the normal force at X^k + Δt v^n n (linearised, tension of step k−1);
     X^{k+1} = X^k + Δt v^n(k) n(X^k).   (P = Y_Z = Y = X^k, γ = β = 1.)
+    1D (cortex.axisym.integrators.linearly_implicit): k = flow with the normal force at
+    X^k + Δt k (linearised, tensions of the flow at t_k), X^{k+1} = X^k + Δt k in material
+    labels, ζ remapped semi-Lagrangian; re-parametrised to arc length.
     """
 
     order = 1
+    models = ("3d", "axisymmetric")
+
+    def __init__(self, config: dict):
+        super().__init__(config)
+        if (config or {}).get("model") == "axisymmetric":
+            _check_linear_bvp(self, config)
 
     def plan(self, x, x_old, u, dt):
         return (None, None, 1.0, None, 1.0, x + 0.5 * dt * u)
+
+    def solve(self, model, state, dt, history):
+        if model.name == "axisymmetric":
+            return _Axisymmetric.solve(self, model, state, dt, history)
+        return super().solve(model, state, dt, history)
+
+    def advance(self, model, state, solution, dt, history):
+        if model.name == "axisymmetric":
+            from cortex.axisym.integrators import linearly_implicit
+
+            return linearly_implicit(model, state, solution, dt)
+        return super().advance(model, state, solution, dt, history)
 
 
 @register("implicit-midpoint")
@@ -279,3 +330,18 @@ class LinearlyImplicitBDF2(_LinearlyImplicit):
     def plan(self, x, x_old, u, dt):
         y, p = (4.0 * x - x_old) / 3.0, 2.0 * x - x_old
         return (p, y, 2.0 / 3.0, y, 2.0 / 3.0, 0.5 * (y + p))
+
+
+@register("rosenbrock2")
+class Rosenbrock2(_Axisymmetric):
+    """Two-stage Rosenbrock-W scheme ROS2 (γ = 1 − 1/√2), second order for any W, L-stable (1D).
+
+    (I − γΔt W) k1 = F(U^k);  (I − γΔt W) k2 = F(U^k + Δt k1) − 2 k1;  U^{k+1} = U^k + Δt (3/2 k1 + 1/2 k2),
+    U the meridian knots in material labels, F their velocity v^s e_s + v^n n, W the response of the
+    flow to the normal force at the moved shape (linearised at the tensions of step k); ζ remapped
+    semi-Lagrangian along the characteristics (trapezoidal); re-parametrised to arc length
+    (cortex.axisym.stepping).  Embedded error estimate Δt/2 |k1 + k2|.
+    """
+
+    order = 2
+    scheme = "rosenbrock2"
