@@ -199,7 +199,7 @@ def long_axis(mesh: Mesh, reference) -> np.ndarray:
     dot product with ``reference`` is ≥ 0 (ties: the largest |component| positive).
 
     >>> from cortex.mesh import ellipsoid
-    >>> long_axis(ellipsoid(642, axes=(1.0, 1.2, 0.9)), [0, 0, 1]).round(6).tolist()
+    >>> (long_axis(ellipsoid(642, axes=(1.0, 1.2, 0.9)), [0, 0, 1]).round(6) + 0.0).tolist()
     [0.0, 1.0, 0.0]
     """
     axis = np.linalg.eigh(gyration_tensor(mesh))[1][:, -1]

@@ -95,8 +95,8 @@ def test_folded_area_of_a_peanut_is_its_saddle_band():
 # ------------------------------------------------------------------------ furrow about a tilted axis
 def test_furrow_about_a_tilted_axis_converges_to_the_ez_furrow():
     """Same furrow-radius curve about e_z and about a tilted axis, within a tolerance that
-    shrinks with N (measured max |Δr| over t ≤ 0.2: 162 nodes 5.9e-3 (tilt 30°) and 5.3e-3 (63°),
-    642 nodes 1.8e-3 (30°): ~1.7th order in the mesh spacing)."""
+    shrinks with N (measured max |Δr| over t ≤ 0.2: 162 nodes 4.0e-3 (tilt 30° and 63°),
+    642 nodes 1.3e-3 (30°): ~1.6th order in the mesh spacing)."""
     diffs = {}
     for n, dt, tilts in ((162, 4e-3, (30.0, 63.0)), (642, 2e-3, (30.0,))):
         base = furrow(n, dt)
@@ -111,7 +111,7 @@ def test_furrow_about_a_tilted_axis_converges_to_the_ez_furrow():
     assert diffs[642] < 0.5 * diffs[162]
 
 
-TILT_TOL = {162: 8e-3, 642: 2.5e-3}
+TILT_TOL = {162: 6e-3, 642: 2e-3}
 
 
 # ------------------------------------------------------------------------ furrow-shear
