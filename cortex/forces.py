@@ -102,8 +102,11 @@ def force_coefficients(geo, eta_s: float, eta_b: float) -> ForceCoefficients:
     flux = np.einsum("nggbmv->nbmv", dl) + np.einsum("ng,ngbmv->nbmv", lg, lt)
     q1 = np.einsum("nbmv,nbi->nimv", flux, e) + np.einsum("nabmv,nbai->nimv", lt, x2)
     q2 = np.einsum("ngbmv,nbi->nigmv", lt, e)
-    vt_grad = np.einsum("nimv,nml->nivl", q1, e) + np.einsum("nigmv,nmgl->nivl", q2, x2)
-    vt_hess = np.einsum("nigmv,nml->nigvl", q2, e)
+    # Σ_gm q2[n,i,g,m,v] ∂_m∂_g X_l and Σ_m q2[n,i,g,m,v] e_m,l as batched matmuls (faster than einsum)
+    q2_gm = np.swapaxes(q2.reshape(n, 3, 4, 2), 2, 3)  # (N, i, v, (g,m))
+    x2_gm = np.swapaxes(x2, 1, 2).reshape(n, 1, 4, 3)  # (N, 1, (g,m), l)
+    vt_grad = np.einsum("nimv,nml->nivl", q1, e) + np.matmul(q2_gm, x2_gm)
+    vt_hess = np.matmul(np.swapaxes(q2, 3, 4), e[:, None, None])
     vt = _slots(gradient=vt_grad, hessian=vt_hess, shape=(n, 3, N_DERIV, 3))
     vn_value = np.einsum("nimv,nmv->ni", q1, c) + np.einsum("nigmv,ngmv->ni", q2, dc)
     vn_grad = np.einsum("nigmv,nmv->nig", q2, c)
@@ -138,6 +141,21 @@ def curvature_rate_coefficients(geo):
     gradient = np.einsum("nab,ngab->ng", gi, geo.christoffel)
     qn = _slots(value=value[:, None], gradient=gradient[:, None], hessian=-gi[:, None], shape=(n, 1, N_DERIV))
     return geo.mean_curvature_gradient, qn[:, 0]
+
+
+def dilatation_coefficients(geo):
+    """Dilatation rate u_γ^γ = g^μν u_μν = e^ν·∂_ν v_t + H v^n as linear coefficients.
+
+    Returns ``vt`` (N, 6, 3) on the fitted derivatives of the Cartesian v_t (gradient slots: the
+    dual tangents e^ν) and ``vn`` (N, 6) on those of v^n (value slot: H).  Units 1/t_a for v in R/t_a.
+    Used by the mixed bulk formulation (:func:`cortex.assembly.bulk_tension_blocks`).
+    """
+    n = geo.n_nodes
+    vt = np.zeros((n, N_DERIV, 3))
+    vt[:, 1:3] = geo.dual_tangents
+    vn = np.zeros((n, N_DERIV))
+    vn[:, 0] = geo.mean_curvature
+    return vt, vn
 
 
 def force_density(coeffs: ForceCoefficients, dvt, dvn, dm, dz) -> np.ndarray:
