@@ -10,6 +10,8 @@ with every step saved, so the interpolation error is far below the 3D discretisa
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from cortex import trajectory
@@ -53,7 +55,9 @@ def furrow_vs_axisym(zeta_hat: float = 9.0, eta_b: float = 1.0, *, n_nodes: int 
     ----------
     zeta_hat, eta_b : ring amplitude [ζ_0] and bulk viscosity [η_s] (η_s = 1, σ = 10, p = 2, ζ_0 = 1).
     n_nodes, dt, t_end : the 3D run (icosphere size, step [t_a], end [t_a]); ``config``: more keys.
-    dt_1d : the 1D step [t_a] (its time error at 1e-3 is ~1e-4 relative).
+    dt_1d : the 1D step [t_a] (its time error at 1e-3 is ~1e-4 relative; at η_b/η_s = 0.5 and
+        ζ̂ = 9 the 1D solve fails with 2e-3).  A 1D run that ends before the 3D one gives a
+        RuntimeWarning and the comparison up to its end (see ``status_1d``, ``final_time``).
     ds3d, ds1d : trajectories already computed (then not run); ds1d needs ``furrow_radius(time)``.
 
     Returns
@@ -74,6 +78,10 @@ def furrow_vs_axisym(zeta_hat: float = 9.0, eta_b: float = 1.0, *, n_nodes: int 
     t1, r1 = ds1d["time"].values, ds1d["furrow_radius"].values
     if t1.size < 2:
         raise ValueError("furrow_vs_axisym: the 1D trajectory has fewer than 2 steps")
+    if t1[-1] < t3[-1] - 1e-9:
+        warnings.warn(f"furrow_vs_axisym: the 1D run ended at t = {t1[-1]:.6g} before the 3D run "
+                      f"(t = {t3[-1]:.6g}; 1D status: {ds1d.attrs.get('status', '?')}); compared up to there",
+                      RuntimeWarning, stacklevel=2)
     keep = (t3 >= t1[0] - 1e-12) & (t3 <= t1[-1] + 1e-12) & np.isfinite(r3)
     t3, r3 = t3[keep], r3[keep]
     r1i = CubicSpline(t1, r1)(t3) if t1.size >= 4 else np.interp(t3, t1, r1)

@@ -352,7 +352,8 @@ def test_furrow_vs_axisym_side_by_side():
 def test_furrow_error_against_1d_at_642_nodes_to_t_half():
     """Target (issue 8): ≤ 7 % at t = 0.5 for 642 nodes (ζ̂ = 9, η_b = η_s)."""
     cmp = compare.furrow_vs_axisym(9.0, 1.0, n_nodes=642, dt=2e-3, t_end=0.5, dt_1d=2e-3)
-    assert cmp.attrs["status_3d"] == "completed"
+    assert cmp.attrs["status_3d"] == cmp.attrs["status_1d"] == "completed"
+    assert cmp.attrs["final_time"] == pytest.approx(0.5)
     assert abs(float(cmp.relative_difference.sel(time=0.5, method="nearest"))) <= 0.07
 
 
@@ -382,5 +383,7 @@ def test_furrow_shear_resumes_with_its_vector_diagnostics(tmp_path):
 @pytest.mark.xfail(strict=True, reason="measured +52.5 % at t = 0.5 (+8.6 % at t = 0.2) at 642 nodes for zeta_hat = 9, "
                                        "eta_b/eta_s = 0.5 (+79 % at 162 nodes): target <= 7 %")
 def test_furrow_error_against_1d_at_low_bulk_viscosity():
-    cmp = compare.furrow_vs_axisym(9.0, 0.5, n_nodes=642, dt=2e-3, t_end=0.5, dt_1d=2e-3)
+    cmp = compare.furrow_vs_axisym(9.0, 0.5, n_nodes=642, dt=2e-3, t_end=0.5, dt_1d=1e-3)  # 2e-3: the 1D fails
+    assert cmp.attrs["status_3d"] == cmp.attrs["status_1d"] == "completed"
+    assert cmp.attrs["final_time"] == pytest.approx(0.5)
     assert abs(float(cmp.relative_difference.sel(time=0.5, method="nearest"))) <= 0.07
