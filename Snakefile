@@ -1,26 +1,46 @@
-# cortex pipeline (ROADMAP.md §2). Run from the repository: `snakemake -j2`
-# (or `snakemake --profile workflow/profiles/local`). Physics lives in the `cortex` package;
-# the rules only map the configured sweep to files and the scripts only call the package.
+# cortex pipeline (ROADMAP.md section 2). Run from the repository: `snakemake -j2`
+# (or `snakemake --profile workflow/profiles/local`; a cluster: --profile workflow/profiles/slurm).
+# Physics lives in the `cortex` package; the rules only map the configured sweeps to files
+# (patterns in workflow/rules/common.smk) and the scripts only call the package.
 #
 # The default config and the schema are found next to this Snakefile, so
 # `snakemake --snakefile /path/to/Snakefile --directory OUT` also works (results go to OUT).
-# `--configfile` / `--config` override the defaults; the result is validated below.
+# `--configfile` files are merged over config/config.yaml; the result is validated below
+# (closed at every level; run sections against the package's cortex/schemas/run.yaml).
+# Schema defaults are not injected (set_default=False): run sections must keep the scene's
+# defaults for missing keys, and every pipeline default is written in config/config.yaml.
 
 import os
+import sys
 
-from snakemake.utils import validate
+from snakemake.utils import min_version, validate
+
+min_version("8.0")
+
 
 configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 
 
-validate(config, "config/schema.yaml")
+validate(config, os.path.join(workflow.basedir, "config", "schema.yaml"), set_default=False)
 
 
+report: "workflow/report/workflow.rst"
+
+
+include: "workflow/rules/common.smk"
 include: "workflow/rules/validation.smk"
+include: "workflow/rules/furrow.smk"
+include: "workflow/rules/stability.smk"
+include: "workflow/rules/figures.smk"
+include: "workflow/rules/export.smk"
 
 
 rule all:
     input:
         rules.aggregate_validation.output,
-        rules.plot_convergence.output,
+        rules.aggregate_reference_neighbour.output,
+        rules.accuracy_table.output,
+        rules.stability_table.output,
+        rules.export.output,
+        figure_files(),
     default_target: True

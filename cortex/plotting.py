@@ -1,12 +1,28 @@
-"""Figures of the pipeline (matplotlib, non-interactive Agg backend; files written atomically)."""
+"""Figures of the pipeline (matplotlib, non-interactive Agg backend; files written atomically).
+
+Every figure has axes with units (lengths in R, times in t_a = η_s/ζ0, wall times in s), a
+legend and a title; the captions of the Snakemake report are in workflow/report/.
+"""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 from cortex.io import atomic_output
 
-__all__ = ["plot_convergence"]
+__all__ = ["plot_convergence", "plot_reference_neighbour", "plot_accuracy_speed",
+           "plot_furrow_radius", "plot_meridians", "plot_stability_map"]
+
+#: How each run status is drawn in the stability map: marker, colour, label.
+STATUS_STYLE = {
+    "completed": ("o", "tab:green", "stable (completed)"),
+    "stopped": ("o", "tab:green", "stable (stopped)"),
+    "unstable": ("X", "tab:red", "unstable"),
+    "failed": ("s", "0.4", "failed"),
+    "interrupted": ("d", "tab:orange", "interrupted"),
+}
 
 
 def _figure(**kwargs):
@@ -18,36 +34,9 @@ def _figure(**kwargs):
     return plt.subplots(**kwargs)
 
 
-def plot_convergence(ds, path, dpi: int = 150):
-    """Log-log E2 against mean edge length, one line per (method, mode, η_b/η_s).
-
-    Parameters
-    ----------
-    ds : aggregated validation Dataset (:func:`cortex.validation.aggregate_validation`).
-    path : output image file (format from its suffix, e.g. ``.png``); parents are created.
-
-    The fitted order (:func:`cortex.validation.convergence_table`) is shown in the legend and a
-    slope-2 reference line is drawn. Returns ``path``.
-    """
+def _save(fig, path, dpi):
     import matplotlib.pyplot as plt
 
-    from cortex.validation import convergence_table
-
-    fig, ax = _figure(figsize=(6.4, 4.8), layout="constrained")
-    styles = {"fixed": "o-", "deformable": "s--"}
-    for row in convergence_table(ds):
-        cell = ds.sel({"method": row["method"], "mode": row["mode"], "eta_b_ratio": row["eta_b_ratio"]})
-        ok = np.isfinite(cell["E2"].values)
-        h, e2 = cell["mean_edge_length"].values[ok], cell["E2"].values[ok]
-        label = (f"{row['method']}, {row['mode']}, $\\eta_b/\\eta_s$={row['eta_b_ratio']:g}: "
-                 f"order {row['order']:.2f}")
-        ax.loglog(h, e2, styles.get(row["mode"], "^-"), label=label)
-    _slope_reference(ax, ds)
-    ax.set_xlabel("mean edge length  [R]")
-    ax.set_ylabel("$E_2$ (relative velocity error)")
-    ax.set_title("sphere validation: convergence of the 3D solver")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize="x-small")
     path = str(path)
     fmt = path.rsplit(".", 1)[-1] if "." in path else "png"
     with atomic_output(path) as tmp:
@@ -56,10 +45,73 @@ def plot_convergence(ds, path, dpi: int = 150):
     return path
 
 
-def _slope_reference(ax, ds):
+def _series_label(row, skip=()):
+    parts = []
+    for key, fmt in (("method", "{}"), ("fit", "fit {}"), ("mode", "{}"),
+                     ("eta_b_ratio", "$\\eta_b/\\eta_s$={:g}"), ("reference_neighbour", "ref. {}")):
+        if key in row and key not in skip:
+            parts.append(fmt.format(row[key]))
+    return ", ".join(parts)
+
+
+def _varying(rows, keys):
+    """The keys whose value differs between rows (the others go into the title)."""
+    return [k for k in keys if len({r[k] for r in rows}) > 1]
+
+
+def plot_convergence(ds, path, dpi: int = 150):
+    """Log-log E_2 and E_∞ against mean edge length, one line per swept combination.
+
+    Parameters
+    ----------
+    ds : aggregated validation Dataset (:func:`cortex.validation.aggregate_validation`).
+    path : output image file (format from its suffix, e.g. ``.png``); parents are created.
+
+    One column per mode (fixed, deformable), rows E_2 and E_∞; colours by method and fit,
+    markers by η_b/η_s; the fitted orders (:func:`cortex.validation.convergence_table`) are in
+    the legend and a slope-2 reference line is drawn. Returns ``path``.
+    """
+    from cortex.validation import convergence_table
+
+    rows = convergence_table(ds)
+    modes = list(dict.fromkeys(r["mode"] for r in rows))
+    fig, axes = _figure(nrows=2, ncols=len(modes), figsize=(5.2 * len(modes), 8.0),
+                        layout="constrained", squeeze=False, sharex=True)
+    groups = list(dict.fromkeys((r["method"], r["fit"]) for r in rows))
+    colours = {g: f"C{i % 10}" for i, g in enumerate(groups)}
+    ratios = sorted({r["eta_b_ratio"] for r in rows})
+    markers = {q: m for q, m in zip(ratios, "osD^v<>p*h")}
+    label_keys = _varying(rows, ("method", "fit", "eta_b_ratio", "reference_neighbour"))
+    for col, mode in enumerate(modes):
+        for row in (r for r in rows if r["mode"] == mode):
+            sel = {k: row[k] for k in ("method", "mode", "eta_b_ratio", "fit", "reference_neighbour")
+                   if k in ds.dims}
+            cell = ds.sel(sel)
+            ok = np.isfinite(cell["E2"].values)
+            h = cell["mean_edge_length"].values[ok]
+            style = dict(color=colours[(row["method"], row["fit"])],
+                         marker=markers[row["eta_b_ratio"]], ms=5, lw=1.2)
+            name = _series_label({k: row[k] for k in label_keys}) or "all cases"
+            axes[0, col].loglog(h, cell["E2"].values[ok], label=f"{name}: order {row['order']:.2f}", **style)
+            axes[1, col].loglog(h, cell["Einf"].values[ok], label=f"{name}: order {row['order_inf']:.2f}", **style)
+        for r, quantity in enumerate(("$E_2$ (relative L2 velocity error)", "$E_\\infty$ (relative max. velocity error)")):
+            ax = axes[r, col]
+            _slope_reference(ax, ds.sel(mode=mode), "E2" if r == 0 else "Einf")
+            ax.set_ylabel(quantity)
+            ax.set_title(f"{mode} sphere: {'E_2' if r == 0 else 'E_inf'}")
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize="xx-small", ncol=1)
+        axes[1, col].set_xlabel("mean edge length  [R]")
+    fixed = [f"{k} {ds[k].values[0]}" for k in ("method", "fit", "reference_neighbour")
+             if k in ds.dims and ds.sizes[k] == 1]
+    fig.suptitle("sphere validation: convergence of the 3D solver against the exact flow"
+                 + (f" ({', '.join(fixed)})" if fixed else ""))
+    return _save(fig, path, dpi)
+
+
+def _slope_reference(ax, ds, name="E2"):
     """A dotted h² line, half a factor below the lowest point at the smallest h, for the eye."""
-    h = ds["mean_edge_length"].values
-    e2 = ds["E2"].values
+    h, e2 = np.broadcast_arrays(ds["mean_edge_length"].values, ds[name].values)
     ok = np.isfinite(h) & np.isfinite(e2)
     if np.count_nonzero(ok) < 2:
         return
@@ -68,3 +120,294 @@ def _slope_reference(ax, ds):
         return
     anchor = 0.5 * np.nanmin(np.where(h == h_all[0], e2, np.nan))
     ax.loglog(h_all, anchor * (h_all / h_all[0]) ** 2, "k:", lw=1, label="slope 2")
+
+
+def plot_reference_neighbour(ds, path, dpi: int = 150):
+    """E_2 against the reference-neighbour index (the seed's Figure S1 question).
+
+    Parameters
+    ----------
+    ds : aggregated validation Dataset of a grid over ``reference_neighbour``.
+    path : output image file.
+
+    One line per (N, mode, method, fit, η_b/η_s): the error should not depend on which
+    1-ring neighbour fixes the local frames. Returns ``path``.
+    """
+    import itertools
+
+    fig, ax = _figure(figsize=(6.4, 4.6), layout="constrained")
+    others = [k for k in ("n_nodes", "method", "mode", "eta_b_ratio", "fit") if k in ds.dims]
+    varying = [k for k in others if ds.sizes[k] > 1] or ["n_nodes"]
+    for values in itertools.product(*(ds[k].values for k in others)):
+        key = dict(zip(others, values))
+        cell = ds.sel(key)
+        ok = np.isfinite(cell["E2"].values)
+        if not ok.any():
+            continue
+        label = ", ".join(f"N={key[k]}" if k == "n_nodes" else _series_label({k: key[k]}) for k in varying)
+        ax.semilogy(cell["reference_neighbour"].values[ok], cell["E2"].values[ok], "o-", label=label)
+    ax.set_xlabel("reference-neighbour index (1-ring neighbour that fixes each local frame)")
+    ax.set_ylabel("$E_2$ (relative L2 velocity error)")
+    ax.set_title("dependence of the error on the reference neighbour (seed Figure S1)")
+    ax.xaxis.get_major_locator().set_params(integer=True)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize="x-small")
+    return _save(fig, path, dpi)
+
+
+def _pareto_line(ax, cost, error, **kwargs):
+    from cortex.summary import pareto_front
+
+    cost, error = np.asarray(cost, dtype=float), np.asarray(error, dtype=float)
+    front = pareto_front(cost, error)
+    if front.any():
+        order = np.argsort(cost[front])
+        ax.plot(cost[front][order], error[front][order], "k-", lw=2.5, alpha=0.35, zorder=0,
+                drawstyle="steps-post", label="Pareto front", **kwargs)
+        ax.scatter(cost[front], error[front], s=140, facecolors="none", edgecolors="k", lw=1.2, zorder=3)
+    return front
+
+
+def plot_accuracy_speed(validation, accuracy, path, time: float | None = None, dpi: int = 150):
+    """Error against wall time, one marker per run, the Pareto front highlighted.
+
+    Parameters
+    ----------
+    validation : aggregated validation Dataset (sphere question: E_2 against the wall time of
+        geometry + assembly + solve, every method, fit and resolution), or None.
+    accuracy : :func:`cortex.summary.accuracy_table` (a DataFrame, or the path of its CSV):
+        the furrow question, |R_f(t)/R_ref(t) − 1| against the run's wall time, 3D and
+        axisymmetric runs at every resolution, time step and integrator.
+    path : output image file.
+    time : the comparison time of ``accuracy`` [t_a] (for the axis label).
+
+    Returns ``path``.
+    """
+    import pandas as pd
+
+    panels = int(validation is not None) + int(accuracy is not None)
+    fig, axes = _figure(ncols=max(panels, 1), figsize=(6.2 * max(panels, 1), 4.8),
+                        layout="constrained", squeeze=False)
+    axes = list(axes[0])
+    if validation is not None:
+        ax = axes.pop(0)
+        frame = validation[["E2", "geometry_time", "assembly_time", "solve_time"]].to_dataframe().dropna()
+        frame = frame.reset_index()
+        frame["wall"] = frame["geometry_time"] + frame["assembly_time"] + frame["solve_time"]
+        groups = frame.groupby(["method", "fit", "mode"], sort=True)
+        for i, ((method, fit, mode), part) in enumerate(groups):
+            sizes = 12 + 40 * np.log10(part["n_nodes"] / part["n_nodes"].min() * 10) / 2
+            ax.scatter(part["wall"], part["E2"], s=sizes, color=f"C{i % 10}",
+                       marker="o" if mode == "fixed" else "s", alpha=0.8,
+                       label=f"{method}, fit {fit}, {mode}")
+        _pareto_line(ax, frame["wall"], frame["E2"])
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("wall time of one solve (geometry + assembly + solve)  [s]")
+        ax.set_ylabel("$E_2$ (relative L2 velocity error)")
+        ax.set_title("sphere: error against wall time (marker size: N)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize="xx-small")
+    if accuracy is not None:
+        ax = axes.pop(0)
+        table = pd.read_csv(accuracy) if isinstance(accuracy, (str, bytes)) or hasattr(accuracy, "__fspath__") else accuracy
+        table = table[np.isfinite(table["error"].astype(float)) & (table["error"].astype(float) > 0)]
+        for i, ((model, integrator), part) in enumerate(table.groupby(["model", "integrator"], sort=True)):
+            ax.scatter(part["wall_time"], part["error"], s=45, color=f"C{i % 10}",
+                       marker="o" if model == "3d" else "^", label=f"{model}, {integrator}")
+            for _, row in part.iterrows():
+                res = f"N={int(row['n_nodes'])}" if model == "3d" else f"{int(row['n_intervals'])} int."
+                ax.annotate(f"{res}, Δt={row['dt']:g}", (row["wall_time"], row["error"]),
+                            fontsize=6, xytext=(3, 3), textcoords="offset points")
+        _pareto_line(ax, table["wall_time"], table["error"])
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("wall time of the run  [s]")
+        when = f" at t = {time:g} $t_a$" if time is not None else ""
+        ax.set_ylabel(f"relative furrow-radius error{when}")
+        ax.set_title("furrow: error against the finest axisymmetric run")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize="x-small")
+    return _save(fig, path, dpi)
+
+
+def _run_label(params):
+    if params["model"] == "3d":
+        res = f"3D N={params['n_nodes']}"
+    else:
+        res = f"1D {params['n_intervals']} intervals"
+    return f"{res}, Δt={params['dt']:g}, {params['integrator']}"
+
+
+def plot_furrow_radius(runs, path, dpi: int = 150):
+    """Furrow radius over time, 3D against 1D, small multiples over η_b/η_s × ζ̂.
+
+    Parameters
+    ----------
+    runs : iterable of trajectory Datasets (:func:`cortex.simulate`).
+    path : output image file.
+
+    Rows: η_b/η_s; columns: ζ̂; 3D runs solid, axisymmetric runs dashed; a run that ended
+    unstable or failed is marked with a cross at its last time. Returns ``path``.
+    """
+    from cortex.summary import run_parameters
+
+    runs = [(run_parameters(ds), ds) for ds in runs]
+    if not runs:
+        raise ValueError("plot_furrow_radius: no runs")
+    ratios = sorted({p["eta_b_ratio"] for p, _ in runs})
+    hats = sorted({p["zeta_hat"] for p, _ in runs})
+    fig, axes = _figure(nrows=len(ratios), ncols=len(hats), figsize=(3.6 * len(hats) + 1.0, 2.8 * len(ratios) + 0.8),
+                        layout="constrained", squeeze=False, sharex=True, sharey=True)
+    labels = sorted({_run_label(p) for p, _ in runs})
+    colours = {label: f"C{i % 10}" for i, label in enumerate(labels)}
+    for params, ds in runs:
+        ax = axes[ratios.index(params["eta_b_ratio"]), hats.index(params["zeta_hat"])]
+        label = _run_label(params)
+        style = "-" if params["model"] == "3d" else "--"
+        t, r = ds["time"].values, ds["furrow_radius"].values
+        ax.plot(t, r, style, color=colours[label], label=label, lw=1.4)
+        if ds.attrs.get("status") in ("unstable", "failed") and t.size:
+            ax.plot(t[-1], r[-1], "x", color=colours[label], ms=8, mew=2)
+    for i, q in enumerate(ratios):
+        for j, zh in enumerate(hats):
+            ax = axes[i, j]
+            ax.set_title(f"$\\eta_b/\\eta_s$ = {q:g},  $\\hat\\zeta$ = {zh:g}", fontsize="small")
+            ax.grid(True, alpha=0.3)
+            if i == len(ratios) - 1:
+                ax.set_xlabel("time  [$t_a = \\eta_s/\\zeta_0$]")
+            if j == 0:
+                ax.set_ylabel("furrow radius  [R]")
+    handles, names = [], []
+    for ax in axes.flat:
+        for h, n in zip(*ax.get_legend_handles_labels()):
+            if n not in names:
+                handles.append(h)
+                names.append(n)
+    fig.legend(handles, names, loc="outside lower center", ncol=min(3, len(names)), fontsize="small")
+    fig.suptitle("furrow radius over time: 3D (solid) against axisymmetric (dashed); x: unstable run")
+    return _save(fig, path, dpi)
+
+
+def _outline(ds, params, frame):
+    """(r, z) of the shape at a frame: the 1D meridian, or every 3D node's distance from the
+    division axis through the centroid and its coordinate along the axis."""
+    if params["model"] != "3d":
+        return ds["x"].values[frame], ds["z"].values[frame]
+    from cortex.summary import run_config
+
+    axis = np.asarray((run_config(ds).get("active") or {}).get("axis") or (0.0, 0.0, 1.0), dtype=float)
+    axis = axis / np.linalg.norm(axis)
+    x = ds["position"].values[frame]
+    x = x - x.mean(axis=0)
+    z = x @ axis
+    r = np.linalg.norm(x - z[:, None] * axis, axis=1)
+    return r, z
+
+
+def plot_meridians(runs, times, path, dpi: int = 150):
+    """Meridian outlines at chosen times: one panel per 3D run (its nodes as (r, z) points)
+    with the axisymmetric outlines drawn over it; a panel of the 1D runs alone otherwise.
+
+    Parameters
+    ----------
+    runs : iterable of trajectory Datasets with node fields on ``frame`` (``position`` for 3D,
+        ``x``, ``z`` for 1D) at one (η_b/η_s, ζ̂).
+    times : times [t_a]; each is drawn at the nearest saved frame, if the run got there.
+    path : output image file.
+
+    Returns ``path``.
+    """
+    from cortex.summary import run_parameters
+
+    runs = [(run_parameters(ds), ds) for ds in runs]
+    three = [(p, ds) for p, ds in runs if p["model"] == "3d"]
+    one = [(p, ds) for p, ds in runs if p["model"] != "3d"]
+    panels = three or [None]
+    fig, axes = _figure(ncols=len(panels), figsize=(3.6 * len(panels) + 0.6, 4.6),
+                        layout="constrained", squeeze=False, sharey=True)
+    colours = {t: f"C{i % 10}" for i, t in enumerate(times)}
+
+    def nearest(ds, t):
+        ft = ds["frame_time"].values
+        if not ft.size or t > ft[-1] + 1e-9:
+            return None
+        return int(np.argmin(np.abs(ft - t)))
+
+    for ax, panel in zip(axes[0], panels):
+        for t in times:
+            if panel is not None:
+                p, ds = panel
+                k = nearest(ds, t)
+                if k is not None:
+                    r, z = _outline(ds, p, k)
+                    ax.scatter(r, z, s=3, color=colours[t], alpha=0.6,
+                               label=f"3D nodes, t = {float(ds['frame_time'][k]):.3g}")
+            for p1, ds1 in one[:1]:
+                k = nearest(ds1, t)
+                if k is not None:
+                    r, z = _outline(ds1, p1, k)
+                    ax.plot(r, z, "-", color=colours[t], lw=1.2,
+                            label=f"1D, t = {float(ds1['frame_time'][k]):.3g}")
+        title = _run_label(panel[0]) if panel is not None else (_run_label(one[0][0]) if one else "")
+        ax.set_title(title, fontsize="small")
+        ax.set_aspect("equal")
+        ax.set_xlabel("distance from the division axis  [R]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="xx-small", markerscale=3)
+    axes[0, 0].set_ylabel("position along the division axis  [R]")
+    p0 = runs[0][0] if runs else {"eta_b_ratio": math.nan, "zeta_hat": math.nan}
+    fig.suptitle(f"meridian outlines ($\\eta_b/\\eta_s$ = {p0['eta_b_ratio']:g}, $\\hat\\zeta$ = {p0['zeta_hat']:g})")
+    return _save(fig, path, dpi)
+
+
+def plot_stability_map(table, path, dpi: int = 150):
+    """Stable / unstable over (Δt, N) per (integrator, η_cb), with the time and reason of each
+    failure.
+
+    Parameters
+    ----------
+    table : :func:`cortex.summary.summary_table` of the stability runs (a DataFrame or the
+        path of its CSV): columns n_nodes, dt, eta_cb, integrator, status, status_reason,
+        status_time.
+    path : output image file.
+
+    Returns ``path``.
+    """
+    import pandas as pd
+
+    if not hasattr(table, "columns"):
+        table = pd.read_csv(table)
+    cells = list(table.groupby(["integrator", "eta_cb"], sort=True))
+    ncols = min(3, len(cells))
+    nrows = int(math.ceil(len(cells) / ncols))
+    fig, axes = _figure(nrows=nrows, ncols=ncols, figsize=(4.4 * ncols, 3.4 * nrows + 0.6),
+                        layout="constrained", squeeze=False, sharex=True, sharey=True)
+    sizes = sorted(table["n_nodes"].unique())
+    seen = set()
+    for ax, ((integrator, eta_cb), part) in zip(axes.flat, cells):
+        for _, row in part.iterrows():
+            marker, colour, label = STATUS_STYLE.get(row["status"], ("?", "k", str(row["status"])))
+            y = sizes.index(row["n_nodes"])
+            ax.scatter(row["dt"], y, marker=marker, color=colour, s=70,
+                       label=None if label in seen else label)
+            seen.add(label)
+            if row["status"] in ("unstable", "failed"):
+                ax.annotate(f"{row['status_reason']}\nt={row['status_time']:.3g}", (row["dt"], y),
+                            fontsize=6, xytext=(4, -10), textcoords="offset points")
+        ax.set_xscale("log")
+        ax.set_yticks(range(len(sizes)), [f"N={n}" for n in sizes])
+        ax.set_title(f"{integrator}, $\\eta_{{cb}}$ = {eta_cb:g} $\\eta_s R^2$", fontsize="small")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.set_xlabel("time step Δt  [$t_a$]")
+    for ax in list(axes.flat)[len(cells):]:
+        ax.set_visible(False)
+    handles, names = [], []
+    for ax in axes.flat:
+        for h, n in zip(*ax.get_legend_handles_labels()):
+            if n not in names:
+                handles.append(h)
+                names.append(n)
+    fig.legend(handles, names, loc="outside lower center", ncol=len(names), fontsize="small")
+    fig.suptitle("stability map of the 3D furrow (failure: reason and time [t_a])")
+    return _save(fig, path, dpi)

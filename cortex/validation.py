@@ -1,4 +1,5 @@
-"""The sphere validation sweep: one solve per (N, method, mode, η_b/η_s), aggregated and fitted.
+"""The sphere validation sweep: one solve per (N, method, mode, η_b/η_s, fit, reference neighbour),
+aggregated and fitted.
 
 The test case is the one of :mod:`cortex.bench` and ``cortex validate`` (MODEL.md §3): an
 icosphere of radius R = 1, ζ = ζ0 + the l = 2..4 mode mixture
@@ -9,9 +10,9 @@ spherical-harmonic flow.
 * :func:`validate_case` solves one case and returns a small labelled ``xarray.Dataset``
   (node fields, error norms, pressures, timings; CF-style ``units`` / ``long_name``);
 * :func:`aggregate_validation` combines many saved cases into one Dataset whose coordinates
-  are the swept parameters ``(n_nodes, method, mode, eta_b_ratio)``;
+  are the swept parameters :data:`PARAMETERS`;
 * :func:`convergence_table` fits the order of convergence (slope of log E2 against log mean
-  edge length) per ``(method, mode, eta_b_ratio)``; :func:`write_convergence_csv` writes it.
+  edge length) per combination of the other parameters; :func:`write_convergence_csv` writes it.
 
 Units: lengths in R, viscosities in η_s, times in t_a = η_s/ζ0 (so tensions in ζ0 = η_s/t_a,
 velocities in R/t_a, pressures in ζ0/R).
@@ -39,7 +40,7 @@ ZETA0 = 1.0
 ETA_S = 1.0
 
 #: The swept parameters: the coordinates of the aggregated Dataset, in this order.
-PARAMETERS = ("n_nodes", "method", "mode", "eta_b_ratio")
+PARAMETERS = ("n_nodes", "method", "mode", "eta_b_ratio", "fit", "reference_neighbour")
 
 #: Scalar results of one case: name -> (units, long_name).
 SCALARS = {
@@ -64,7 +65,17 @@ _NODE_FIELDS = {
 }
 
 
-def _check_case(n_nodes, method, mode, eta_b_ratio, seed, eta_cb):
+def fit_label(degree: int, rings: int) -> str:
+    """The label of a local fit, e.g. ``"d2r1"`` (quadratic 1-ring, the seed's method).
+
+    >>> fit_label(4, 2)
+    'd4r2'
+    """
+    return f"d{int(degree)}r{int(rings)}"
+
+
+def _check_case(n_nodes, method, mode, eta_b_ratio, seed, eta_cb, fit_degree=2, fit_rings=1,
+                reference_neighbour=0):
     """Normalised arguments of :func:`validate_case`, or ValueError naming the bad one."""
     from cortex.solve import METHODS
 
@@ -76,7 +87,10 @@ def _check_case(n_nodes, method, mode, eta_b_ratio, seed, eta_cb):
     eta_b_ratio = checks.positive("eta_b_ratio", eta_b_ratio)
     seed = checks.integer("seed", seed, 0)
     eta_cb = checks.nonnegative("eta_cb", eta_cb)
-    return n_nodes, method, mode, eta_b_ratio, seed, eta_cb
+    fit_degree = checks.integer("fit_degree", fit_degree, 2)
+    fit_rings = checks.integer("fit_rings", fit_rings, 1)
+    reference_neighbour = checks.integer("reference_neighbour", reference_neighbour, 0)
+    return n_nodes, method, mode, eta_b_ratio, seed, eta_cb, fit_degree, fit_rings, reference_neighbour
 
 
 def _labelled(data, dims, name, table):
@@ -87,7 +101,8 @@ def _labelled(data, dims, name, table):
 
 
 def validate_case(n_nodes: int, method: str, mode: str, eta_b_ratio: float, seed: int = 1,
-                  eta_cb: float = 0.0):
+                  eta_cb: float = 0.0, fit_degree: int = 2, fit_rings: int = 1,
+                  reference_neighbour: int = 0):
     """Solve the icosphere validation case and compare it with the exact flow.
 
     Parameters
@@ -98,31 +113,42 @@ def validate_case(n_nodes: int, method: str, mode: str, eta_b_ratio: float, seed
     eta_b_ratio : η_b/η_s > 0 (η_s = 1).
     seed : seed of the l = 2..4 mode mixture (``exact.random_modes``).
     eta_cb : bending viscosity ≥ 0 [η_s R²].
+    fit_degree, fit_rings : the local surface fit (:class:`cortex.fit.Geometry`): degree 2, 3
+        or 4 on the 1- or 2-ring (degree > 2 needs 2 rings).
+    reference_neighbour : which 1-ring neighbour fixes each local frame (seed Figure S1).
 
     Returns
     -------
     xarray.Dataset with node fields ``position``, ``velocity``, ``velocity_exact`` (node, xyz),
     ``zeta``, ``node_area`` (node); the 0-d results of :data:`SCALARS`; every variable with
-    ``units`` and ``long_name``; the parameters, cortex version and creation time as attributes.
+    ``units`` and ``long_name``; the parameters (``fit`` = :func:`fit_label`), cortex version
+    and creation time as attributes.
     """
+    import time
+
     import xarray as xr
 
     from cortex import __version__, exact
+    from cortex.fit import Geometry
     from cortex.flow import solve_flow
     from cortex.mesh import icosphere
 
-    n_nodes, method, mode, eta_b_ratio, seed, eta_cb = _check_case(
-        n_nodes, method, mode, eta_b_ratio, seed, eta_cb)
+    (n_nodes, method, mode, eta_b_ratio, seed, eta_cb, fit_degree, fit_rings,
+     reference_neighbour) = _check_case(n_nodes, method, mode, eta_b_ratio, seed, eta_cb,
+                                        fit_degree, fit_rings, reference_neighbour)
     mesh = icosphere(n_nodes)
+    t0 = time.perf_counter()
+    geometry = Geometry(mesh, reference_neighbour, degree=fit_degree, rings=fit_rings)
+    geometry_time = time.perf_counter() - t0
     eta_b = eta_b_ratio * ETA_S
     zeta, v_exact, p_exact = exact.sphere_test_case(
         mesh.points, mode == "fixed", ETA_S, eta_b, eta_cb, seed, ZETA0, L_VALUES)
     flow = solve_flow(mesh, zeta, eta_s=ETA_S, eta_b=eta_b, eta_cb=eta_cb,
-                      fixed_shape=(mode == "fixed"), method=method)
+                      fixed_shape=(mode == "fixed"), method=method, geometry=geometry)
     e2, einf = exact.error_norms(flow.velocity, v_exact, mesh.node_areas)
     scalars = dict(E2=e2, Einf=einf, pressure=flow.pressure, pressure_exact=p_exact,
                    residual=flow.residual, mean_edge_length=mesh.mean_edge_length,
-                   geometry_time=flow.timings["geometry"], assembly_time=flow.timings["assembly"],
+                   geometry_time=geometry_time, assembly_time=flow.timings["assembly"],
                    solve_time=flow.timings["solve"])
     data = {name: _labelled(float(value), (), name, SCALARS) for name, value in scalars.items()}
     data["n_unknowns"] = _labelled(int(flow.info["size"]), (), "n_unknowns", SCALARS)
@@ -134,8 +160,11 @@ def validate_case(n_nodes: int, method: str, mode: str, eta_b_ratio: float, seed
     coords = {"node": np.arange(n_nodes), "xyz": ["x", "y", "z"]}
     attrs = dict(
         Conventions="CF-1.11",
-        title=f"cortex sphere validation: N={n_nodes} {method} {mode} eta_b/eta_s={eta_b_ratio:g}",
-        n_nodes=n_nodes, method=method, mode=mode, eta_b_ratio=eta_b_ratio, seed=seed,
+        title=(f"cortex sphere validation: N={n_nodes} {method} {mode} eta_b/eta_s={eta_b_ratio:g} "
+               f"fit {fit_label(fit_degree, fit_rings)} reference neighbour {reference_neighbour}"),
+        n_nodes=n_nodes, method=method, mode=mode, eta_b_ratio=eta_b_ratio,
+        fit=fit_label(fit_degree, fit_rings), fit_degree=fit_degree, fit_rings=fit_rings,
+        reference_neighbour=reference_neighbour, seed=seed,
         eta_s=ETA_S, eta_b=eta_b, eta_cb=eta_cb, zeta0=ZETA0, l_values=list(L_VALUES), radius=1.0,
         cortex_version=__version__, created=_now(),
     )
@@ -154,6 +183,7 @@ def _case_row(ds) -> dict:
     row = {name: ds.attrs[name] for name in PARAMETERS}
     row["n_nodes"] = int(row["n_nodes"])
     row["eta_b_ratio"] = float(row["eta_b_ratio"])
+    row["reference_neighbour"] = int(row["reference_neighbour"])
     row.update({name: ds[name].item() for name in SCALARS})
     return row
 
@@ -202,6 +232,8 @@ def aggregate_validation(paths):
     out["eta_b_ratio"].attrs = {"units": "1", "long_name": "bulk to shear viscosity ratio eta_b/eta_s"}
     out["method"].attrs = {"long_name": "discretisation method"}
     out["mode"].attrs = {"long_name": "fixed (v^n = 0) or deformable sphere"}
+    out["fit"].attrs = {"long_name": "local surface fit: d<degree>r<rings> (d2r1 = quadratic 1-ring)"}
+    out["reference_neighbour"].attrs = {"units": "1", "long_name": "index of the 1-ring neighbour fixing the local frames"}
     out.attrs = dict(Conventions="CF-1.11", title="cortex sphere validation sweep",
                      **_common_attrs(datasets, paths), n_runs=len(paths), created=_now())
     return out
@@ -220,34 +252,46 @@ def _fitted_order(h, e2) -> float:
 
 
 def convergence_table(ds) -> list[dict]:
-    """Fitted order of convergence per (method, mode, eta_b_ratio) of an aggregated Dataset.
+    """Fitted orders of convergence per combination of the swept parameters other than N.
 
-    Returns one dict per combination with ``method``, ``mode``, ``eta_b_ratio``, ``order`` (slope
-    of log E2 vs log mean edge length over the sizes run; NaN with fewer than 2 sizes),
-    ``n_sizes``, ``sizes`` (space-separated N), ``E2_coarsest`` and ``E2_finest``.
+    Parameters
+    ----------
+    ds : an aggregated Dataset (:func:`aggregate_validation`).
+
+    Returns one dict per (method, mode, eta_b_ratio, fit, reference_neighbour) that has results,
+    with those keys, ``order`` (slope of log E2 vs log mean edge length over the sizes run; NaN
+    with fewer than 2 sizes), ``order_inf`` (the same for E_inf), ``n_sizes``, ``sizes``
+    (space-separated N), ``E2_coarsest`` and ``E2_finest``.
     """
+    import itertools
+
+    others = [name for name in PARAMETERS if name != "n_nodes" and name in ds.dims]
     rows = []
-    for method in ds["method"].values:
-        for mode in ds["mode"].values:
-            for ratio in ds["eta_b_ratio"].values:
-                cell = ds.sel({"method": method, "mode": mode, "eta_b_ratio": ratio})  # `method` is a sel() keyword
-                ok = np.isfinite(cell["E2"].values)
-                sizes = cell["n_nodes"].values[ok]
-                if sizes.size == 0:
-                    continue
-                e2 = cell["E2"].values[ok]
-                rows.append(dict(
-                    method=str(method), mode=str(mode), eta_b_ratio=float(ratio),
-                    order=_fitted_order(cell["mean_edge_length"].values[ok], e2),
-                    n_sizes=int(sizes.size), sizes=" ".join(str(int(n)) for n in sizes),
-                    E2_coarsest=float(e2[0]), E2_finest=float(e2[-1]),
-                ))
+    for values in itertools.product(*(ds[name].values for name in others)):
+        key = dict(zip(others, values))
+        cell = ds.sel(key)
+        ok = np.isfinite(cell["E2"].values)
+        sizes = cell["n_nodes"].values[ok]
+        if sizes.size == 0:
+            continue
+        e2, h = cell["E2"].values[ok], cell["mean_edge_length"].values[ok]
+        row = {name: _plain(value) for name, value in key.items()}
+        row.update(order=_fitted_order(h, e2), order_inf=_fitted_order(h, cell["Einf"].values[ok]),
+                   n_sizes=int(sizes.size), sizes=" ".join(str(int(n)) for n in sizes),
+                   E2_coarsest=float(e2[0]), E2_finest=float(e2[-1]))
+        rows.append(row)
     return rows
+
+
+def _plain(value):
+    """A numpy scalar as a plain Python str / int / float."""
+    return np.asarray(value).item()
 
 
 def write_convergence_csv(rows: list[dict], path) -> None:
     """Write :func:`convergence_table` rows as CSV, atomically."""
-    fields = ["method", "mode", "eta_b_ratio", "order", "n_sizes", "sizes", "E2_coarsest", "E2_finest"]
+    fields = ["method", "mode", "eta_b_ratio", "fit", "reference_neighbour", "order", "order_inf",
+              "n_sizes", "sizes", "E2_coarsest", "E2_finest"]
     with atomic_output(path) as tmp, open(tmp, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=fields)
         writer.writeheader()

@@ -1,52 +1,50 @@
-# Sphere validation sweep: N x method x mode x eta_b/eta_s, one NetCDF per case,
-# then one aggregate Dataset, the fitted convergence orders and a figure.
-
-VALIDATION = config["validation"]
-
-
-wildcard_constraints:
-    n=r"\d+",
-    method=r"[a-z-]+",
-    mode=r"fixed|deformable",
-    ratio=r"[0-9.eE+-]+",
-
-
-def validation_cases(wildcards=None):
-    """Every case file of the configured sweep."""
-    return expand(
-        "results/validation/N{n}_{method}_{mode}_eb{ratio}.nc",
-        n=VALIDATION["sizes"],
-        method=VALIDATION["methods"],
-        mode=VALIDATION["modes"],
-        ratio=VALIDATION["eta_b_ratios"],
-    )
+# Sphere validation against the exact flows: one NetCDF per case (every parameter in its path),
+# aggregated per grid; the fitted convergence orders.
 
 
 rule validate_sphere:
     output:
-        "results/validation/N{n}_{method}_{mode}_eb{ratio}.nc",
-    params:
-        seed=VALIDATION["seed"],
-        eta_cb=VALIDATION["eta_cb"],
+        VALIDATION_CASE,
+    log:
+        log_of(VALIDATION_CASE),
+    benchmark:
+        benchmark_of(VALIDATION_CASE)
     threads: 1
+    resources:
+        **resources_of("solve"),
     script:
         "../scripts/validate_sphere.py"
 
 
 rule aggregate_validation:
     input:
-        validation_cases,
+        lambda w: validation_cases("validation"),
     output:
-        nc="results/validation/validation.nc",
-        csv="results/validation/convergence.csv",
+        nc=RESULTS + "/validation/validation.nc",
+        csv=RESULTS + "/validation/convergence.csv",
+    log:
+        RESULTS + "/logs/validation/aggregate_validation.log",
+    benchmark:
+        RESULTS + "/benchmarks/validation/aggregate_validation.tsv"
+    threads: 1
+    resources:
+        **resources_of("light"),
     script:
         "../scripts/aggregate_validation.py"
 
 
-rule plot_convergence:
+rule aggregate_reference_neighbour:
     input:
-        rules.aggregate_validation.output.nc,
+        lambda w: validation_cases("reference_neighbour"),
     output:
-        "results/figures/convergence.png",
+        nc=RESULTS + "/validation/reference_neighbour.nc",
+        csv=RESULTS + "/validation/reference_neighbour.csv",
+    log:
+        RESULTS + "/logs/validation/aggregate_reference_neighbour.log",
+    benchmark:
+        RESULTS + "/benchmarks/validation/aggregate_reference_neighbour.tsv"
+    threads: 1
+    resources:
+        **resources_of("light"),
     script:
-        "../scripts/plot_convergence.py"
+        "../scripts/aggregate_validation.py"
