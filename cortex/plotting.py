@@ -100,7 +100,7 @@ def plot_convergence(ds, path, dpi: int = 150):
             ax.set_ylabel(quantity)
             ax.set_title(f"{mode} sphere: {'E_2' if r == 0 else 'E_inf'}")
             ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize="xx-small", ncol=1)
+            ax.legend(fontsize="x-small", ncol=1)
         axes[1, col].set_xlabel("mean edge length  [R]")
     fixed = [f"{k} {ds[k].values[0]}" for k in ("method", "fit", "reference_neighbour")
              if k in ds.dims and ds.sizes[k] == 1]
@@ -146,9 +146,12 @@ def plot_reference_neighbour(ds, path, dpi: int = 150):
             continue
         label = ", ".join(f"N={key[k]}" if k == "n_nodes" else _series_label({k: key[k]}) for k in varying)
         ax.semilogy(cell["reference_neighbour"].values[ok], cell["E2"].values[ok], "o-", label=label)
+    lo, hi = ax.dataLim.y0, ax.dataLim.y1
+    if np.isfinite(lo) and lo > 0 and hi / lo < 3:  # nearly equal errors: show a decade around them
+        ax.set_ylim(lo / 3, hi * 3)
     ax.set_xlabel("reference-neighbour index (1-ring neighbour that fixes each local frame)")
     ax.set_ylabel("$E_2$ (relative L2 velocity error)")
-    ax.set_title("dependence of the error on the reference neighbour (seed Figure S1)")
+    ax.set_title("error against the reference neighbour (seed Fig. S1)")
     ax.xaxis.get_major_locator().set_params(integer=True)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize="x-small")

@@ -55,7 +55,7 @@ SUMMARY = {
     "time_to_half": ("1", "first time the furrow radius reaches 0.5 R, in units of t_a (NaN: not reached)"),
     "volume_drift": ("1", "relative volume change V(final_time)/V(0) - 1"),
     "max_volume_drift": ("1", "largest |V(t)/V(0) - 1| of the run"),
-    "wall_time": ("s", "wall time of the run (sum of the step wall times)"),
+    "wall_time": ("s", "wall time of the run (set-up and every step)"),
     "n_steps": ("1", "number of time steps taken"),
     "status_time": ("1", "time at which the run ended, in units of t_a"),
 }
@@ -153,10 +153,10 @@ def run_summary(ds, path: str = "", study: str = "") -> dict:
     radius = ds["furrow_radius"].values.astype(float)
     volume = ds["volume"].values.astype(float)
     drift = volume / volume[0] - 1.0 if volume.size else np.array([math.nan])
-    if "step_wall_time" in ds:
-        wall = float(np.nansum(ds["step_wall_time"].values))
+    if "wall_time" in ds.attrs:
+        wall = float(ds.attrs["wall_time"])
     else:
-        wall = float(ds.attrs.get("wall_time", math.nan))
+        wall = float(np.nansum(ds["step_wall_time"].values)) if "step_wall_time" in ds else math.nan
     row.update(
         final_time=float(time[-1]) if time.size else math.nan,
         final_furrow_radius=float(radius[-1]) if radius.size else math.nan,

@@ -205,8 +205,8 @@ def accuracy_reference():
     return run_path(grid_runs("accuracy", [entry], fixed)[0])
 
 
-def cli_overrides(w):
-    """The `--set key=value` arguments of `cortex simulate` for the run wildcards `w`."""
+def run_overrides(w):
+    """The overrides ("key=value", as `cortex simulate --set`) of the run wildcards `w`."""
     eta_s = float(_value(BASES[w.base], "physics.eta_s"))
     sets = {
         "model": w.model,
@@ -217,8 +217,8 @@ def cli_overrides(w):
         "time.dt": float(w.dt),
         "time.integrator": w.integrator,
     }
-    return " ".join(f"--set {key}={value!r}" if isinstance(value, float)
-                    else f"--set {key}={value}" for key, value in sets.items())
+    return [f"{key}={value!r}" if isinstance(value, float) else f"{key}={value}"
+            for key, value in sets.items()]
 
 
 def meridian_runs():

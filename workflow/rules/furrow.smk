@@ -1,6 +1,8 @@
-# Trajectories: one `cortex simulate` run per file, its run config written once per base
-# (results/runs/<base>/run.yaml) and the swept keys set with --set. The furrow, accuracy and
-# stability studies share this rule (a run with the same parameters is computed once).
+# Trajectories: one cortex.simulate run per file (as `cortex simulate run.yaml --set ...`), its
+# run config written once per base (results/runs/<base>/run.yaml), the swept keys set as
+# overrides. The furrow, accuracy and stability studies share this rule (a run with the same
+# parameters is computed once). A run that ends unstable or failed is a result (its status is
+# in the file), not a failed job; only a refused config or a crash stops the pipeline.
 
 
 rule run_config:
@@ -25,8 +27,7 @@ rule simulate:
     output:
         RUN,
     params:
-        python=sys.executable,
-        sets=cli_overrides,
+        overrides=run_overrides,
     log:
         log_of(RUN),
     benchmark:
@@ -34,8 +35,8 @@ rule simulate:
     threads: 1
     resources:
         **resources_of("simulate"),
-    shell:
-        "{params.python} -m cortex simulate {input.config} -o {output} {params.sets} > {log} 2>&1"
+    script:
+        "../scripts/simulate.py"
 
 
 rule accuracy_table:
