@@ -122,17 +122,12 @@ def _pop(cfg, dotted):
         cfg.pop(last, None)
 
 
-def _run_schema_default(dotted):
-    """The default of a run key, from the package's run schema (the one source of defaults)."""
-    schema = yaml.safe_load(open(os.path.join(workflow.basedir, "cortex", "schemas", "run.yaml")))
-    for part in dotted.split("."):
-        schema = schema["properties"][part]
-    return schema["default"]
+def _value(run_cfg, dotted):
+    """The value of a run key after the package's own resolution (scene and schema defaults):
+    cortex.config.resolve is the one source of defaults; it also checks the run config."""
+    from cortex.config import resolve
 
-
-def _value(study_run, dotted):
-    value = _get(study_run, dotted)
-    return _run_schema_default(dotted) if value is None else value
+    return _get(resolve(run_cfg), dotted)
 
 
 BASES = {}  # base name -> run config without the swept keys
