@@ -13,6 +13,7 @@
 import os
 import sys
 
+from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version, validate
 
 min_version("8.0")
@@ -21,7 +22,16 @@ min_version("8.0")
 configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 
 
-validate(config, os.path.join(workflow.basedir, "config", "schema.yaml"), set_default=False)
+try:
+    validate(config, os.path.join(workflow.basedir, "config", "schema.yaml"), set_default=False)
+except WorkflowError as error:  # one line naming the key instead of the schema dump
+    import jsonschema
+
+    cause = next((a for a in error.args if isinstance(a, jsonschema.ValidationError)), None)
+    if cause is None:
+        raise
+    key = ".".join(str(part) for part in cause.absolute_path) or "(top level)"
+    raise WorkflowError(f"Error validating config file: {key}: {cause.message}") from None
 
 
 report: "workflow/report/workflow.rst"

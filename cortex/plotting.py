@@ -34,6 +34,12 @@ def _figure(**kwargs):
     return plt.subplots(**kwargs)
 
 
+def _null_formatter():
+    from matplotlib.ticker import NullFormatter
+
+    return NullFormatter()
+
+
 def _save(fig, path, dpi):
     import matplotlib.pyplot as plt
 
@@ -384,7 +390,7 @@ def plot_stability_map(table, path, dpi: int = 150):
     cells = list(table.groupby(["integrator", "eta_cb"], sort=True))
     ncols = min(3, len(cells))
     nrows = int(math.ceil(len(cells) / ncols))
-    fig, axes = _figure(nrows=nrows, ncols=ncols, figsize=(4.4 * ncols, 3.4 * nrows + 0.6),
+    fig, axes = _figure(nrows=nrows, ncols=ncols, figsize=(max(4.4 * ncols, 6.4), 3.4 * nrows + 0.8),
                         layout="constrained", squeeze=False, sharex=True, sharey=True)
     sizes = sorted(table["n_nodes"].unique())
     seen = set()
@@ -399,6 +405,11 @@ def plot_stability_map(table, path, dpi: int = 150):
                 ax.annotate(f"{row['status_reason']}\nt={row['status_time']:.3g}", (row["dt"], y),
                             fontsize=6, xytext=(4, -10), textcoords="offset points")
         ax.set_xscale("log")
+        dts = sorted(table["dt"].unique())
+        ax.set_xticks(dts, [f"{dt:g}" for dt in dts], rotation=30)
+        ax.xaxis.set_minor_formatter(_null_formatter())
+        ax.set_xlim(dts[0] / 1.6, dts[-1] * 1.6)
+        ax.set_ylim(-0.6, len(sizes) - 0.4)
         ax.set_yticks(range(len(sizes)), [f"N={n}" for n in sizes])
         ax.set_title(f"{integrator}, $\\eta_{{cb}}$ = {eta_cb:g} $\\eta_s R^2$", fontsize="small")
         ax.grid(True, which="both", alpha=0.3)
@@ -412,5 +423,5 @@ def plot_stability_map(table, path, dpi: int = 150):
                 handles.append(h)
                 names.append(n)
     fig.legend(handles, names, loc="outside lower center", ncol=len(names), fontsize="small")
-    fig.suptitle("stability map of the 3D furrow (failure: reason and time [t_a])")
+    fig.suptitle("stability map of the furrow runs\n(a failure: its reason and time in $t_a$)", fontsize="medium")
     return _save(fig, path, dpi)
