@@ -27,8 +27,8 @@ try:
 except WorkflowError as error:  # one line naming the key instead of the schema dump
     import jsonschema
 
-    cause = next((a for a in error.args if isinstance(a, jsonschema.ValidationError)), None)
-    if cause is None:
+    cause = error.__context__  # validate() raises WorkflowError while handling the ValidationError
+    if not isinstance(cause, jsonschema.ValidationError):
         raise
     key = ".".join(str(part) for part in cause.absolute_path) or "(top level)"
     raise WorkflowError(f"Error validating config file: {key}: {cause.message}") from None
