@@ -45,6 +45,23 @@ include: "workflow/rules/figures.smk"
 include: "workflow/rules/export.smk"
 
 
+# cheap jobs run on the submitting node under a cluster profile
+localrules:
+    all,
+    run_config,
+    aggregate_validation,
+    aggregate_reference_neighbour,
+    accuracy_table,
+    stability_table,
+    export,
+    plot_convergence,
+    plot_reference_neighbour,
+    plot_accuracy_speed,
+    plot_furrow_radius,
+    plot_meridians,
+    plot_stability_map,
+
+
 rule all:
     input:
         rules.aggregate_validation.output,
