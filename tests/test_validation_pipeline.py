@@ -54,6 +54,7 @@ def test_validate_case_contents(mode):
     assert a["Conventions"] == "CF-1.11" and a["cortex_version"] == __version__ and a["created"]
     assert (a["n_nodes"], a["method"], a["mode"], a["eta_b_ratio"], a["seed"], a["eta_cb"]) == \
         (162, "collocation", mode, 1.0, 1, 0.0)
+    assert (a["fit"], a["fit_degree"], a["fit_rings"], a["reference_neighbour"]) == ("d2r1", 2, 1, 0)
     assert int(ds["n_unknowns"]) == {"fixed": 327, "deformable": 493}[mode]
 
 
@@ -75,13 +76,26 @@ def test_validate_case_matches_exact(mode):
     assert float(ds["residual"]) < 1e-10
 
 
+@pytest.mark.parametrize("mode", ["fixed", "deformable"])
+def test_validate_case_fit_and_reference_neighbour(mode):
+    base = validate_case(642, "collocation", mode, 1.0)
+    quartic = validate_case(642, "collocation", mode, 1.0, fit_degree=4, fit_rings=2)
+    assert quartic.attrs["fit"] == "d4r2"
+    assert float(quartic["E2"]) < float(base["E2"]) / 10  # quartic 2-ring: far below the quadratic
+    other = validate_case(642, "collocation", mode, 1.0, reference_neighbour=3)
+    assert other.attrs["reference_neighbour"] == 3  # the frame choice does not change the result
+    assert float(other["E2"]) == pytest.approx(float(base["E2"]), rel=1e-6)
+
+
 def test_validate_case_round_trip_and_bad_arguments(tmp_path):
     ds = validate_case(42, "collocation", "deformable", 0.5, seed=2, eta_cb=1e-6)
     back = load_dataset(save_dataset(ds, tmp_path / "case.nc"))
     assert back["velocity"].attrs["units"] == "R/t_a" and back.attrs["eta_b"] == 0.5
     np.testing.assert_array_equal(back["velocity"].values, ds["velocity"].values)
     for kwargs, word in [(dict(method="magic"), "method"), (dict(mode="soft"), "mode"),
-                         (dict(eta_b_ratio=0.0), "eta_b_ratio"), (dict(n_nodes=100), "n_nodes")]:
+                         (dict(eta_b_ratio=0.0), "eta_b_ratio"), (dict(n_nodes=100), "n_nodes"),
+                         (dict(fit_degree=5), "degree"), (dict(fit_degree=4, fit_rings=1), "rings"),
+                         (dict(reference_neighbour=-1), "reference_neighbour")]:
         args = dict(n_nodes=42, method="collocation", mode="fixed", eta_b_ratio=1.0) | kwargs
         with pytest.raises(ValueError, match=word):
             validate_case(**args)
@@ -89,7 +103,7 @@ def test_validate_case_round_trip_and_bad_arguments(tmp_path):
 
 def test_aggregate_validation_coordinates(case_files):
     ds = aggregate_validation(case_files[::-1])  # order of the paths does not matter
-    assert ds["E2"].dims == ("n_nodes", "method", "mode", "eta_b_ratio")
+    assert ds["E2"].dims == ("n_nodes", "method", "mode", "eta_b_ratio", "fit", "reference_neighbour")
     assert list(ds["n_nodes"].values) == [42, 162, 642]
     assert list(ds["method"].values) == ["collocation"]
     assert sorted(ds["mode"].values) == ["deformable", "fixed"]
@@ -141,37 +155,46 @@ def _snakemake(workdir, *args, timeout=240):
 def test_snakemake_tiny_sweep(tmp_path):
     config = tmp_path / "tiny.yaml"
     config.write_text("validation: {sizes: [42, 162], methods: [collocation], modes: [fixed], "
-                      "eta_b_ratios: [1.0, 2.0], seed: 1}\n")
-    res = _snakemake(tmp_path, "--configfile", str(config))
+                      "eta_b_ratios: [1.0, 2.0], fits: [{degree: 2, rings: 1}], seed: 1, eta_cb: 0.0}\n")
+    targets = ["results/validation/validation.nc", "results/validation/convergence.csv",
+               "results/figures/convergence.png"]
+    res = _snakemake(tmp_path, *targets, "--configfile", str(config))
     assert res.returncode == 0, res.stderr[-3000:]
     out = tmp_path / "results"
-    assert sorted(p.name for p in (out / "validation").glob("N*.nc")) == [
-        "N162_collocation_fixed_eb1.0.nc", "N162_collocation_fixed_eb2.0.nc",
-        "N42_collocation_fixed_eb1.0.nc", "N42_collocation_fixed_eb2.0.nc"]
+    assert sorted(p.name for p in (out / "validation" / "cases").glob("N*.nc")) == [
+        f"N{n}_collocation_fixed_eb{q}_fitd2r1_rn0_seed1_ecb0.nc" for n in (162, 42) for q in (1, 2)]
+    for case in (out / "validation" / "cases").glob("N*.nc"):  # every case has its log and benchmark
+        rel = case.relative_to(out).with_suffix("")
+        assert (out / "logs" / rel).with_suffix(".log").exists()
+        assert (out / "benchmarks" / rel).with_suffix(".tsv").exists()
     ds = load_dataset(out / "validation" / "validation.nc")
     assert list(ds["n_nodes"].values) == [42, 162] and list(ds["mode"].values) == ["fixed"]
+    assert list(ds["fit"].values) == ["d2r1"] and list(ds["reference_neighbour"].values) == [0]
     with open(out / "validation" / "convergence.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["eta_b_ratio"] for r in rows] == ["1", "2"]
     assert all(abs(float(r["order"]) - 2.0) < 0.15 for r in rows)
     assert (out / "figures" / "convergence.png").stat().st_size > 0
+    again = _snakemake(tmp_path, *targets, "--configfile", str(config), "-n")
+    assert "Nothing to be done" in again.stdout + again.stderr
 
 
 def test_snakemake_dry_run_default_config(tmp_path):
-    res = _snakemake(tmp_path, "-n", timeout=120)
+    res = _snakemake(tmp_path, "-n", "results/validation/validation.nc", timeout=120)
     assert res.returncode == 0, res.stderr[-3000:]
     text = res.stdout + res.stderr
-    assert re.search(r"validate_sphere\s+18\b", text), text[-2000:]
-    assert "results/validation/N2562_collocation_deformable_eb0.5.nc" in text
+    # 3 sizes x 2 methods x 2 modes x 3 ratios x 2 fits
+    assert re.search(r"validate_sphere\s+72\b", text), text[-2000:]
+    assert "results/validation/cases/N2562_least-squares_deformable_eb0.5_fitd4r2_rn0_seed1_ecb0.nc" in text
     assert not (tmp_path / "results").exists()
 
 
 def test_snakemake_invalid_config_rejected(tmp_path):
     config = tmp_path / "bad.yaml"
-    config.write_text("validation: {sizes: [42], methods: [magic], modes: [fixed], eta_b_ratios: [1.0]}\n")
+    config.write_text("validation: {sizes: [42], methods: [magic], modes: [fixed], eta_b_ratios: [1.0], "
+                      "fits: [{degree: 2, rings: 1}]}\n")
     res = _snakemake(tmp_path, "-n", "--configfile", str(config), timeout=120)
     text = res.stdout + res.stderr  # snakemake -n reports on stdout
     assert res.returncode != 0
-    assert "Error validating config file" in text
-    assert "'magic' is not one of ['collocation', 'least-squares']" in text
+    assert "Error validating config file: validation.methods.0: 'magic' is not one of" in text
     assert not (tmp_path / "results").exists()
