@@ -1,0 +1,116 @@
+"""End to end: `snakemake -j2 --configfile .test/config.yaml` makes every expected file.
+
+The outputs are counted against the dry run's job table rather than trusting the exit code
+(snakemake issue 3023: rules silently not running on Python 3.11 with Snakemake 8+)."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from cortex.io import load_dataset
+from cortex.summary import SWEPT
+
+REPO = Path(__file__).resolve().parents[1]
+TEST_CONFIG = REPO / ".test" / "config.yaml"
+PNG = b"\x89PNG\r\n\x1a\n"
+FIGURES = ("convergence", "reference_neighbour", "accuracy_speed", "furrow_radius", "meridians", "stability_map")
+
+
+def _snakemake(workdir, *args, timeout=600):
+    exe = shutil.which("snakemake")
+    if exe is None:
+        pytest.skip("the `snakemake` executable is not on PATH (pip install -e . installs it)")
+    cmd = [exe, "--cores", "2", "--snakefile", str(REPO / "Snakefile"), "--directory", str(workdir), *args,
+           "--configfile", str(TEST_CONFIG)]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    return res, res.stdout + res.stderr
+
+
+def job_counts(text):
+    """rule -> count from the job-stats table of `snakemake -n`."""
+    import re
+
+    table = text[text.index("Job stats:"):]
+    return {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\w+)\s+(\d+)$", table, re.M)}
+
+
+@pytest.fixture(scope="module")
+def pipeline(tmp_path_factory):
+    """The test sweep run once: (work directory, job counts of its dry run, output of the run)."""
+    work = tmp_path_factory.mktemp("e2e")
+    res, text = _snakemake(work, "-n")
+    assert res.returncode == 0, text[-3000:]
+    counts = job_counts(text)
+    res, text = _snakemake(work)
+    assert res.returncode == 0, text[-4000:]
+    return work, counts, text
+
+
+@pytest.mark.slow
+def test_every_expected_file(pipeline):
+    work, counts, _ = pipeline
+    out = work / "results"
+    config = yaml.safe_load(TEST_CONFIG.read_text())
+    runs = sorted((out / "runs").glob("base-*/*/*/*.nc"))
+    # furrow 3D x 2 zeta_hat + 1D x 2; accuracy adds its reference (its grid repeats furrow runs);
+    # the stability base (its own t_end) adds 2
+    assert len(runs) == counts["simulate"] == 7
+    assert len(list((out / "runs").glob("base-*/run.yaml"))) == counts["run_config"] == 2
+    cases = sorted((out / "validation" / "cases").glob("*.nc"))
+    assert len(cases) == counts["validate_sphere"] == 4 + 1
+    for name in FIGURES:
+        data = (out / "figures" / f"{name}.png").read_bytes()
+        assert data[:8] == PNG and len(data) > 10_000, name
+    for path in ("validation/validation.nc", "validation/convergence.csv", "validation/reference_neighbour.nc",
+                 "accuracy/accuracy.csv", "stability/stability.csv", "stability/stability.nc",
+                 "export/summary.csv", "export/summary.nc", "export/cortex_dataset.nc"):
+        assert (out / path).stat().st_size > 0, path
+    jobs = sum(n for rule, n in counts.items() if rule not in ("all", "total"))
+    assert len(list((out / "logs").rglob("*.log"))) == jobs  # every job has its log ...
+    assert len(list((out / "benchmarks").rglob("*.tsv"))) == jobs  # ... and its benchmark
+    for run in runs:  # every run's log says how it ended
+        log = (out / "logs" / run.relative_to(out)).with_suffix(".log").read_text()
+        assert "status " in log, log[-500:]
+    assert config["validation"]["sizes"] == [42, 162]
+
+
+@pytest.mark.slow
+def test_export_has_the_swept_coordinates(pipeline):
+    work, _, _ = pipeline
+    ds = load_dataset(work / "results/export/cortex_dataset.nc")
+    assert ds.sizes["run"] == 7
+    for name in SWEPT:
+        assert ds[name].dims == ("run",), name
+    assert sorted(set(ds["model"].values)) == ["3d", "axisymmetric"]
+    assert sorted(set(ds["zeta_hat"].values)) == [3.0, 9.0]
+    assert sorted(set(ds["dt"].values)) == [2.5e-3, 5e-3, 4e-2]
+    for k in range(ds.sizes["run"]):  # each run's series are those of its own file
+        run = load_dataset(work / str(ds["path"].values[k]))
+        n = int(ds["n_times"].values[k])
+        np.testing.assert_array_equal(ds["time"].values[k, :n], run["time"].values)
+        np.testing.assert_array_equal(ds["furrow_radius"].values[k, :n], run["furrow_radius"].values)
+        assert ds["status"].values[k] == run.attrs["status"]
+        assert ds["final_furrow_radius"].values[k] == run["furrow_radius"].values[-1]
+    three = ds.where((ds["model"] == "3d") & (ds["dt"] == 5e-3) & (ds["zeta_hat"] == 9.0), drop=True)
+    one = ds.where((ds["model"] == "axisymmetric") & (ds["dt"] == 5e-3) & (ds["zeta_hat"] == 9.0), drop=True)
+    # the deeper the stress ring, the faster the furrow; 3D and 1D agree to a few per cent at t = 0.04
+    assert float(three["final_furrow_radius"]) == pytest.approx(float(one["final_furrow_radius"]), rel=0.03)
+    assert ds.attrs["Conventions"] == "CF-1.11" and "data_dictionary" in ds.attrs
+
+
+@pytest.mark.slow
+def test_rerun_is_a_no_op_and_report_builds(pipeline):
+    work, _, _ = pipeline
+    res, text = _snakemake(work, "-n")
+    assert res.returncode == 0 and "Nothing to be done" in text, text[-2000:]
+    res, text = _snakemake(work, "--report", "results/report.html")
+    assert res.returncode == 0, text[-3000:]
+    html = (work / "results/report.html").read_text(errors="replace")
+    for name in FIGURES:
+        assert f"{name}.png" in html, name
