@@ -60,6 +60,8 @@ localrules:
     plot_furrow_radius,
     plot_meridians,
     plot_stability_map,
+    render_shapes,
+    animate,
 
 
 rule all:
@@ -70,4 +72,5 @@ rule all:
         rules.stability_table.output,
         rules.export.output,
         figure_files(),
+        render_files(),
     default_target: True

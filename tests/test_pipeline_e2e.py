@@ -19,7 +19,8 @@ from cortex.summary import SWEPT
 REPO = Path(__file__).resolve().parents[1]
 TEST_CONFIG = REPO / ".test" / "config.yaml"
 PNG = b"\x89PNG\r\n\x1a\n"
-FIGURES = ("convergence", "reference_neighbour", "accuracy_speed", "furrow_radius", "meridians", "stability_map")
+FIGURES = ("convergence", "reference_neighbour", "accuracy_speed", "furrow_radius", "meridians", "stability_map",
+           "shapes")
 
 
 def _snakemake(workdir, *args, timeout=600):
@@ -67,6 +68,8 @@ def test_every_expected_file(pipeline):
     for name in FIGURES:
         data = (out / "figures" / f"{name}.png").read_bytes()
         assert data[:8] == PNG and len(data) > 10_000, name
+    gif = (out / "figures" / "furrow.gif").read_bytes()
+    assert gif[:6] == b"GIF89a" and len(gif) > 10_000
     for path in ("validation/validation.nc", "validation/convergence.csv", "validation/reference_neighbour.nc",
                  "accuracy/accuracy.csv", "stability/stability.csv", "stability/stability.nc",
                  "export/summary.csv", "export/summary.nc", "export/cortex_dataset.nc"):

@@ -126,3 +126,53 @@ def figure_files():
     if meridian_runs():
         files.append(FIGURES + "/meridians.png")
     return files
+
+
+# --------------------------------------------------------------------------- renders (pyvista)
+
+RENDERS = config["renders"]
+
+
+rule render_shapes:
+    input:
+        lambda w: render_run(),
+    output:
+        report(FIGURES + "/shapes.png", caption="../report/shapes.rst", category="Furrow",
+               subcategory="Renders"),
+    params:
+        times=RENDERS["times"],
+    log:
+        RESULTS + "/logs/figures/shapes.log",
+    benchmark:
+        RESULTS + "/benchmarks/figures/shapes.tsv"
+    threads: 1
+    resources:
+        **resources_of("light"),
+    script:
+        "../scripts/render_shapes.py"
+
+
+rule animate:
+    input:
+        lambda w: render_run(),
+    output:
+        report(FIGURES + "/furrow.gif", caption="../report/animation.rst", category="Furrow",
+               subcategory="Renders"),
+    params:
+        fps=RENDERS["fps"],
+    log:
+        RESULTS + "/logs/figures/animate.log",
+    benchmark:
+        RESULTS + "/benchmarks/figures/animate.tsv"
+    threads: 1
+    resources:
+        **resources_of("light"),
+    script:
+        "../scripts/animate.py"
+
+
+def render_files():
+    """The renders, when enabled and the furrow grid has a 3D run at their parameters."""
+    if not RENDERS["enabled"] or render_run() is None:
+        return []
+    return [FIGURES + "/shapes.png", FIGURES + "/furrow.gif"]
