@@ -236,3 +236,29 @@ def test_slurm_profile_dry_run(tmp_path):
                           "--configfile", str(REPO / ".test/config.yaml"))
     assert res.returncode == 0, text[-3000:]
     assert job_counts(text)["simulate"] > 0
+
+
+def test_renders_headless(tmp_path):
+    """pyvista off screen (EGL / OSMesa without a display): a PNG grid and a GIF of every frame."""
+    import imageio.v3 as iio
+    import xarray as xr
+
+    from cortex import icosphere
+    from cortex.render import animate, render_shapes
+
+    mesh = icosphere(162)
+    x = mesh.points
+    frames = np.stack([x * (1 + 0.1 * k * x[:, 2:3] ** 2) for k in range(3)])
+    ds = xr.Dataset({"position": (("frame", "node", "xyz"), frames),
+                     "zeta": (("frame", "node"), np.repeat((1 + 9 * np.exp(-10 * x[:, 2] ** 2))[None], 3, 0)),
+                     "normal_velocity": (("frame", "node"), np.repeat(x[:, 2][None] ** 2 - 0.3, 3, 0)),
+                     "face_nodes": (("face", "three"), mesh.faces)},
+                    coords={"frame_time": ("frame", [0.0, 0.1, 0.2])})
+    png = render_shapes(ds, [0.0, 0.2, 5.0], tmp_path / "shapes.png", window=(200, 200))
+    image = iio.imread(png)
+    assert image.shape[:2] == (400, 400)  # 2 fields x 2 frames (t = 5 is after the run)
+    assert image[..., :3].std() > 10  # not a blank picture
+    gif = animate(ds, tmp_path / "furrow.gif", fps=5, window=(160, 160))
+    assert iio.imread(gif, index=None).shape[0] == 3
+    with pytest.raises(ValueError, match="field"):
+        animate(ds, tmp_path / "x.gif", field="pressure")
