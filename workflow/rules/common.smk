@@ -234,6 +234,22 @@ def render_run():
     return run_path(finest)
 
 
+def check_models():
+    """Every model named by a sweep must exist in this cortex: refuse at start-up, not in a job."""
+    from cortex.simulation import model_class
+
+    used = {entry["model"] for study in ("furrow", "accuracy", "stability") for entry in config[study]["grid"]}
+    used.add(config["accuracy"]["reference"]["model"])
+    for name in sorted(used):
+        try:
+            model_class(name)
+        except Exception as exc:
+            raise WorkflowError(f"Error in config: model {name!r} is not available in this cortex "
+                                f"({type(exc).__name__}: {exc})") from None
+
+
+check_models()
+
 # Register the run configs of every study now, so that any target can be built on its own.
 for _study in ("furrow", "accuracy", "stability"):
     base_name(study_run(_study))
