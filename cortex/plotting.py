@@ -164,15 +164,16 @@ def plot_reference_neighbour(ds, path, dpi: int = 150):
     return _save(fig, path, dpi)
 
 
-def _pareto_line(ax, cost, error, **kwargs):
+def _pareto_line(ax, cost, error, label="Pareto front", ls="-"):
+    """Circle the points of the Pareto front and join them by the staircase they bound."""
     from cortex.summary import pareto_front
 
     cost, error = np.asarray(cost, dtype=float), np.asarray(error, dtype=float)
     front = pareto_front(cost, error)
     if front.any():
         order = np.argsort(cost[front])
-        ax.plot(cost[front][order], error[front][order], "k-", lw=2.5, alpha=0.35, zorder=0,
-                drawstyle="steps-post", label="Pareto front", **kwargs)
+        ax.plot(cost[front][order], error[front][order], color="k", ls=ls, lw=2.5, alpha=0.35, zorder=0,
+                drawstyle="steps-post", label=label)
         ax.scatter(cost[front], error[front], s=140, facecolors="none", edgecolors="k", lw=1.2, zorder=3)
     return front
 
@@ -209,7 +210,9 @@ def plot_accuracy_speed(validation, accuracy, path, time: float | None = None, d
             ax.scatter(part["wall"], part["E2"], s=sizes, color=f"C{i % 10}",
                        marker="o" if mode == "fixed" else "s", alpha=0.8,
                        label=f"{method}, fit {fit}, {mode}")
-        _pareto_line(ax, frame["wall"], frame["E2"])
+        for mode, part in frame.groupby("mode"):  # the two modes are different questions
+            _pareto_line(ax, part["wall"], part["E2"], label=f"Pareto front ({mode})",
+                         ls="-" if mode == "fixed" else "--")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("wall time of one solve (geometry + assembly + solve)  [s]")
@@ -234,7 +237,7 @@ def plot_accuracy_speed(validation, accuracy, path, time: float | None = None, d
         ax.set_xlabel("wall time of the run  [s]")
         when = f" at t = {time:g} $t_a$" if time is not None else ""
         ax.set_ylabel(f"relative furrow-radius error{when}")
-        ax.set_title("furrow: error against the finest axisymmetric run")
+        ax.set_title("furrow: error against the reference run")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize="x-small")
     return _save(fig, path, dpi)
