@@ -12,23 +12,21 @@ import yaml
 # --------------------------------------------------------------------------- path patterns
 # Every parameter that changes a result is part of a path (a second sweep never overwrites).
 
-RESULTS = "results"
-VALIDATION_CASE = (RESULTS + "/validation/cases/N{n}_{method}_{mode}_eb{eb}_fit{fit}_rn{rn}"
-                   "_seed{seed}_ecb{ecb}.nc")
+VALIDATION_CASE = "results/validation/cases/N{n}_{method}_{mode}_eb{eb}_fit{fit}_rn{rn}_seed{seed}_ecb{ecb}.nc"
 # A trajectory: {base} names the run config without its swept keys (base-<sha256 prefix>, the
 # config itself is written beside the runs as run.yaml); the swept parameters follow.
-RUN_BASE = RESULTS + "/runs/{base}/run.yaml"
-RUN = RESULTS + "/runs/{base}/{model}_N{res}/eb{eb}_zh{zh}_ecb{ecb}/{integrator}_dt{dt}.nc"
+RUN_BASE = "results/runs/{base}/run.yaml"
+RUN = "results/runs/{base}/{model}_N{res}/eb{eb}_zh{zh}_ecb{ecb}/{integrator}_dt{dt}.nc"
 
 
 def log_of(pattern):
     """The log file of an output pattern: results/logs/<same path>.log."""
-    return RESULTS + "/logs/" + pattern[len(RESULTS) + 1:].rsplit(".", 1)[0] + ".log"
+    return f"results/logs/{pattern.removeprefix('results/').rsplit('.', 1)[0]}.log"
 
 
 def benchmark_of(pattern):
     """The benchmark file of an output pattern: results/benchmarks/<same path>.tsv."""
-    return RESULTS + "/benchmarks/" + pattern[len(RESULTS) + 1:].rsplit(".", 1)[0] + ".tsv"
+    return f"results/benchmarks/{pattern.removeprefix('results/').rsplit('.', 1)[0]}.tsv"
 
 
 wildcard_constraints:
@@ -219,8 +217,9 @@ def run_overrides(w):
 def meridian_runs():
     """The furrow trajectories of the meridian figure (config figures.meridians)."""
     fig = config["figures"]["meridians"]
-    return [p for p in study_paths("furrow")
-            if f"/eb{num(fig['eta_b_ratio'])}_zh{num(fig['zeta_hat'])}_" in p]
+    runs = [w for w in grid_runs("furrow", config["furrow"]["grid"])
+            if w["eb"] == num(fig["eta_b_ratio"]) and w["zh"] == num(fig["zeta_hat"])]
+    return list(dict.fromkeys(run_path(w) for w in runs))
 
 
 def render_run():
@@ -232,6 +231,22 @@ def render_run():
         return None
     finest = max(runs, key=lambda w: (int(w["res"]), -float(w["dt"])))
     return run_path(finest)
+
+
+# --------------------------------------------------------------------------- figures
+def figure_files():
+    files = [f"results/figures/{name}.png" for name in
+             ("convergence", "reference_neighbour", "accuracy_speed", "furrow_radius", "stability_map")]
+    if meridian_runs():
+        files.append("results/figures/meridians.png")
+    return files
+
+
+def render_files():
+    """The renders, when enabled and the furrow grid has a 3D run at their parameters."""
+    if not config["renders"]["enabled"] or render_run() is None:
+        return []
+    return ["results/figures/shapes.png", "results/figures/furrow.gif"]
 
 
 def check_models():

@@ -7,14 +7,14 @@ rule export:
         accuracy=lambda w: study_paths("accuracy") + [accuracy_reference()],
         stability=lambda w: study_paths("stability"),
     output:
-        dataset=RESULTS + "/export/cortex_dataset.nc",
-        csv=report(RESULTS + "/export/summary.csv", caption="../report/summary.rst",
+        dataset="results/export/cortex_dataset.nc",
+        csv=report("results/export/summary.csv", caption="../report/summary.rst",
                    category="Furrow", subcategory="Summary"),
-        nc=RESULTS + "/export/summary.nc",
+        nc="results/export/summary.nc",
     log:
-        RESULTS + "/logs/export/export.log",
+        "results/logs/export/export.log",
     benchmark:
-        RESULTS + "/benchmarks/export/export.tsv"
+        "results/benchmarks/export/export.tsv"
     threads: 1
     resources:
         **resources_of("light"),

@@ -1,21 +1,20 @@
 # Figures (cortex.plotting), each marked for `snakemake --report` with its caption.
 
-FIGURES = RESULTS + "/figures"
 DPI = config["figures"]["dpi"]
 
 
 rule plot_convergence:
     input:
-        RESULTS + "/validation/validation.nc",
+        "results/validation/validation.nc",
     output:
-        report(FIGURES + "/convergence.png", caption="../report/convergence.rst",
+        report("results/figures/convergence.png", caption="../report/convergence.rst",
                category="Validation"),
     params:
         dpi=DPI,
     log:
-        RESULTS + "/logs/figures/convergence.log",
+        "results/logs/figures/convergence.log",
     benchmark:
-        RESULTS + "/benchmarks/figures/convergence.tsv"
+        "results/benchmarks/figures/convergence.tsv"
     threads: 1
     resources:
         **resources_of("light"),
@@ -25,16 +24,16 @@ rule plot_convergence:
 
 rule plot_reference_neighbour:
     input:
-        RESULTS + "/validation/reference_neighbour.nc",
+        "results/validation/reference_neighbour.nc",
     output:
-        report(FIGURES + "/reference_neighbour.png", caption="../report/reference_neighbour.rst",
+        report("results/figures/reference_neighbour.png", caption="../report/reference_neighbour.rst",
                category="Validation"),
     params:
         dpi=DPI,
     log:
-        RESULTS + "/logs/figures/reference_neighbour.log",
+        "results/logs/figures/reference_neighbour.log",
     benchmark:
-        RESULTS + "/benchmarks/figures/reference_neighbour.tsv"
+        "results/benchmarks/figures/reference_neighbour.tsv"
     threads: 1
     resources:
         **resources_of("light"),
@@ -44,18 +43,18 @@ rule plot_reference_neighbour:
 
 rule plot_accuracy_speed:
     input:
-        validation=RESULTS + "/validation/validation.nc",
-        accuracy=RESULTS + "/accuracy/accuracy.csv",
+        validation="results/validation/validation.nc",
+        accuracy="results/accuracy/accuracy.csv",
     output:
-        report(FIGURES + "/accuracy_speed.png", caption="../report/accuracy_speed.rst",
+        report("results/figures/accuracy_speed.png", caption="../report/accuracy_speed.rst",
                category="Accuracy and speed"),
     params:
         dpi=DPI,
         time=config["accuracy"]["time"],
     log:
-        RESULTS + "/logs/figures/accuracy_speed.log",
+        "results/logs/figures/accuracy_speed.log",
     benchmark:
-        RESULTS + "/benchmarks/figures/accuracy_speed.tsv"
+        "results/benchmarks/figures/accuracy_speed.tsv"
     threads: 1
     resources:
         **resources_of("light"),
@@ -67,14 +66,14 @@ rule plot_furrow_radius:
     input:
         lambda w: study_paths("furrow"),
     output:
-        report(FIGURES + "/furrow_radius.png", caption="../report/furrow_radius.rst",
+        report("results/figures/furrow_radius.png", caption="../report/furrow_radius.rst",
                category="Furrow"),
     params:
         dpi=DPI,
     log:
-        RESULTS + "/logs/figures/furrow_radius.log",
+        "results/logs/figures/furrow_radius.log",
     benchmark:
-        RESULTS + "/benchmarks/figures/furrow_radius.tsv"
+        "results/benchmarks/figures/furrow_radius.tsv"
     threads: 1
     resources:
         **resources_of("light"),
@@ -86,14 +85,14 @@ rule plot_meridians:
     input:
         lambda w: meridian_runs(),
     output:
-        report(FIGURES + "/meridians.png", caption="../report/meridians.rst", category="Furrow"),
+        report("results/figures/meridians.png", caption="../report/meridians.rst", category="Furrow"),
     params:
         dpi=DPI,
         times=config["figures"]["meridians"]["times"],
     log:
-        RESULTS + "/logs/figures/meridians.log",
+        "results/logs/figures/meridians.log",
     benchmark:
-        RESULTS + "/benchmarks/figures/meridians.tsv"
+        "results/benchmarks/figures/meridians.tsv"
     threads: 1
     resources:
         **resources_of("light"),
@@ -103,16 +102,16 @@ rule plot_meridians:
 
 rule plot_stability_map:
     input:
-        RESULTS + "/stability/stability.csv",
+        "results/stability/stability.csv",
     output:
-        report(FIGURES + "/stability_map.png", caption="../report/stability_map.rst",
+        report("results/figures/stability_map.png", caption="../report/stability_map.rst",
                category="Stability"),
     params:
         dpi=DPI,
     log:
-        RESULTS + "/logs/figures/stability_map.log",
+        "results/logs/figures/stability_map.log",
     benchmark:
-        RESULTS + "/benchmarks/figures/stability_map.tsv"
+        "results/benchmarks/figures/stability_map.tsv"
     threads: 1
     resources:
         **resources_of("light"),
@@ -120,31 +119,22 @@ rule plot_stability_map:
         "../scripts/plot_stability_map.py"
 
 
-def figure_files():
-    files = [FIGURES + f"/{name}.png" for name in
-             ("convergence", "reference_neighbour", "accuracy_speed", "furrow_radius", "stability_map")]
-    if meridian_runs():
-        files.append(FIGURES + "/meridians.png")
-    return files
-
-
 # --------------------------------------------------------------------------- renders (pyvista)
 
-RENDERS = config["renders"]
 
 
 rule render_shapes:
     input:
         lambda w: render_run(),
     output:
-        report(FIGURES + "/shapes.png", caption="../report/shapes.rst", category="Furrow",
+        report("results/figures/shapes.png", caption="../report/shapes.rst", category="Furrow",
                subcategory="Renders"),
     params:
-        times=RENDERS["times"],
+        times=config["renders"]["times"],
     log:
-        RESULTS + "/logs/figures/shapes.log",
+        "results/logs/figures/shapes.log",
     benchmark:
-        RESULTS + "/benchmarks/figures/shapes.tsv"
+        "results/benchmarks/figures/shapes.tsv"
     threads: 1
     resources:
         **resources_of("light"),
@@ -156,23 +146,16 @@ rule animate:
     input:
         lambda w: render_run(),
     output:
-        report(FIGURES + "/furrow.gif", caption="../report/animation.rst", category="Furrow",
+        report("results/figures/furrow.gif", caption="../report/animation.rst", category="Furrow",
                subcategory="Renders"),
     params:
-        fps=RENDERS["fps"],
+        fps=config["renders"]["fps"],
     log:
-        RESULTS + "/logs/figures/animate.log",
+        "results/logs/figures/animate.log",
     benchmark:
-        RESULTS + "/benchmarks/figures/animate.tsv"
+        "results/benchmarks/figures/animate.tsv"
     threads: 1
     resources:
         **resources_of("light"),
     script:
         "../scripts/animate.py"
-
-
-def render_files():
-    """The renders, when enabled and the furrow grid has a 3D run at their parameters."""
-    if not RENDERS["enabled"] or render_run() is None:
-        return []
-    return [FIGURES + "/shapes.png", FIGURES + "/furrow.gif"]

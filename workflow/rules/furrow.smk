@@ -44,13 +44,13 @@ rule accuracy_table:
         runs=lambda w: study_paths("accuracy"),
         reference=lambda w: accuracy_reference(),
     output:
-        RESULTS + "/accuracy/accuracy.csv",
+        "results/accuracy/accuracy.csv",
     params:
         time=config["accuracy"]["time"],
     log:
-        RESULTS + "/logs/accuracy/accuracy_table.log",
+        "results/logs/accuracy/accuracy_table.log",
     benchmark:
-        RESULTS + "/benchmarks/accuracy/accuracy_table.tsv"
+        "results/benchmarks/accuracy/accuracy_table.tsv"
     threads: 1
     resources:
         **resources_of("light"),

@@ -6,14 +6,14 @@ rule stability_table:
     input:
         lambda w: study_paths("stability"),
     output:
-        csv=RESULTS + "/stability/stability.csv",
-        nc=RESULTS + "/stability/stability.nc",
+        csv="results/stability/stability.csv",
+        nc="results/stability/stability.nc",
     params:
         study="stability",
     log:
-        RESULTS + "/logs/stability/stability_table.log",
+        "results/logs/stability/stability_table.log",
     benchmark:
-        RESULTS + "/benchmarks/stability/stability_table.tsv"
+        "results/benchmarks/stability/stability_table.tsv"
     threads: 1
     resources:
         **resources_of("light"),

@@ -20,12 +20,12 @@ rule aggregate_validation:
     input:
         lambda w: validation_cases("validation"),
     output:
-        nc=RESULTS + "/validation/validation.nc",
-        csv=RESULTS + "/validation/convergence.csv",
+        nc="results/validation/validation.nc",
+        csv="results/validation/convergence.csv",
     log:
-        RESULTS + "/logs/validation/aggregate_validation.log",
+        "results/logs/validation/aggregate_validation.log",
     benchmark:
-        RESULTS + "/benchmarks/validation/aggregate_validation.tsv"
+        "results/benchmarks/validation/aggregate_validation.tsv"
     threads: 1
     resources:
         **resources_of("light"),
@@ -37,12 +37,12 @@ rule aggregate_reference_neighbour:
     input:
         lambda w: validation_cases("reference_neighbour"),
     output:
-        nc=RESULTS + "/validation/reference_neighbour.nc",
-        csv=RESULTS + "/validation/reference_neighbour.csv",
+        nc="results/validation/reference_neighbour.nc",
+        csv="results/validation/reference_neighbour.csv",
     log:
-        RESULTS + "/logs/validation/aggregate_reference_neighbour.log",
+        "results/logs/validation/aggregate_reference_neighbour.log",
     benchmark:
-        RESULTS + "/benchmarks/validation/aggregate_reference_neighbour.tsv"
+        "results/benchmarks/validation/aggregate_reference_neighbour.tsv"
     threads: 1
     resources:
         **resources_of("light"),
