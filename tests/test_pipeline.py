@@ -277,3 +277,47 @@ def test_renders_headless(tmp_path):
     assert iio.imread(gif, index=None).shape[0] == 3
     with pytest.raises(ValueError, match="field"):
         animate(ds, tmp_path / "x.gif", field="pressure")
+
+
+def _objects(node, path="config"):
+    """Every object schema (path, node) under `node` (properties and items; not $defs)."""
+    if isinstance(node, dict):
+        if node.get("type") == "object" or "properties" in node:
+            yield path, node
+        for key, value in node.items():
+            if key == "properties":
+                for name, sub in value.items():
+                    yield from _objects(sub, f"{path}.{name}")
+            elif key == "items":
+                yield from _objects(value, f"{path}[]")
+    elif isinstance(node, list):
+        for sub in node:
+            yield from _objects(sub, path)
+
+
+def test_schema_closed_and_defaults_written_in_the_config():
+    schema = yaml.safe_load((REPO / "config/schema.yaml").read_text())
+    for path, node in _objects(schema):
+        assert node.get("additionalProperties") is False, f"{path} is not closed"
+    for name, sub in schema["$defs"].items():
+        for path, node in _objects(sub, f"$defs.{name}"):
+            assert node.get("additionalProperties") is False or "$ref" in node, f"{path} is not closed"
+    config = yaml.safe_load((REPO / "config/config.yaml").read_text())
+    assert set(config) == set(schema["properties"]) == set(schema["required"])
+
+    def check(cfg, node, path):
+        node = _resolve(schema, node)
+        for name, sub in node.get("properties", {}).items():
+            if "default" in sub:
+                assert name in cfg, f"{path}.{name}: default not written in config/config.yaml"
+            if name in cfg and isinstance(cfg[name], dict):
+                check(cfg[name], sub, f"{path}.{name}")
+
+    check(config, schema, "config")
+
+
+def _resolve(schema, node):
+    ref = node.get("$ref", "")
+    if ref.startswith("#/$defs/"):
+        return _resolve(schema, schema["$defs"][ref.split("/")[-1]])
+    return node
