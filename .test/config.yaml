@@ -47,9 +47,9 @@ accuracy:
     - {model: axisymmetric, resolution: [40], dt: [5.0e-3], integrator: [explicit-euler]}
 
 stability:
-  run: {time: {t_end: 0.08}}
+  run: {time: {t_end: 0.2}}
   grid:
-    - {model: 3d, resolution: [162], eta_cb: [1.0e-6], dt: [5.0e-3, 4.0e-2],
+    - {model: 3d, resolution: [162], eta_cb: [1.0e-6], dt: [5.0e-3, 2.0e-2],
        integrator: [explicit-euler]}
 
 figures:

@@ -107,7 +107,11 @@ def test_export_has_the_swept_coordinates(pipeline):
         assert ds[name].dims == ("run",), name
     assert sorted(set(ds["model"].values)) == ["3d", "axisymmetric"]
     assert sorted(set(ds["zeta_hat"].values)) == [3.0, 9.0]
-    assert sorted(set(ds["dt"].values)) == [2.5e-3, 5e-3, 4e-2]
+    assert sorted(set(ds["dt"].values)) == [2.5e-3, 5e-3, 2e-2]
+    # explicit Euler far above its limit at 162 nodes: the stability run ends unstable, data kept
+    bad = ds.where(ds["dt"] == 2e-2, drop=True)
+    assert bad["status"].values.tolist() == ["unstable"] and bad["status_reason"].values.tolist() == ["grid_mode"]
+    assert 0 < float(bad["status_time"]) < 0.2 and int(bad["n_times"]) >= 2
     for k in range(ds.sizes["run"]):  # each run's series are those of its own file
         run = load_dataset(work / str(ds["path"].values[k]))
         n = int(ds["n_times"].values[k])
