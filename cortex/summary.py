@@ -214,10 +214,13 @@ def summary_dataset(table):
                   "path": "path of the run's own NetCDF file (node fields, every step)",
                   "study": "sweep the run belongs to"}
     for name in _TEXT:
-        data[name] = ("run", table[name].to_numpy().astype(str), {"long_name": text_names[name]})
+        target = coords if name == "study" else data
+        target[name] = ("run", table[name].to_numpy().astype(str), {"long_name": text_names[name]})
+    from cortex import __version__
+
     return xr.Dataset(data, coords=coords,
                       attrs=dict(Conventions="CF-1.11", title="cortex shape-evolution summary",
-                                 n_runs=n, created=_now()))
+                                 source=f"cortex {__version__} (cortex.summary)", n_runs=n, created=_now()))
 
 
 def write_summary(table, csv_path, nc_path=None) -> None:
@@ -291,7 +294,7 @@ Dimensions: run (one simulated trajectory), step (index of a computed time step 
 Coordinates along run: the swept parameters model, n_nodes (3D mesh nodes; 0 for the
 axisymmetric model), n_intervals (meridian knot intervals of the axisymmetric model; 0 for 3D),
 eta_b_ratio (eta_b/eta_s), zeta_hat (zeta_hat/zeta0), eta_cb (eta_s R^2), dt (t_a),
-integrator, and study (the sweep: furrow, accuracy, stability).
+integrator, and study (the sweep that asked for the run: furrow, accuracy, stability).
 time(run, step): each run keeps its own time grid (runs differ in time step and end time;
 nothing is interpolated); entries past a run's last step are NaN (n_times(run) are valid).
 Time series (run, step): the per-step diagnostics of the run files (furrow_radius [R],
