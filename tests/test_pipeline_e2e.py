@@ -111,7 +111,7 @@ def test_export_has_the_swept_coordinates(pipeline):
     # explicit Euler far above its limit at 162 nodes: the stability run ends unstable, data kept
     bad = ds.where(ds["dt"] == 2e-2, drop=True)
     assert bad["status"].values.tolist() == ["unstable"] and bad["status_reason"].values.tolist() == ["grid_mode"]
-    assert 0 < float(bad["status_time"]) < 0.2 and int(bad["n_times"]) >= 2
+    assert 0 < bad["status_time"].item() < 0.2 and bad["n_times"].item() >= 2
     for k in range(ds.sizes["run"]):  # each run's series are those of its own file
         run = load_dataset(work / str(ds["path"].values[k]))
         n = int(ds["n_times"].values[k])
@@ -122,7 +122,7 @@ def test_export_has_the_swept_coordinates(pipeline):
     three = ds.where((ds["model"] == "3d") & (ds["dt"] == 5e-3) & (ds["zeta_hat"] == 9.0), drop=True)
     one = ds.where((ds["model"] == "axisymmetric") & (ds["dt"] == 5e-3) & (ds["zeta_hat"] == 9.0), drop=True)
     # the deeper the stress ring, the faster the furrow; 3D and 1D agree to a few per cent at t = 0.04
-    assert float(three["final_furrow_radius"]) == pytest.approx(float(one["final_furrow_radius"]), rel=0.03)
+    assert three["final_furrow_radius"].item() == pytest.approx(one["final_furrow_radius"].item(), rel=0.03)
     assert ds.attrs["Conventions"] == "CF-1.11" and "data_dictionary" in ds.attrs
 
 
