@@ -81,7 +81,7 @@ def plot_convergence(ds, path, dpi: int = 150):
 
     rows = convergence_table(ds)
     modes = list(dict.fromkeys(r["mode"] for r in rows))
-    fig, axes = _figure(nrows=2, ncols=len(modes), figsize=(5.2 * len(modes), 8.0),
+    fig, axes = _figure(nrows=2, ncols=len(modes), figsize=(8.2 * len(modes), 8.0),
                         layout="constrained", squeeze=False, sharex=True)
     groups = list(dict.fromkeys((r["method"], r["fit"]) for r in rows))
     colours = {g: f"C{i % 10}" for i, g in enumerate(groups)}
@@ -96,7 +96,8 @@ def plot_convergence(ds, path, dpi: int = 150):
             ok = np.isfinite(cell["E2"].values)
             h = cell["mean_edge_length"].values[ok]
             style = dict(color=colours[(row["method"], row["fit"])],
-                         marker=markers[row["eta_b_ratio"]], ms=5, lw=1.2)
+                         marker=markers[row["eta_b_ratio"]], ms=5, lw=1.2,
+                         ls="--" if row["method"] == "least-squares" else "-")
             name = _series_label({k: row[k] for k in label_keys}) or "all cases"
             axes[0, col].loglog(h, cell["E2"].values[ok], label=f"{name}: order {row['order']:.2f}", **style)
             axes[1, col].loglog(h, cell["Einf"].values[ok], label=f"{name}: order {row['order_inf']:.2f}", **style)
@@ -106,7 +107,7 @@ def plot_convergence(ds, path, dpi: int = 150):
             ax.set_ylabel(quantity)
             ax.set_title(f"{mode} sphere: {'E_2' if r == 0 else 'E_inf'}")
             ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize="x-small", ncol=1)
+            ax.legend(fontsize="x-small", ncol=1, loc="center left", bbox_to_anchor=(1.01, 0.5))
         axes[1, col].set_xlabel("mean edge length  [R]")
     fixed = [f"{k} {ds[k].values[0]}" for k in ("method", "fit", "reference_neighbour")
              if k in ds.dims and ds.sizes[k] == 1]
