@@ -139,9 +139,9 @@ def base_name(study_run):
     for section in list(base):
         if base[section] == {}:
             del base[section]
-    digest = hashlib.sha256(json.dumps(base, sort_keys=True).encode()).hexdigest()[:8]
-    name = f"base-{digest}"
-    BASES[name] = base
+    text = json.dumps(base, sort_keys=True)
+    name = f"base-{hashlib.sha256(text.encode()).hexdigest()[:8]}"
+    BASES[name] = json.loads(text)  # keys sorted: the same params whatever the order in the config file
     return name
 
 
