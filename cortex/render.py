@@ -63,7 +63,10 @@ def _check(ds, fields):
 
 
 def _limits(ds, name):
-    values = np.asarray(ds[name].values, dtype=float)
+    return _limits_of(name, np.asarray(ds[name].values, dtype=float))
+
+
+def _limits_of(name, values):
     lo, hi = float(np.nanmin(values)), float(np.nanmax(values))
     if name == "normal_velocity":
         m = max(abs(lo), abs(hi), 1e-12)
@@ -82,8 +85,9 @@ def render_shapes(ds, times, path, fields=("zeta", "normal_velocity"), window=(3
     fields : node fields of :data:`FIELDS` colouring the rows.
     window : pixel size of one panel.
 
-    The division axis is vertical (camera in the x-z plane, side view); the colour range of a
-    field is the same in every panel. Returns ``path``.
+    The division axis is vertical (camera in the x-z plane, side view). ζ has one colour range
+    for every time; v^n, which decays by orders of magnitude after the first steps, has its
+    own symmetric range in each panel. Returns ``path``.
     """
     pv = _pyvista()
     _check(ds, fields)
@@ -96,18 +100,23 @@ def render_shapes(ds, times, path, fields=("zeta", "normal_velocity"), window=(3
     plotter.set_background("white")
     for i, name in enumerate(fields):
         title, cmap = FIELDS[name]
-        clim = _limits(ds, name)
+        shared = name == "zeta"  # zeta is carried by the nodes: one colour range for every time
         for j, k in enumerate(frames):
             plotter.subplot(i, j)
             surf = _surface(ds, k)
-            surf.point_data[name] = np.asarray(ds[name].values[k], dtype=float)
+            surf.point_data[name] = values = np.asarray(ds[name].values[k], dtype=float)
+            clim = _limits(ds, name) if shared else _limits_of(name, values)
+            show_bar = (not shared) or j == shape[1] - 1
+            bar_title = title if shared else f"{title} (t = {float(ds['frame_time'].values[k]):.3g})"
             plotter.add_mesh(surf, scalars=name, cmap=cmap, clim=clim, smooth_shading=True,
-                             show_scalar_bar=(j == shape[1] - 1),
-                             scalar_bar_args=dict(title=title, color="black", vertical=True,
-                                                  title_font_size=12, label_font_size=10))
+                             show_scalar_bar=show_bar,
+                             scalar_bar_args=dict(title=bar_title, color="black", vertical=False,
+                                                  position_x=0.15, position_y=0.02, width=0.7, height=0.08,
+                                                  title_font_size=11, label_font_size=10, n_labels=3,
+                                                  fmt="%.2g"))
             plotter.add_text(f"t = {float(ds['frame_time'].values[k]):.3g} t_a", font_size=9, color="black")
             plotter.camera_position = "xz"
-            plotter.camera.zoom(1.2)
+            plotter.camera.zoom(1.1)
     with atomic_output(path) as tmp:
         plotter.screenshot(str(tmp) + ".png")
         os.replace(str(tmp) + ".png", tmp)
