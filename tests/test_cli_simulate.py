@@ -21,8 +21,8 @@ def fake_simulation(monkeypatch):
     module.raises = None
     module.steps = []
 
-    def run(resolved, *, output=None, progress=None):
-        module.calls.append({"resolved": resolved, "output": output})
+    def run(resolved, *, output=None, progress=None, resume=False, log=None):
+        module.calls.append({"resolved": resolved, "output": output, "resume": resume, "log": log})
         for info in module.steps:
             progress(info)
         if module.raises is not None:
@@ -134,6 +134,13 @@ def test_exit_status_per_run_status(status, code, good, tmp_path, capsys, fake_s
         assert err.startswith("error: internal error: the run returned no known status (got 'weird')")
 
 
+@pytest.mark.parametrize("flag, resume", [([], False), (["--resume"], True)])
+def test_resume_flag_is_passed_on(flag, resume, good, tmp_path, capsys, fake_simulation):
+    assert main(["simulate", str(good), "-o", str(tmp_path / "r.nc"), *flag]) == 0
+    (call,) = fake_simulation.calls
+    assert call["resume"] is resume and callable(call["log"])
+
+
 def test_quiet_success_prints_nothing(good, tmp_path, capsys, fake_simulation):
     assert main(["simulate", str(good), "-o", str(tmp_path / "r.nc"), "--quiet"]) == 0
     captured = capsys.readouterr()
@@ -218,7 +225,9 @@ def test_end_to_end_subprocess_tiny_furrow(tmp_path):
     with xr.open_dataset(out) as ds:
         assert ds.attrs["status"] == "completed" and ds.attrs["status_reason"] == "t_end"
         assert ds.attrs["config_hash"] == cc.config_hash(resolved)
-        assert cc.resolve(cc.loads(ds.attrs["config"])) == resolved
+        # the stored YAML carries no machine path (base_dir) and resolves to the same config
+        assert "base_dir" not in cc.loads(ds.attrs["config"])
+        assert cc.config_hash(cc.resolve(cc.loads(ds.attrs["config"]))) == ds.attrs["config_hash"]
         assert ds.sizes["node"] == 162 and ds.sizes["time"] == 11  # steps 0..10 of dt = 1e-3
         assert float(ds["time"][-1]) == pytest.approx(0.01)
         r = ds["furrow_radius"].values
