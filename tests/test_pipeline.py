@@ -156,7 +156,8 @@ def test_summary_and_export_round_trip(tmp_path):
 def test_trajectory_figures(tmp_path):
     from cortex import plotting
 
-    runs = [trajectory(eta_b=q, zeta_hat=zh, model=m, n=162 if m == "3d" else 100)
+    runs = [trajectory(eta_b=q, zeta_hat=zh, model=m, n=162 if m == "3d" else 100, rate=0.1 * zh * q,
+                       wall=1.0 + zh)
             for q in (0.5, 1.0) for zh in (3.0, 9.0) for m in ("3d", "axisymmetric")]
     runs.append(trajectory(dt=0.05, t_end=0.2, status="unstable", reason="grid_mode"))
     out = [plotting.plot_furrow_radius(runs, tmp_path / "radius.png"),
@@ -165,6 +166,7 @@ def test_trajectory_figures(tmp_path):
     table = summary.summary_table(paths, "stability")
     out.append(plotting.plot_stability_map(table, tmp_path / "stability.png"))
     acc = summary.accuracy_table(paths[1:], paths[0], 0.1)
+    assert np.count_nonzero(acc["error"] > 0) >= 4
     out.append(plotting.plot_accuracy_speed(None, acc, tmp_path / "acc.png", time=0.1))
     for path in out:
         assert Path(path).read_bytes()[:8] == PNG and Path(path).stat().st_size > 5000
