@@ -228,10 +228,10 @@ def plot_accuracy_speed(validation, accuracy, path, time: float | None = None, d
         for i, ((model, integrator), part) in enumerate(table.groupby(["model", "integrator"], sort=True)):
             ax.scatter(part["wall_time"], part["error"], s=45, color=f"C{i % 10}",
                        marker="o" if model == "3d" else "^", label=f"{model}, {integrator}")
-            for _, row in part.iterrows():
+            for k, (_, row) in enumerate(part.iterrows()):
                 res = f"N={int(row['n_nodes'])}" if model == "3d" else f"{int(row['n_intervals'])} int."
                 ax.annotate(f"{res}, Δt={row['dt']:g}", (row["wall_time"], row["error"]),
-                            fontsize=6, xytext=(3, 3), textcoords="offset points")
+                            fontsize=6, xytext=(4, 4 - 9 * (k % 3)), textcoords="offset points")
         _pareto_line(ax, table["wall_time"], table["error"])
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -337,7 +337,7 @@ def plot_meridians(runs, times, path, dpi: int = 150):
     three = [(p, ds) for p, ds in runs if p["model"] == "3d"]
     one = [(p, ds) for p, ds in runs if p["model"] != "3d"]
     panels = three or [None]
-    fig, axes = _figure(ncols=len(panels), figsize=(3.6 * len(panels) + 0.6, 4.6),
+    fig, axes = _figure(ncols=len(panels), figsize=(3.6 * len(panels) + 0.6, 5.4),
                         layout="constrained", squeeze=False, sharey=True)
     colours = {t: f"C{i % 10}" for i, t in enumerate(times)}
 
@@ -367,8 +367,9 @@ def plot_meridians(runs, times, path, dpi: int = 150):
         ax.set_aspect("equal")
         ax.set_xlabel("distance from the division axis  [R]")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize="xx-small", markerscale=3)
     axes[0, 0].set_ylabel("position along the division axis  [R]")
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncol=2, fontsize="x-small", markerscale=3)
     p0 = runs[0][0] if runs else {"eta_b_ratio": math.nan, "zeta_hat": math.nan}
     fig.suptitle(f"meridian outlines ($\\eta_b/\\eta_s$ = {p0['eta_b_ratio']:g}, $\\hat\\zeta$ = {p0['zeta_hat']:g})")
     return _save(fig, path, dpi)
