@@ -9,6 +9,18 @@ import json
 
 import yaml
 
+from cortex.config import schema as run_schema
+from cortex.validation import MODES
+
+RUN_SCHEMA = run_schema()  # the enums below come from the package (one source)
+
+
+def _enum(*keys):
+    node = RUN_SCHEMA
+    for key in keys:
+        node = node["properties"][key]
+    return "|".join(str(v) for v in node["enum"] if v is not None)
+
 # --------------------------------------------------------------------------- path patterns
 # Every parameter that changes a result is part of a path (a second sweep never overwrites).
 
@@ -32,8 +44,8 @@ def benchmark_of(pattern):
 wildcard_constraints:
     n=r"\d+",
     res=r"\d+",
-    method=r"collocation|least-squares",
-    mode=r"fixed|deformable",
+    method=_enum("solver", "method"),
+    mode="|".join(MODES),
     fit=r"d\d+r\d+",
     rn=r"\d+",
     seed=r"\d+",
@@ -41,7 +53,7 @@ wildcard_constraints:
     zh=r"[0-9.eE+-]+",
     ecb=r"[0-9.eE+-]+",
     dt=r"[0-9.eE+-]+",
-    model=r"3d|axisymmetric",
+    model=_enum("model"),
     integrator=r"[a-z][a-z0-9-]*",
     base=r"base-[0-9a-f]{8}",
 
