@@ -132,12 +132,18 @@ def _pop(cfg, dotted):
         cfg.pop(last, None)
 
 
+_RESOLVED = {}
+
+
 def _value(run_cfg, dotted):
     """The value of a run key after the package's own resolution (scene and schema defaults):
     cortex.config.resolve is the one source of defaults; it also checks the run config."""
     from cortex.config import resolve
 
-    return _get(resolve(run_cfg), dotted)
+    key = json.dumps(run_cfg, sort_keys=True)
+    if key not in _RESOLVED:
+        _RESOLVED[key] = resolve(run_cfg)
+    return _get(_RESOLVED[key], dotted)
 
 
 BASES = {}  # base name -> run config without the swept keys
