@@ -119,8 +119,9 @@ def test_export_has_the_swept_coordinates(pipeline):
         np.testing.assert_array_equal(ds["furrow_radius"].values[k, :n], run["furrow_radius"].values)
         assert ds["status"].values[k] == run.attrs["status"]
         assert ds["final_furrow_radius"].values[k] == run["furrow_radius"].values[-1]
-    three = ds.where((ds["model"] == "3d") & (ds["dt"] == 5e-3) & (ds["zeta_hat"] == 9.0), drop=True)
-    one = ds.where((ds["model"] == "axisymmetric") & (ds["dt"] == 5e-3) & (ds["zeta_hat"] == 9.0), drop=True)
+    furrow = (ds["study"] == "furrow") & (ds["dt"] == 5e-3) & (ds["zeta_hat"] == 9.0)
+    three = ds.where(furrow & (ds["model"] == "3d"), drop=True)
+    one = ds.where(furrow & (ds["model"] == "axisymmetric"), drop=True)
     # 3D at 162 nodes and 1D at 40 intervals agree to a few per cent at t = 0.04 (measured: 1.6 %)
     assert three["final_furrow_radius"].item() == pytest.approx(one["final_furrow_radius"].item(), rel=0.03)
     assert ds.attrs["Conventions"] == "CF-1.11" and "data_dictionary" in ds.attrs
