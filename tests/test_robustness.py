@@ -42,8 +42,9 @@ def test_rerun_is_identical_but_for_the_listed_nondeterministic_fields(tmp_path,
     assert c.attrs["date_created"].startswith("2023-11-14T22:13:20")
 
 
-def test_resume_after_an_interruption_repeats_the_uninterrupted_run(tmp_path):
-    resolved = config.resolve(SMALL)
+@pytest.mark.parametrize("n_nodes", [162, 642])  # 642: the solver reuses factorisations across steps
+def test_resume_after_an_interruption_repeats_the_uninterrupted_run(tmp_path, n_nodes):
+    resolved = config.resolve({**SMALL, "mesh": {"n_nodes": n_nodes}})
     full = run(resolved, output=tmp_path / "full.nc")
     assert not checkpoint_path(tmp_path / "full.nc").exists()  # deleted after success
 
