@@ -1,6 +1,5 @@
 """Tests for cortex.mesh: constructors, geometry, rings, validation, I/O."""
 
-import time
 import warnings
 
 import numpy as np
@@ -82,12 +81,11 @@ def test_icosphere_bad_n_nodes():
         icosphere(2562.5)
 
 
-def test_icosphere_40962_fast():
-    t = time.perf_counter()
+def test_icosphere_40962_is_a_valid_mesh():
+    # (its construction time is a benchmark's business, not a unit test's: cortex bench scaling)
     m = icosphere(40962)
-    dt = time.perf_counter() - t
-    assert m.n_nodes == 40962
-    assert dt < 1.0, f"icosphere(40962) construction + validation took {dt:.2f} s"
+    assert m.n_nodes == 40962 and m.n_faces == 2 * 40962 - 4
+    assert m.volume == pytest.approx(4 / 3 * np.pi, rel=1e-3)
 
 
 def test_ellipsoid():
