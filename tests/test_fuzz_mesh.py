@@ -65,7 +65,8 @@ KINDS = ["flip", "drop", "duplicate", "index", "repeat", "nan", "coincide", "col
                           st.floats(0, 1)), min_size=1, max_size=3))
 def test_mutated_meshes_are_valid_or_refused_in_one_line(mutations):
     points, faces = BASE.points, BASE.faces
-    for kind, i, j, value in mutations:
+    # mutations of the array types and shapes last: the others index into valid arrays
+    for kind, i, j, value in sorted(mutations, key=lambda m: m[0] in ("dtype", "shape")):
         points, faces = _mutate(points, faces, kind, i, j, value)
     try:
         mesh = Mesh(points, faces)
