@@ -196,6 +196,36 @@ class _LinearlyImplicit(Integrator):
         history["previous"] = solution
         return solution
 
+    def checkpoint(self, history: dict) -> dict:
+        """The last step's positions, the lagged flow (tension) and the initial volume."""
+        import numpy as np
+
+        out = {}
+        if "volume0" in history:
+            out["li_volume0"] = np.float64(history["volume0"])
+        last, prev = history.get("last"), history.get("previous")
+        if last is not None and prev is not None:
+            out.update(li_last_points=(("node", "xyz"), np.array(last["points"])), li_last_step=np.int64(last["step"]),
+                       li_last_dt=np.float64(last["dt"]), li_velocity=(("node", "xyz"), np.array(prev.velocity)),
+                       li_moment=(("node",), np.array(prev.moment)),
+                       li_normal=(("node", "xyz"), np.array(prev.geometry.normal)))
+        return out
+
+    def restore(self, variables: dict, history: dict) -> None:
+        from types import SimpleNamespace
+
+        import numpy as np
+
+        if "li_volume0" in variables:
+            history["volume0"] = float(variables["li_volume0"])
+        if "li_last_points" in variables:
+            history["last"] = {"points": np.array(variables["li_last_points"]), "step": int(variables["li_last_step"]),
+                               "dt": float(variables["li_last_dt"])}
+            velocity, normal = np.array(variables["li_velocity"]), np.array(variables["li_normal"])
+            history["previous"] = SimpleNamespace(
+                velocity=velocity, moment=np.array(variables["li_moment"]), geometry=SimpleNamespace(normal=normal),
+                normal_velocity=np.einsum("ni,ni->n", velocity, normal))
+
     @staticmethod
     def _moved_points(state, plan, solution, dt):
         y, beta = plan[3], plan[4]

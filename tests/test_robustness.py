@@ -150,3 +150,23 @@ def test_sigterm_ends_the_run_cleanly_with_its_steps(tmp_path):
     ds = xr.open_dataset(out)
     assert ds.attrs["status"] == "interrupted" and ds.sizes["time"] >= 6
     assert "SIGTERM" in ds.attrs["status_message"]
+
+
+@pytest.mark.parametrize("model, integrator", [("3d", "bdf2"), ("axisymmetric", "rosenbrock2")])
+def test_resume_of_multistep_integrators_repeats_the_uninterrupted_run(tmp_path, model, integrator):
+    """The integrators' own history (last positions, lagged tension, warm start) is checkpointed."""
+    cfg = {"model": model, "time": {"integrator": integrator, "dt": 1e-2, "t_end": 0.1, "save_every": 3},
+           "output": {"checkpoint_every": 4}}
+    if model == "3d":
+        cfg["mesh"] = {"n_nodes": 642}
+    resolved = config.resolve(cfg)
+    full = run(resolved, output=tmp_path / "full.nc")
+
+    def interrupt(info):
+        if info["step"] == 6:
+            raise KeyboardInterrupt
+
+    run(resolved, output=tmp_path / "part.nc", progress=interrupt)
+    resumed = run(resolved, output=tmp_path / "part.nc", resume=True, log=lambda line: None)
+    assert resumed.attrs["resumed_from_step"] == 4
+    assert deterministic(resumed).drop_attrs().identical(deterministic(full).drop_attrs())
