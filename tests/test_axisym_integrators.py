@@ -13,7 +13,6 @@ import pytest
 import cortex
 from cortex.axisym import integrators as axi
 from cortex.axisym import simulate, solve_flow, sphere
-from cortex.axisym.bench import furrowed_state
 from cortex.axisym.evolve import furrow_tension
 from cortex.axisym.integrators import _labelled_values, _stage_system
 from cortex.axisym.model import AxisymmetricModel, State, volume_and_area
@@ -26,9 +25,12 @@ REFERENCE_9 = {0.1: 0.869042, 0.2: 0.808710, 0.5: 0.698743, 1.0: 0.580726, 1.5: 
 
 @pytest.fixture(scope="module")
 def furrowed():
-    """The zeta_hat = 9 explicit run's shape at furrow radius 0.6."""
-    shape, zeta, _ = furrowed_state(furrow_radius=0.6)
-    return shape, zeta
+    """A furrowed shape: the zeta_hat = 9 run (ROS2, dt = 0.01) where its furrow radius first is <= 0.6."""
+    model = AxisymmetricModel({"active": {"zeta_hat": 9.0}})
+    state, solution = model.initial_state(), None
+    while state.shape.furrow_radius > 0.6:
+        solution, state = axi.step("rosenbrock2", model, state, 0.01, solution)
+    return state.shape, state.zeta
 
 
 @pytest.mark.parametrize("case", ["sphere", "furrowed"])
