@@ -19,7 +19,10 @@ Two methods:
 
 from __future__ import annotations
 
+import functools
+import os
 import time
+import weakref
 
 import numpy as np
 import scipy.sparse as sp
@@ -88,12 +91,17 @@ def _node_order(mesh, reach: int) -> np.ndarray:
     return nested_dissection(mesh.points, np.stack([rows[mask], ring[mask]], axis=1))
 
 
-def dof_permutation(node_order: np.ndarray, dofs_per_node: int, has_moment: bool) -> np.ndarray:
-    """Expand a node ordering to the unknowns: each node's velocity (and moment) unknowns together."""
+def dof_permutation(node_order: np.ndarray, dofs_per_node: int, has_moment: bool,
+                    has_bulk_tension: bool = False) -> np.ndarray:
+    """Expand a node ordering to the unknowns: each node's velocity (moment, bulk tension)
+    unknowns together."""
     n = len(node_order)
     parts = [node_order[:, None] * dofs_per_node + np.arange(dofs_per_node)]
-    if has_moment:
-        parts.append(n * dofs_per_node + node_order[:, None])
+    offset = n * dofs_per_node
+    for present in (has_moment, has_bulk_tension):
+        if present:
+            parts.append(offset + node_order[:, None])
+            offset += n
     return np.concatenate(parts, axis=1).ravel()
 
 
@@ -141,6 +149,108 @@ class SingularSystem(np.linalg.LinAlgError):
     """A factorisation or Schur complement is (numerically) singular."""
 
 
+#: Sparse LU backends: "superlu" (scipy, always there) and "pardiso" (Intel MKL PARDISO through
+#: the optional ``pypardiso`` package: ``pip install cortex[pardiso]``).
+BACKENDS = ("superlu", "pardiso")
+
+
+@functools.lru_cache(maxsize=1)
+def pardiso_available() -> bool:
+    """True when the optional ``pypardiso`` package (MKL PARDISO) can be loaded."""
+    try:
+        import pypardiso  # noqa: F401
+    except (ImportError, OSError):
+        return False
+    return True
+
+
+class PardisoFactorisation:
+    """LU of a square sparse matrix by MKL PARDISO (real non-symmetric, METIS ordering, pivot
+    perturbation 1e-13).
+
+    The symbolic analysis (ordering, fill pattern) depends only on the sparsity pattern: with a
+    ``cache`` dict (a mesh's ``topology_cache``, shared along a trajectory) it is done once per
+    ``key`` and every later matrix of that pattern pays only the numerical factorisation.
+    Perturbed pivots make a single solve approximate (~1e-7 relative); the caller's iterative
+    refinement on the full system repairs it and judges the result, as for SuperLU.
+    """
+
+    pivoting = False
+
+    def __init__(self, matrix: sp.spmatrix, cache: dict | None = None, key=None):
+        import pypardiso
+
+        csr = sp.csr_matrix(matrix)
+        csr.sort_indices()
+        self.matrix = csr
+        entry = cache.get(key) if cache is not None else None
+        if entry is None or not (np.array_equal(entry[1], csr.indptr) and np.array_equal(entry[2], csr.indices)):
+            solver = _new_pardiso_solver(pypardiso)
+            solver.set_iparm(1, 1)  # our own settings, not the defaults
+            solver.set_iparm(18, -1)  # report the non-zeros of the factors
+            solver.set_iparm(2, 2)  # METIS nested dissection
+            solver.set_iparm(10, 13)  # pivot perturbation 1e-13
+            # no scaling / weighted matching: they are computed from the values at the analysis,
+            # and the factors would depend on which matrix of the trajectory was analysed (K has a
+            # non-zero diagonal; the saddle-point border is eliminated through the Schur complement)
+            solver.set_iparm(11, 0)
+            solver.set_iparm(13, 0)
+            solver.set_iparm(8, 0)  # no internal refinement (the caller refines on the full system)
+            solver.set_phase(11)
+            solver._call_pardiso(csr, np.zeros((csr.shape[0], 1)))
+            # PARDISO's memory lives outside Python: released when the last user of the handle goes
+            weakref.finalize(solver, _free_pardiso, solver.free_memory)
+            entry = (solver, csr.indptr.copy(), csr.indices.copy())
+            if cache is not None:
+                cache[key] = entry
+        self._solver = entry[0]
+        self._solver.set_phase(22)
+        try:
+            self._solver._call_pardiso(csr, np.zeros((csr.shape[0], 1)))
+        except Exception as exc:  # pypardiso.PyPardisoError
+            raise SingularSystem(f"PARDISO factorisation failed ({exc})") from exc
+        self._fill = int(self._solver.get_iparm(18))
+        self._token = object()
+        self._solver._cortex_factor = self._token  # which matrix the handle holds now
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        if getattr(self._solver, "_cortex_factor", None) is not self._token:
+            raise RuntimeError("this PARDISO factorisation was replaced by a later one of the same pattern")
+        self._solver.set_phase(33)
+        b = np.asfortranarray(rhs, dtype=float)
+        return self._solver._call_pardiso(self.matrix, b.reshape(len(b), -1)).reshape(rhs.shape)
+
+    @property
+    def fill(self) -> int:
+        """Non-zeros of L + U (PARDISO's count; -1 when not reported)."""
+        return int(self._fill) if self._fill > 0 else -1
+
+
+def _free_pardiso(free_memory) -> None:
+    try:
+        free_memory(everything=True)
+    except Exception:  # noqa: BLE001 - at interpreter exit the library may be gone already
+        pass
+
+
+def _new_pardiso_solver(pypardiso):
+    """A fresh PARDISO handle.  ``PyPardisoSolver()`` looks the MKL library up again every time
+    (``ctypes.util.find_library`` runs ldconfig, ~0.1–3 s); the module's own solver ``ps`` has it
+    loaded, so its library binding is shared and only the per-handle state is new."""
+    base = getattr(pypardiso, "ps", None)
+    if base is None or not hasattr(base, "_mkl_pardiso"):
+        return pypardiso.PyPardisoSolver(mtype=11)
+    import copy
+
+    solver = copy.copy(base)
+    solver.pt = np.zeros(64, dtype=base._pt_type[1])
+    solver.iparm = np.zeros(64, dtype=np.int32)
+    solver.perm = np.zeros(0, dtype=np.int32)
+    solver.mtype, solver.phase, solver.msglvl = 11, 13, False
+    solver.factorized_A = sp.csr_matrix((0, 0))
+    return solver
+
+
 class BorderedSolver:
     """Solver of [[N, C], [R, D]] [x; q] = [a; b]: N (n×n) sparse, C (n×m), R (m×n), D (m×m) dense, m small.
 
@@ -151,14 +261,17 @@ class BorderedSolver:
     pivoting of the whole bordered matrix (the dense border costs fill; the fallback).
     """
 
-    def __init__(self, n_mat, c, r, d, perm=None, whole=False):
+    def __init__(self, n_mat, c, r, d, perm=None, whole=False, backend="superlu", cache=None, key=None):
         self.n, self.m = n_mat.shape[0], c.shape[1]
         self.whole = whole
         if whole:
             full = sp.bmat([[n_mat, sp.csc_matrix(c)], [sp.csc_matrix(r), sp.csc_matrix(d)]], format="csc")
             self.lu = Factorisation(full, None)
             return
-        self.lu = Factorisation(n_mat, perm)
+        if backend == "pardiso":
+            self.lu = PardisoFactorisation(n_mat, cache, ("pardiso", key))
+        else:
+            self.lu = Factorisation(n_mat, perm)
         self.n_inv_c = self.lu.solve(c) if self.m else c
         self.schur = r @ self.n_inv_c - d
         self.r = r
@@ -184,14 +297,19 @@ class BorderedSolver:
         return y - self.n_inv_c @ q, q
 
 
-def _collocation_solver(system, perm, whole=False):
+def _pattern_cache(system):
+    return getattr(system.mesh, "topology_cache", None)
+
+
+def _collocation_solver(system, perm, whole=False, backend="superlu"):
     """K x + G p = f, B x = c."""
     g, b = system.multipliers, system.constraints
-    solver = BorderedSolver(system.matrix, g, b, np.zeros((g.shape[1],) * 2), perm, whole)
+    solver = BorderedSolver(system.matrix, g, b, np.zeros((g.shape[1],) * 2), perm, whole, backend,
+                            _pattern_cache(system), ("collocation", system.matrix.shape[0]))
     return solver, solver.solve
 
 
-def _least_squares_solver(system, perm, whole=False):
+def _least_squares_solver(system, perm, whole=False, backend="superlu"):
     """Constrained least squares of the force residual, through its normal equations:
 
     KᵀWK x + KᵀWG p + Bᵀμ = KᵀW f,   GᵀWK x + GᵀWG p = GᵀW f,   B x = c.
@@ -202,7 +320,8 @@ def _least_squares_solver(system, perm, whole=False):
     border = np.hstack([kt_w @ g, b.T])  # (n, 2m): columns of (p, μ); KᵀWK is symmetric
     corner = np.zeros((2 * m, 2 * m))
     corner[:m, :m] = (g.T * w) @ g
-    solver = BorderedSolver(kt_w @ k, border, border.T, corner, perm, whole)
+    solver = BorderedSolver(kt_w @ k, border, border.T, corner, perm, whole, backend,
+                            _pattern_cache(system), ("least-squares", k.shape[0]))
 
     def solve(rf, rc):
         x, q = solver.solve(kt_w @ rf, np.concatenate([(g.T * w) @ rf, rc]))
@@ -216,7 +335,7 @@ def _relative_residuals(system, x, p):
     k, g, b, rhs = system.matrix, system.multipliers, system.constraints, system.rhs
     kx = k @ x
     res_force = rhs - kx - g @ p
-    res_constraint = -(b @ x)
+    res_constraint = system.constraint_values - b @ x
     scale_f = max(np.linalg.norm(rhs), np.linalg.norm(kx), np.finfo(float).tiny)
     scale_c = max(float(np.max(np.abs(b) @ np.abs(x), initial=0.0)), np.finfo(float).tiny)
     rel = max(np.linalg.norm(res_force) / scale_f, float(np.max(np.abs(res_constraint), initial=0.0)) / scale_c)
@@ -229,7 +348,7 @@ def _refined_solution(system, solve, refinements: int, converged: float = 1e-13)
 
     Returns (x, p, force residual, worst of the force and constraint residuals), all relative.
     """
-    x, p = solve(system.rhs, np.zeros(system.constraints.shape[0]))
+    x, p = solve(system.rhs, system.constraint_values)
     for step in range(refinements + 1):
         res_force, res_constraint, force_rel, worst = _relative_residuals(system, x, p)
         if step == refinements or worst <= converged:
@@ -238,8 +357,137 @@ def _refined_solution(system, solve, refinements: int, converged: float = 1e-13)
         x, p = x + dx, p + dp
 
 
+#: Reuse across the steps of a trajectory (``reuse`` dict of :func:`solve_system`): the
+#: previous factorisation preconditions GMRES on the new bordered system.  A solve that needs
+#: more than REUSE_MAX_ITERATIONS iterations, or does not reach KRYLOV_CONVERGED, is discarded
+#: and the system factorised afresh; a converged solve that needed more than
+#: REUSE_REFRESH_ITERATIONS makes the next solve refactorise (the preconditioner has aged).
+REUSE_MAX_ITERATIONS = 30
+#: Per sparse LU backend, the number of unknowns from which the Krylov reuse is on by default:
+#: below it a fresh factorisation costs no more than the GMRES iterations (measured with
+#: ``cortex bench scaling --solvers``: SuperLU 0.5× the fresh cost from 642 nodes, 0.23× at
+#: 10242; PARDISO's numerical factorisation is 3× cheaper, reuse pays only above 2562 nodes)
+REUSE_MIN_UNKNOWNS = {"superlu": 2000, "pardiso": 20000}
+REUSE_REFRESH_ITERATIONS = 14
+#: relative residual (force and constraint, as in :func:`_relative_residuals`) a Krylov solve
+#: must reach; 10× tighter than the default ``tolerance`` so that its velocities match a fresh
+#: factorisation's to ~1e-10 relative
+KRYLOV_CONVERGED = 1e-10
+
+
+class _Counters(dict):
+    """Counters kept in a ``reuse`` dict (``reuse["stats"]``)."""
+
+    def __init__(self):
+        super().__init__(factorisations=0, krylov_solves=0, krylov_fallbacks=0, refreshes=0,
+                         iterations=[])
+
+
+def _reuse_key(system, method):
+    """What must match for an old factorisation to precondition this system."""
+    return (method, system.matrix.shape[0], system.multipliers.shape[1], system.dofs_per_node,
+            system.has_moment, getattr(system, "has_bulk_tension", False),
+            id(getattr(system.mesh, "topology_cache", system.mesh)))
+
+
+def _krylov_solution(system, precondition, max_iterations: int, converged: float, guess=None):
+    """Solve the bordered system [[K, G], [B, 0]] [x; p] = [rhs; 0] by right-preconditioned
+    GMRES, the preconditioner ``precondition(rf, rc) -> (dx, dp)`` an approximate inverse (the
+    bordered solve of an earlier, slightly different matrix).
+
+    Constraint rows are weighted so that GMRES's 2-norm bounds both relative residuals of
+    :func:`_relative_residuals`.  Returns (x, p, force residual, worst residual, iterations).
+    """
+    from threadpoolctl import threadpool_limits
+
+    # many small vector operations: threaded BLAS only adds wake-up latency (and spins on a busy machine)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _gmres_solution(system, precondition, max_iterations, converged, guess)
+
+
+def _gmres_solution(system, precondition, max_iterations, converged, guess):
+    k, g, b, rhs = system.matrix, system.multipliers, system.constraints, system.rhs
+    n, m = k.shape[0], g.shape[1]
+    if guess is None:
+        x, p = precondition(rhs, np.zeros(m))
+    else:  # a guess (extrapolated from earlier steps), corrected once by the preconditioner
+        x, p = guess
+        res_f, res_c, _, _ = _relative_residuals(system, x, p)
+        dx, dp = precondition(res_f, res_c)
+        x, p = x + dx, p + dp
+    res_f, res_c, force_rel, worst = _relative_residuals(system, x, p)
+    iterations = 0
+    while worst > converged and iterations < max_iterations:
+        scale_f = max(np.linalg.norm(rhs), np.linalg.norm(k @ x), np.finfo(float).tiny)
+        scale_c = max(float(np.max(np.abs(b) @ np.abs(x), initial=0.0)), np.finfo(float).tiny)
+        weight = scale_f / scale_c  # constraint-row weight
+
+        def apply(y):
+            dx, dp = precondition(y[:n], y[n:] / weight)
+            return np.concatenate([k @ dx + g @ dp, weight * (b @ dx)])
+
+        op = spla.LinearOperator((n + m, n + m), matvec=apply, dtype=float)
+        count = [0]
+
+        def callback(_):
+            count[0] += 1
+
+        # a little below the target: the final check recomputes the residual from scratch
+        y, _ = spla.gmres(op, np.concatenate([res_f, weight * res_c]), rtol=0.0,
+                          atol=0.3 * converged * scale_f, restart=max_iterations - iterations, maxiter=1,
+                          callback=callback, callback_type="pr_norm")
+        iterations += max(count[0], 1)
+        dx, dp = precondition(y[:n], y[n:] / weight)
+        x, p = x + dx, p + dp
+        res_f, res_c, force_rel, worst = _relative_residuals(system, x, p)
+    return x, p, force_rel, worst, iterations
+
+
+def _extrapolated_guess(reuse, key):
+    """Polynomial extrapolation of the last solutions of systems like this one (the solution of a
+    slowly changing system changes smoothly): quadratic 3z₂ − 3z₁ + z₀ from three, linear
+    2z₁ − z₀ from two (measured at 2562 nodes: 2–5 fewer GMRES iterations than none); or None."""
+    sols = [s[1:] for s in reuse.get("solutions", []) if s[0] == key]
+    if len(sols) >= 3:
+        (x0, p0), (x1, p1), (x2, p2) = sols[-3:]
+        return 3.0 * (x2 - x1) + x0, 3.0 * (p2 - p1) + p0
+    if len(sols) == 2:
+        (x0, p0), (x1, p1) = sols
+        return 2.0 * x1 - x0, 2.0 * p1 - p0
+    return None
+
+
+def _fresh_solution(builders, method, system, perm, refinements, tolerance, backend="superlu"):
+    """Factorise (Schur-complement block elimination; bordered LU as the fallback) and refine."""
+    try:
+        lu, solve = builders[method](system, perm, backend=backend)
+        x, p, residual, worst = _refined_solution(system, solve, refinements)
+    except SingularSystem:
+        worst = np.inf
+    if not np.isfinite(worst) or worst > tolerance:
+        lu, solve = builders[method](system, None, whole=True)
+        x, p, residual, worst = _refined_solution(system, solve, refinements)
+    return lu, solve, x, p, residual, worst
+
+
+def default_backend(n_unknowns: int, trajectory: bool = True) -> str:
+    """The sparse LU used when none is asked for (see :data:`BACKENDS`).
+
+    In a trajectory (a ``reuse`` dict): PARDISO where the optional ``pypardiso`` is installed
+    (measured 0.35–0.6× SuperLU's fresh factorisation from 642 nodes, the faster preconditioner
+    at 10242; its symbolic analysis is done once), else SuperLU.  A single cold solve uses
+    SuperLU (loading MKL and the analysis are not amortised there).  The environment variable
+    ``CORTEX_LU=superlu|pardiso`` overrides both."""
+    forced = os.environ.get("CORTEX_LU", "").strip().lower()
+    if forced:
+        if forced not in BACKENDS:
+            raise ValueError(f"CORTEX_LU must be one of {BACKENDS}, got {forced!r}")
+        return forced
+    return "pardiso" if trajectory and pardiso_available() else "superlu"
+
+
 def solve_system(system, method: str = "collocation", refinements: int = 2, tolerance: float = 1e-9,
-                 reuse: dict | None = None):
+                 reuse: dict | None = None, backend: str | None = None):
     """Solve a :class:`cortex.assembly.LinearSystem`.
 
     Returns ``(x, p, info)``: unknowns (n,), multipliers (m,), and a dict with the relative
@@ -249,31 +497,92 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     :class:`SingularSystem` (a ValueError) is raised.
 
     ``reuse``: a dict kept by the caller across the solves of one trajectory (same connectivity,
-    slowly changing matrix); the solver may keep factorisations or preconditioners in it.
+    slowly changing matrix).  The solver keeps the last factorisation in it and solves the next
+    system by GMRES preconditioned with it (:func:`_krylov_solution`); a Krylov solve that does
+    not reach :data:`KRYLOV_CONVERGED` within ``reuse.get("max_iterations",
+    REUSE_MAX_ITERATIONS)`` iterations is discarded and the system factorised afresh — never a
+    less accurate answer.  ``reuse["stats"]`` counts factorisations, Krylov solves, fallbacks,
+    refreshes and the iterations of every Krylov solve.  ``reuse["krylov"]``: True/False forces
+    the Krylov reuse on or off (default: on from :data:`REUSE_MIN_UNKNOWNS` unknowns).
+
+    ``backend``: the sparse LU, one of :data:`BACKENDS` (default :func:`default_backend`);
+    "pardiso" needs the optional ``pypardiso`` package and keeps its symbolic analysis on the
+    mesh's ``topology_cache`` (once per trajectory).  The bordered fallback is always SuperLU.
+
+    >>> from cortex import exact, icosphere
+    >>> from cortex.assembly import assemble
+    >>> from cortex.fit import Geometry
+    >>> mesh = icosphere(162)
+    >>> zeta, _, _ = exact.sphere_test_case(mesh.points, False, 1.0, 1.0, 0.0, 1, 1.0)
+    >>> system = assemble(Geometry(mesh), zeta, 1.0, 1.0, 0.0, False)
+    >>> reuse = {"krylov": True}
+    >>> x0, _, _ = solve_system(system, reuse=reuse)
+    >>> x1, _, info = solve_system(system, reuse=reuse)  # same matrix: GMRES converges at once
+    >>> reuse["stats"]["factorisations"], reuse["stats"]["krylov_solves"], info["krylov_iterations"] <= 1
+    (1, 1, True)
+    >>> bool(np.allclose(x0, x1, rtol=0, atol=1e-12 * np.abs(x0).max()))
+    True
     """
     builders = {"collocation": _collocation_solver, "least-squares": _least_squares_solver}
     if method not in builders:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if backend is None:
+        backend = (reuse or {}).get("backend") or default_backend(system.matrix.shape[0], reuse is not None)
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "pardiso" and not pardiso_available():
+        raise ValueError("backend 'pardiso' needs the optional package pypardiso (pip install 'cortex[pardiso]')")
     reach = 1 if method == "collocation" else 2
-    perm = dof_permutation(node_order(system.mesh, reach), system.dofs_per_node, system.has_moment)
+    perm = dof_permutation(node_order(system.mesh, reach), system.dofs_per_node, system.has_moment,
+                           getattr(system, "has_bulk_tension", False))
     t0 = time.perf_counter()
-    try:
-        lu, solve = builders[method](system, perm)
-        x, p, residual, worst = _refined_solution(system, solve, refinements)
-    except SingularSystem:
-        worst = np.inf
-    if not np.isfinite(worst) or worst > tolerance:
-        lu, solve = builders[method](system, None, whole=True)
-        x, p, residual, worst = _refined_solution(system, solve, refinements)
+    stats = None
+    mode, iterations = "factorised", 0
+    if reuse is not None:
+        stats = reuse.setdefault("stats", _Counters())
+        key = _reuse_key(system, method)
+        previous = reuse.get("preconditioner")
+        krylov = reuse.get("krylov", system.matrix.shape[0] >= REUSE_MIN_UNKNOWNS[backend])
+        if (krylov and previous is not None and previous[0] == key
+                and not reuse.get("stale", False)):
+            _, lu, precondition = previous
+            max_it = int(reuse.get("max_iterations", REUSE_MAX_ITERATIONS))
+            x, p, residual, worst, iterations = _krylov_solution(system, precondition, max_it, KRYLOV_CONVERGED,
+                                                                 _extrapolated_guess(reuse, key))
+            if np.isfinite(worst) and worst <= KRYLOV_CONVERGED:
+                mode = "krylov"
+                stats["krylov_solves"] += 1
+                stats["iterations"].append(iterations)
+                if iterations > int(reuse.get("refresh_iterations", REUSE_REFRESH_ITERATIONS)):
+                    reuse["stale"] = True  # the next solve refactorises
+            else:
+                stats["krylov_fallbacks"] += 1
+    if mode == "factorised":
+        lu, solve, x, p, residual, worst = _fresh_solution(builders, method, system, perm, refinements, tolerance,
+                                                           backend)
+        if stats is not None:
+            stats["factorisations"] += 1
+            if reuse.pop("stale", False):
+                stats["refreshes"] += 1
+            if np.isfinite(worst) and worst <= tolerance:
+                reuse["preconditioner"] = (_reuse_key(system, method), lu, solve)
     t_solve = time.perf_counter() - t0
     if not np.isfinite(worst) or worst > tolerance:
+        if reuse is not None:
+            reuse.pop("preconditioner", None)
         raise SingularSystem(f"the linear solve did not converge (relative residual {worst:.2e})")
+    if reuse is not None:  # the last three solutions, for the next initial guess
+        reuse["solutions"] = [s for s in reuse.get("solutions", []) if s[0] == _reuse_key(system, method)][-2:]
+        reuse["solutions"].append((_reuse_key(system, method), x, p))
     info = {
         "residual": residual,
-        "constraint_residual": float(np.max(np.abs(system.constraints @ x), initial=0.0)),
+        "constraint_residual": float(np.max(np.abs(system.constraints @ x - system.constraint_values), initial=0.0)),
         "linear_solve": t_solve,
         "lu_fill": lu.fill,
         "pivoting": lu.pivoting,
         "elimination": "bordered" if lu.whole else "schur",
+        "reuse": mode,
+        "backend": "superlu" if lu.whole else backend,
+        "krylov_iterations": int(iterations),
     }
     return x, p, info

@@ -1,4 +1,5 @@
-"""The sphere validation sweep: one solve per (N, method, mode, η_b/η_s), aggregated and fitted.
+"""The sphere validation sweep: one solve per (N, method, mode, η_b/η_s, fit, reference neighbour),
+aggregated and fitted.
 
 The test case is the one of :mod:`cortex.bench` and ``cortex validate`` (MODEL.md §3): an
 icosphere of radius R = 1, ζ = ζ0 + the l = 2..4 mode mixture
@@ -9,9 +10,11 @@ spherical-harmonic flow.
 * :func:`validate_case` solves one case and returns a small labelled ``xarray.Dataset``
   (node fields, error norms, pressures, timings; CF-style ``units`` / ``long_name``);
 * :func:`aggregate_validation` combines many saved cases into one Dataset whose coordinates
-  are the swept parameters ``(n_nodes, method, mode, eta_b_ratio)``;
+  are the swept parameters :data:`PARAMETERS`;
 * :func:`convergence_table` fits the order of convergence (slope of log E2 against log mean
-  edge length) per ``(method, mode, eta_b_ratio)``; :func:`write_convergence_csv` writes it.
+  edge length) per combination of the other parameters; :func:`write_convergence_csv` writes it;
+* :func:`viscosity_ratio_map` maps E2 and E∞ over (N, mode, bulk formulation, η_b/η_s) with
+  the usable-range warning or the failure of every cell (issue 11, large viscosity ratios).
 
 Units: lengths in R, viscosities in η_s, times in t_a = η_s/ζ0 (so tensions in ζ0 = η_s/t_a,
 velocities in R/t_a, pressures in ζ0/R).
@@ -30,16 +33,18 @@ from cortex.io import atomic_output
 
 __all__ = [
     "MODES", "PARAMETERS", "SCALARS", "validate_case", "aggregate_validation",
-    "convergence_table", "write_convergence_csv",
+    "convergence_table", "write_convergence_csv", "viscosity_ratio_map", "VISCOSITY_RATIOS",
 ]
 
 MODES = ("fixed", "deformable")
+#: The η_b/η_s of the viscosity-ratio map (issue 11).
+VISCOSITY_RATIOS = (0.01, 0.1, 1.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
 L_VALUES = (2, 3, 4)
 ZETA0 = 1.0
 ETA_S = 1.0
 
 #: The swept parameters: the coordinates of the aggregated Dataset, in this order.
-PARAMETERS = ("n_nodes", "method", "mode", "eta_b_ratio")
+PARAMETERS = ("n_nodes", "method", "mode", "eta_b_ratio", "fit", "reference_neighbour")
 
 #: Scalar results of one case: name -> (units, long_name).
 SCALARS = {
@@ -64,7 +69,17 @@ _NODE_FIELDS = {
 }
 
 
-def _check_case(n_nodes, method, mode, eta_b_ratio, seed, eta_cb):
+def fit_label(degree: int, rings: int) -> str:
+    """The label of a local fit, e.g. ``"d2r1"`` (quadratic 1-ring, the seed's method).
+
+    >>> fit_label(4, 2)
+    'd4r2'
+    """
+    return f"d{int(degree)}r{int(rings)}"
+
+
+def _check_case(n_nodes, method, mode, eta_b_ratio, seed, eta_cb, fit_degree=2, fit_rings=1,
+                reference_neighbour=0):
     """Normalised arguments of :func:`validate_case`, or ValueError naming the bad one."""
     from cortex.solve import METHODS
 
@@ -76,7 +91,10 @@ def _check_case(n_nodes, method, mode, eta_b_ratio, seed, eta_cb):
     eta_b_ratio = checks.positive("eta_b_ratio", eta_b_ratio)
     seed = checks.integer("seed", seed, 0)
     eta_cb = checks.nonnegative("eta_cb", eta_cb)
-    return n_nodes, method, mode, eta_b_ratio, seed, eta_cb
+    fit_degree = checks.integer("fit_degree", fit_degree, 2)
+    fit_rings = checks.integer("fit_rings", fit_rings, 1)
+    reference_neighbour = checks.integer("reference_neighbour", reference_neighbour, 0)
+    return n_nodes, method, mode, eta_b_ratio, seed, eta_cb, fit_degree, fit_rings, reference_neighbour
 
 
 def _labelled(data, dims, name, table):
@@ -87,7 +105,8 @@ def _labelled(data, dims, name, table):
 
 
 def validate_case(n_nodes: int, method: str, mode: str, eta_b_ratio: float, seed: int = 1,
-                  eta_cb: float = 0.0):
+                  eta_cb: float = 0.0, fit_degree: int = 2, fit_rings: int = 1,
+                  reference_neighbour: int = 0):
     """Solve the icosphere validation case and compare it with the exact flow.
 
     Parameters
@@ -98,31 +117,42 @@ def validate_case(n_nodes: int, method: str, mode: str, eta_b_ratio: float, seed
     eta_b_ratio : η_b/η_s > 0 (η_s = 1).
     seed : seed of the l = 2..4 mode mixture (``exact.random_modes``).
     eta_cb : bending viscosity ≥ 0 [η_s R²].
+    fit_degree, fit_rings : the local surface fit (:class:`cortex.fit.Geometry`): degree 2, 3
+        or 4 on the 1- or 2-ring (degree > 2 needs 2 rings).
+    reference_neighbour : which 1-ring neighbour fixes each local frame (seed Figure S1).
 
     Returns
     -------
     xarray.Dataset with node fields ``position``, ``velocity``, ``velocity_exact`` (node, xyz),
     ``zeta``, ``node_area`` (node); the 0-d results of :data:`SCALARS`; every variable with
-    ``units`` and ``long_name``; the parameters, cortex version and creation time as attributes.
+    ``units`` and ``long_name``; the parameters (``fit`` = :func:`fit_label`), cortex version
+    and creation time as attributes.
     """
+    import time
+
     import xarray as xr
 
     from cortex import __version__, exact
+    from cortex.fit import Geometry
     from cortex.flow import solve_flow
     from cortex.mesh import icosphere
 
-    n_nodes, method, mode, eta_b_ratio, seed, eta_cb = _check_case(
-        n_nodes, method, mode, eta_b_ratio, seed, eta_cb)
+    (n_nodes, method, mode, eta_b_ratio, seed, eta_cb, fit_degree, fit_rings,
+     reference_neighbour) = _check_case(n_nodes, method, mode, eta_b_ratio, seed, eta_cb,
+                                        fit_degree, fit_rings, reference_neighbour)
     mesh = icosphere(n_nodes)
+    t0 = time.perf_counter()
+    geometry = Geometry(mesh, reference_neighbour, degree=fit_degree, rings=fit_rings)
+    geometry_time = time.perf_counter() - t0
     eta_b = eta_b_ratio * ETA_S
     zeta, v_exact, p_exact = exact.sphere_test_case(
         mesh.points, mode == "fixed", ETA_S, eta_b, eta_cb, seed, ZETA0, L_VALUES)
     flow = solve_flow(mesh, zeta, eta_s=ETA_S, eta_b=eta_b, eta_cb=eta_cb,
-                      fixed_shape=(mode == "fixed"), method=method)
+                      fixed_shape=(mode == "fixed"), method=method, geometry=geometry)
     e2, einf = exact.error_norms(flow.velocity, v_exact, mesh.node_areas)
     scalars = dict(E2=e2, Einf=einf, pressure=flow.pressure, pressure_exact=p_exact,
                    residual=flow.residual, mean_edge_length=mesh.mean_edge_length,
-                   geometry_time=flow.timings["geometry"], assembly_time=flow.timings["assembly"],
+                   geometry_time=geometry_time, assembly_time=flow.timings["assembly"],
                    solve_time=flow.timings["solve"])
     data = {name: _labelled(float(value), (), name, SCALARS) for name, value in scalars.items()}
     data["n_unknowns"] = _labelled(int(flow.info["size"]), (), "n_unknowns", SCALARS)
@@ -134,8 +164,11 @@ def validate_case(n_nodes: int, method: str, mode: str, eta_b_ratio: float, seed
     coords = {"node": np.arange(n_nodes), "xyz": ["x", "y", "z"]}
     attrs = dict(
         Conventions="CF-1.11",
-        title=f"cortex sphere validation: N={n_nodes} {method} {mode} eta_b/eta_s={eta_b_ratio:g}",
-        n_nodes=n_nodes, method=method, mode=mode, eta_b_ratio=eta_b_ratio, seed=seed,
+        title=(f"cortex sphere validation: N={n_nodes} {method} {mode} eta_b/eta_s={eta_b_ratio:g} "
+               f"fit {fit_label(fit_degree, fit_rings)} reference neighbour {reference_neighbour}"),
+        n_nodes=n_nodes, method=method, mode=mode, eta_b_ratio=eta_b_ratio,
+        fit=fit_label(fit_degree, fit_rings), fit_degree=fit_degree, fit_rings=fit_rings,
+        reference_neighbour=reference_neighbour, seed=seed,
         eta_s=ETA_S, eta_b=eta_b, eta_cb=eta_cb, zeta0=ZETA0, l_values=list(L_VALUES), radius=1.0,
         cortex_version=__version__, created=_now(),
     )
@@ -154,6 +187,7 @@ def _case_row(ds) -> dict:
     row = {name: ds.attrs[name] for name in PARAMETERS}
     row["n_nodes"] = int(row["n_nodes"])
     row["eta_b_ratio"] = float(row["eta_b_ratio"])
+    row["reference_neighbour"] = int(row["reference_neighbour"])
     row.update({name: ds[name].item() for name in SCALARS})
     return row
 
@@ -202,6 +236,8 @@ def aggregate_validation(paths):
     out["eta_b_ratio"].attrs = {"units": "1", "long_name": "bulk to shear viscosity ratio eta_b/eta_s"}
     out["method"].attrs = {"long_name": "discretisation method"}
     out["mode"].attrs = {"long_name": "fixed (v^n = 0) or deformable sphere"}
+    out["fit"].attrs = {"long_name": "local surface fit: d<degree>r<rings> (d2r1 = quadratic 1-ring)"}
+    out["reference_neighbour"].attrs = {"units": "1", "long_name": "index of the 1-ring neighbour fixing the local frames"}
     out.attrs = dict(Conventions="CF-1.11", title="cortex sphere validation sweep",
                      **_common_attrs(datasets, paths), n_runs=len(paths), created=_now())
     return out
@@ -220,36 +256,168 @@ def _fitted_order(h, e2) -> float:
 
 
 def convergence_table(ds) -> list[dict]:
-    """Fitted order of convergence per (method, mode, eta_b_ratio) of an aggregated Dataset.
+    """Fitted orders of convergence per combination of the swept parameters other than N.
 
-    Returns one dict per combination with ``method``, ``mode``, ``eta_b_ratio``, ``order`` (slope
-    of log E2 vs log mean edge length over the sizes run; NaN with fewer than 2 sizes),
-    ``n_sizes``, ``sizes`` (space-separated N), ``E2_coarsest`` and ``E2_finest``.
+    Parameters
+    ----------
+    ds : an aggregated Dataset (:func:`aggregate_validation`).
+
+    Returns one dict per (method, mode, eta_b_ratio, fit, reference_neighbour) that has results,
+    with those keys, ``order`` (slope of log E2 vs log mean edge length over the sizes run; NaN
+    with fewer than 2 sizes), ``order_inf`` (the same for E_inf), ``n_sizes``, ``sizes``
+    (space-separated N), ``E2_coarsest`` and ``E2_finest``.
     """
+    import itertools
+
+    others = [name for name in PARAMETERS if name != "n_nodes" and name in ds.dims]
     rows = []
-    for method in ds["method"].values:
-        for mode in ds["mode"].values:
-            for ratio in ds["eta_b_ratio"].values:
-                cell = ds.sel({"method": method, "mode": mode, "eta_b_ratio": ratio})  # `method` is a sel() keyword
-                ok = np.isfinite(cell["E2"].values)
-                sizes = cell["n_nodes"].values[ok]
-                if sizes.size == 0:
-                    continue
-                e2 = cell["E2"].values[ok]
-                rows.append(dict(
-                    method=str(method), mode=str(mode), eta_b_ratio=float(ratio),
-                    order=_fitted_order(cell["mean_edge_length"].values[ok], e2),
-                    n_sizes=int(sizes.size), sizes=" ".join(str(int(n)) for n in sizes),
-                    E2_coarsest=float(e2[0]), E2_finest=float(e2[-1]),
-                ))
+    for values in itertools.product(*(ds[name].values for name in others)):
+        key = dict(zip(others, values))
+        cell = ds.sel(key)
+        ok = np.isfinite(cell["E2"].values)
+        sizes = cell["n_nodes"].values[ok]
+        if sizes.size == 0:
+            continue
+        e2, h = cell["E2"].values[ok], cell["mean_edge_length"].values[ok]
+        row = {name: _plain(value) for name, value in key.items()}
+        row.update(order=_fitted_order(h, e2), order_inf=_fitted_order(h, cell["Einf"].values[ok]),
+                   n_sizes=int(sizes.size), sizes=" ".join(str(int(n)) for n in sizes),
+                   E2_coarsest=float(e2[0]), E2_finest=float(e2[-1]))
+        rows.append(row)
     return rows
+
+
+def _plain(value):
+    """A numpy scalar as a plain Python str / int / float."""
+    return np.asarray(value).item()
 
 
 def write_convergence_csv(rows: list[dict], path) -> None:
     """Write :func:`convergence_table` rows as CSV, atomically."""
-    fields = ["method", "mode", "eta_b_ratio", "order", "n_sizes", "sizes", "E2_coarsest", "E2_finest"]
+    fields = ["method", "mode", "eta_b_ratio", "fit", "reference_neighbour", "order", "order_inf",
+              "n_sizes", "sizes", "E2_coarsest", "E2_finest"]
     with atomic_output(path) as tmp, open(tmp, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=fields)
         writer.writeheader()
         for row in rows:
             writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+
+
+# --------------------------------------------------------------------------- viscosity-ratio map
+
+#: Variables of :func:`viscosity_ratio_map`: name -> (units, long_name).
+RATIO_MAP_VARIABLES = {
+    "E2": ("1", "relative node-area-weighted L2 error of the velocity"),
+    "Einf": ("1", "relative maximum-norm error of the velocity"),
+    "residual": ("1", "relative 2-norm of the discrete force-balance residual"),
+    "constraint_residual": ("R^3/t_a", "largest constraint residual"),
+    "solve_time": ("s", "wall time of the constrained sparse solve"),
+    "formulation": ("", "bulk formulation used (direct | mixed)"),
+    "status": ("", "ok | warned (outside the measured usable range) | failed (no solution)"),
+    "reason": ("", "the solve_flow warning or the failure message ('' when ok)"),
+}
+
+
+def viscosity_ratio_map(sizes=(642, 2562), ratios=VISCOSITY_RATIOS, modes=MODES, bulks=("auto",),
+                        method: str = "collocation", seed: int = 1, eta_cb: float = 0.0,
+                        kind: str = "icosphere"):
+    """E2 and E∞ of the sphere validation case against η_b/η_s, N, mode and bulk formulation.
+
+    One :func:`cortex.solve_flow` per cell on the sphere of the validation sweep (ζ = 1 + the
+    l = 2..4 mixture ``seed``, η_s = 1, exact flow of :func:`cortex.exact.sphere_test_case`).
+
+    Parameters
+    ----------
+    sizes : node counts (icosphere: 10·4^k + 2).
+    ratios : η_b/η_s > 0.
+    modes : subset of :data:`MODES`.
+    bulks : subset of :data:`cortex.assembly.BULK_FORMULATIONS` ("auto", "direct", "mixed").
+    method, seed, eta_cb : as in :func:`validate_case`.
+    kind : "icosphere" or "irregular" (:func:`cortex.mesh.irregular_sphere` with seed 0).
+
+    Returns
+    -------
+    xarray.Dataset with coordinates ``n_nodes``, ``mode``, ``bulk``, ``eta_b_ratio`` and the
+    variables of :data:`RATIO_MAP_VARIABLES` (``formulation``, ``status``, ``reason`` strings:
+    a cell outside the measured usable range has status "warned" and the warning of
+    :func:`cortex.flow.bulk_accuracy_warning` as reason; a failed solve has status "failed",
+    NaN errors and the error message), plus ``mean_edge_length`` (n_nodes).
+
+    >>> ds = viscosity_ratio_map(sizes=(42,), ratios=(1.0, 1e3), modes=("deformable",))
+    >>> [str(s) for s in ds["status"].sel(mode="deformable", bulk="auto").values[0]]
+    ['ok', 'warned']
+    """
+    import warnings
+
+    import xarray as xr
+
+    from cortex import __version__, exact
+    from cortex.assembly import BULK_FORMULATIONS, MIXED_BULK_RATIO, bulk_formulation
+    from cortex.fit import Geometry
+    from cortex.flow import USABLE_RATIO, solve_flow
+    from cortex.mesh import icosphere, irregular_sphere
+    from cortex.solve import METHODS
+
+    meshes = {"icosphere": icosphere, "irregular": lambda n: irregular_sphere(n, seed=0)}
+    if kind not in meshes:
+        raise ValueError(f"kind must be one of {tuple(meshes)}, got {kind!r}")
+    sizes = [checks.integer("sizes", n, 4) for n in np.atleast_1d(sizes).tolist()]
+    ratios = [checks.positive("ratios", r) for r in np.atleast_1d(ratios).tolist()]
+    modes, bulks = list(modes), list(bulks)
+    for name, values, allowed in (("modes", modes, MODES), ("bulks", bulks, BULK_FORMULATIONS)):
+        bad = [v for v in values if v not in allowed]
+        if bad or not values:
+            raise ValueError(f"{name} must be a non-empty subset of {allowed}, got {values!r}")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    seed = checks.integer("seed", seed, 0)
+    eta_cb = checks.nonnegative("eta_cb", eta_cb)
+
+    shape = (len(sizes), len(modes), len(bulks), len(ratios))
+    num = {k: np.full(shape, np.nan) for k in ("E2", "Einf", "residual", "constraint_residual", "solve_time")}
+    text = {k: np.full(shape, "", dtype=object) for k in ("formulation", "status", "reason")}
+    edge = np.zeros(len(sizes))
+    for i, n in enumerate(sizes):
+        mesh = meshes[kind](n)
+        geo = Geometry(mesh)
+        edge[i] = mesh.mean_edge_length
+        for j, mode in enumerate(modes):
+            fixed = mode == "fixed"
+            for k, bulk in enumerate(bulks):
+                for m, ratio in enumerate(ratios):
+                    cell = (i, j, k, m)
+                    eta_b = ratio * ETA_S
+                    text["formulation"][cell] = bulk_formulation(ETA_S, eta_b, bulk)
+                    zeta, v_exact, _ = exact.sphere_test_case(
+                        mesh.points, fixed, ETA_S, eta_b, eta_cb, seed, ZETA0, L_VALUES)
+                    with warnings.catch_warnings(record=True) as caught:
+                        warnings.simplefilter("always")
+                        try:
+                            flow = solve_flow(mesh, zeta, eta_s=ETA_S, eta_b=eta_b, eta_cb=eta_cb,
+                                              fixed_shape=fixed, method=method, geometry=geo, bulk=bulk)
+                        except np.linalg.LinAlgError as exc:  # includes cortex.solve.SingularSystem
+                            text["status"][cell], text["reason"][cell] = "failed", str(exc)
+                            continue
+                    num["E2"][cell], num["Einf"][cell] = exact.error_norms(
+                        flow.velocity, v_exact, mesh.node_areas)
+                    num["residual"][cell] = flow.residual
+                    num["constraint_residual"][cell] = flow.info["constraint_residual"]
+                    num["solve_time"][cell] = flow.timings["solve"]
+                    messages = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
+                    text["status"][cell] = "warned" if messages else "ok"
+                    text["reason"][cell] = "; ".join(messages)
+    dims = ("n_nodes", "mode", "bulk", "eta_b_ratio")
+    data = {}
+    for name, (units, long_name) in RATIO_MAP_VARIABLES.items():
+        values = num[name] if name in num else text[name].astype(str)
+        attrs = {"long_name": long_name} | ({"units": units} if units else {})
+        data[name] = xr.Variable(dims, values, attrs=attrs)
+    data["mean_edge_length"] = xr.Variable(("n_nodes",), edge, attrs={"units": "R", "long_name": "mean edge length"})
+    coords = {"n_nodes": sizes, "mode": modes, "bulk": bulks, "eta_b_ratio": ratios}
+    attrs = dict(
+        Conventions="CF-1.11", title=f"cortex sphere validation ({kind}): E2 against eta_b/eta_s",
+        method=method, seed=seed, eta_s=ETA_S, eta_cb=eta_cb, zeta0=ZETA0, l_values=list(L_VALUES),
+        radius=1.0, mixed_bulk_ratio=MIXED_BULK_RATIO, usable_ratio=USABLE_RATIO, mesh_kind=kind,
+        cortex_version=__version__, created=_now(),
+    )
+    return xr.Dataset(data, coords=coords, attrs=attrs)
