@@ -23,12 +23,18 @@ trajectory.describe("relative_difference", "furrow_radius_3d / furrow_radius_1d 
 
 
 def run_axisym(zeta_hat: float, eta_b: float, *, t_end: float, dt: float = 1e-3, zeta0: float = 1.0,
-               sigma: float = 10.0, p: float = 2.0, eta_s: float = 1.0, eta_cb: float = 1e-6):
-    """The axisymmetric furrow (``cortex.axisym.simulate``) with every step saved."""
+               sigma: float = 10.0, p: float = 2.0, eta_s: float = 1.0, eta_cb: float = 1e-6,
+               integrator: str = "rosenbrock2"):
+    """The axisymmetric furrow (``cortex.axisym.simulate``) with every step saved.
+
+    ``integrator``: rosenbrock2 (default; second order, 1.4e-6 from the dt -> 0 limit at dt = 1e-3,
+    3.5e-5 at 2.5e-3, stable to dt = 0.02) or explicit-euler (the paper's rule: 1.3e-3 at
+    dt = 1e-3, unstable from dt ~ 2e-3).
+    """
     from cortex import axisym
 
     return axisym.simulate(zeta_hat=zeta_hat, p=p, sigma=sigma, zeta0=zeta0, eta_s=eta_s, eta_b=eta_b,
-                           eta_cb=eta_cb, dt=dt, t_end=t_end, furrow_stop=0.0, save_every=1)
+                           eta_cb=eta_cb, dt=dt, t_end=t_end, furrow_stop=0.0, save_every=1, integrator=integrator)
 
 
 def run_3d(zeta_hat: float, eta_b: float, *, n_nodes: int = 642, dt: float = 2e-3, t_end: float = 0.5,
