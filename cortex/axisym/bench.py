@@ -47,10 +47,12 @@ TRAJECTORIES = (
     ("traj explicit-euler/solve_bvp dt=1e-3", dict(integrator="explicit-euler", dt=1e-3, bvp_method="solve_bvp"),
      None),
     ("traj linearly-implicit dt=2.5e-3", dict(integrator="linearly-implicit", dt=2.5e-3), None),
+    ("traj rosenbrock2 dt=1e-2", dict(integrator="rosenbrock2", dt=1e-2), None),
     ("traj rosenbrock2 dt=5e-3", dict(integrator="rosenbrock2", dt=5e-3), None),
+    ("traj rosenbrock2 dt=1/300", dict(integrator="rosenbrock2", dt=1 / 300), None),
+    ("traj rosenbrock2+vc dt=1/300", dict(integrator="rosenbrock2", dt=1 / 300, volume_correction=True), 10.0),
     ("traj rosenbrock2 dt=2.5e-3", dict(integrator="rosenbrock2", dt=2.5e-3), 10.0),
     ("traj rosenbrock2+vc dt=2.5e-3", dict(integrator="rosenbrock2", dt=2.5e-3, volume_correction=True), 10.0),
-    ("traj rosenbrock2 dt=1e-2", dict(integrator="rosenbrock2", dt=1e-2), None),
 )
 
 TARGETS_S = {"solve_warm": 0.020, "solve_warm_bvp": 0.020, "solve_cold": None, "solve_cold_bvp": None}
