@@ -49,9 +49,8 @@ def _labelled_values(state: State) -> np.ndarray:
 def _finish(model: AxisymmetricModel, state: State, solution: Solution, values: np.ndarray, zeta: np.ndarray,
             dt: float, start: float, **carry) -> State:
     """Re-parametrise the moved labelled shape (with the optional volume correction) into the new state."""
-    shape, zeta = reparametrise(values[0], values[1], zeta, state.shape.half_length)
-    if model.volume_correction:
-        shape, zeta = model.corrected(shape, zeta)
+    target = model.initial_volume if model.volume_correction else None
+    shape, zeta = reparametrise(values[0], values[1], zeta, state.shape.half_length, target_volume=target)
     return model.next_state(state, shape, zeta, solution, dt, update_time=_time.perf_counter() - start, **carry)
 
 

@@ -278,17 +278,12 @@ class AxisymmetricModel(Model):
     def corrected(self, shape: Shape, zeta: np.ndarray) -> tuple[Shape, np.ndarray]:
         """Conservative volume correction: move the shape along its normal by (V_0 - V)/A.
 
-        One Newton step on the volume (the remaining error is O(correction^2), ~1e-10 per
-        step); zeta stays attached to the knots, which are re-parametrised to arc length.
+        One Newton step on the volume (the remaining error is O(correction^2)), within the
+        re-parametrisation (cortex.axisym.stepping.reparametrise, target_volume).
         """
         from .stepping import reparametrise
 
-        geom = shape.geometry(shape.s)
-        volume, area = volume_and_area(shape)
-        delta = (self.initial_volume - volume) / area
-        x = shape.x + delta * geom.sin_psi
-        z = shape.z - delta * geom.cos_psi
-        return reparametrise(x, z, zeta, shape.half_length)
+        return reparametrise(shape.x, shape.z, zeta, shape.half_length, target_volume=self.initial_volume)
 
     def diagnostics(self, state: State, solution: Solution) -> dict:
         """Per-step scalars (names as cortex.trajectory.VARIABLES, plus DIAGNOSTICS).

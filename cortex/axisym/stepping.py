@@ -76,9 +76,9 @@ import numpy as np
 
 from .collocation import CollocationSystem
 from .ode import Q, VN, VS, hoop_tension, normal_force_linearisation, normal_force_source
-from .shape import Shape
+from .shape import GL_NODES, GL_WEIGHTS, Shape
 from .splines import EVEN, ODD, ParitySpline
-from .update import curve_spline, cumulative_arc_length, invert_arc_length
+from .update import curve_spline, invert_arc_length
 
 __all__ = ["ROS2_GAMMA", "knot_rates", "frozen_tensions", "normal_force_shift", "normal_force_rhs",
            "reparametrise", "advected", "characteristic_shift"]
@@ -168,13 +168,20 @@ def normal_force_rhs(system: CollocationSystem, tensions, u_knots: np.ndarray):
     return tuple(out)
 
 
-def reparametrise(x: np.ndarray, z: np.ndarray, zeta: np.ndarray, half_length: float) -> tuple[Shape, np.ndarray]:
+def reparametrise(x: np.ndarray, z: np.ndarray, zeta: np.ndarray, half_length: float,
+                  target_volume: float | None = None) -> tuple[Shape, np.ndarray]:
     """New knots uniform in arc length for a shape and tension given at uniform labels.
 
     Parameters
     ----------
     x, z, zeta : arrays (N + 1,) at labels i * half_length / N
     half_length : the label length (R)
+    target_volume : optional, the conservative volume correction: the new knots are moved
+        along the normal by the uniform distance delta = (V_target - V) / A (V, A of the curve,
+        from the same 6-point Gauss evaluation as its arc length; one Newton step, the
+        remaining error O(delta^2 H A)). The moved knots are uniform in the arc length of the
+        moved curve up to delta psi(s) (~1e-5; the ODE is written in the label, J = 1 + delta C1),
+        its half length L + delta pi/2.
 
     Returns (Shape with N + 1 knots uniform in arc length, zeta at its knots).
     Raises ValueError when the curve is not a valid meridian.
@@ -188,10 +195,25 @@ def reparametrise(x: np.ndarray, z: np.ndarray, zeta: np.ndarray, half_length: f
         raise ValueError(f"the meridian crossed the symmetry axis (min x = {np.min(x[1:]):.3g})")
     label = np.linspace(0.0, half_length, x.size)
     curve = curve_spline(x, z, half_length)
-    arc = cumulative_arc_length(curve, label)
+    h = label[1] - label[0]
+    pts = (label[:-1, None] + h * GL_NODES[None, :]).ravel()
+    values, slopes = curve.evaluate(pts, 1)
+    speed = np.hypot(slopes[:, 0], slopes[:, 1])
+    weights = np.tile(h * GL_WEIGHTS, label.size - 1)
+    arc = np.concatenate([[0.0], np.cumsum((weights * speed).reshape(label.size - 1, -1).sum(axis=1))])
     new_half_length = float(arc[-1])
     targets = np.linspace(0.0, new_half_length, label.size)
     lab = invert_arc_length(arc, label, targets)
-    xz = curve(lab)
     new_zeta = ParitySpline(zeta, half_length, EVEN, EVEN)(lab)
-    return Shape(xz[:, 0], xz[:, 1], new_half_length), new_zeta
+    if target_volume is None:
+        xz = curve(lab)
+        return Shape(xz[:, 0], xz[:, 1], new_half_length), new_zeta
+    volume = 2.0 * np.pi * np.sum(weights * values[:, 0] ** 2 * slopes[:, 1])
+    area = 4.0 * np.pi * np.sum(weights * values[:, 0] * speed)
+    delta = (target_volume - volume) / area
+    xz, dxz = curve.evaluate(lab, 1)
+    jac = np.hypot(dxz[:, 0], dxz[:, 1])
+    new_x = xz[:, 0] + delta * dxz[:, 1] / jac
+    new_z = xz[:, 1] - delta * dxz[:, 0] / jac
+    new_x[0], new_z[-1] = 0.0, 0.0
+    return Shape(new_x, new_z, new_half_length + delta * 0.5 * np.pi), new_zeta
