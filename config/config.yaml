@@ -41,12 +41,15 @@ run:
 
 # Furrow trajectories over eta_b/eta_s x zeta_hat, 3D against the axisymmetric model. Each grid
 # entry is a Cartesian product; resolution = mesh.n_nodes (3d) or mesh.n_intervals (axisymmetric).
-# 3D: explicit Euler at 642 nodes (stable below dt ~ 2.7e-3) to t = 0.5.
+# 3D: explicit Euler at 642 nodes (stable below dt ~ 2.7e-3), the linearly implicit step at
+# 2562 nodes (5x the explicit limit of 642 nodes, 16x that of 2562), to t = 0.5.
 furrow:
   run: {}
   grid:
     - {model: 3d, resolution: [642], eta_b_ratio: [0.5, 1.0, 2.0], zeta_hat: [3.0, 9.0],
        dt: [2.0e-3], integrator: [explicit-euler]}
+    - {model: 3d, resolution: [2562], eta_b_ratio: [0.5, 1.0, 2.0], zeta_hat: [3.0, 9.0],
+       dt: [1.0e-2], integrator: [linearly-implicit]}
     - {model: axisymmetric, resolution: [200], eta_b_ratio: [0.5, 1.0, 2.0], zeta_hat: [3.0, 9.0],
        dt: [1.0e-3], integrator: [explicit-euler]}
 
@@ -59,7 +62,10 @@ accuracy:
   reference: {model: axisymmetric, resolution: 200, dt: 2.5e-4, integrator: explicit-euler}
   grid:
     - {model: 3d, resolution: [162, 642], dt: [2.0e-3, 1.0e-3], integrator: [explicit-euler]}
+    - {model: 3d, resolution: [642, 2562], dt: [1.0e-2, 5.0e-3], integrator: [linearly-implicit]}
+    - {model: 3d, resolution: [2562], dt: [1.0e-2], integrator: [implicit-midpoint, bdf2]}
     - {model: axisymmetric, resolution: [100, 200], dt: [4.0e-3, 2.0e-3, 1.0e-3], integrator: [explicit-euler]}
+    - {model: axisymmetric, resolution: [200], dt: [1.0e-2, 4.0e-3], integrator: [linearly-implicit, rosenbrock2]}
 
 # Stability map: short furrow runs over dt x N x eta_cb per integrator; the run's status
 # (unstable, its reason and time) is the result.
@@ -68,6 +74,8 @@ stability:
   grid:
     - {model: 3d, resolution: [162, 642], eta_cb: [0.0, 1.0e-6, 1.0e-3],
        dt: [1.5e-3, 3.0e-3, 6.0e-3], integrator: [explicit-euler]}
+    - {model: 3d, resolution: [642, 2562], eta_cb: [1.0e-6], dt: [1.2e-2, 2.4e-2],
+       integrator: [linearly-implicit, bdf2]}
 
 figures:
   meridians: {eta_b_ratio: 1.0, zeta_hat: 9.0, times: [0.0, 0.25, 0.5]}

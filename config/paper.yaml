@@ -33,7 +33,8 @@ run:
   solver: {method: collocation, fit_degree: 2, fit_rings: 1}
   output: {checkpoint_every: 0, compression: true}
 
-# explicit Euler: dt below the stability limit of each mesh (2.7e-3 at 642, 6e-4 at 2562 nodes)
+# explicit Euler: dt below the stability limit of each mesh (2.7e-3 at 642, 6e-4 at 2562 nodes);
+# the linearly implicit and BDF2 steps far beyond it
 furrow:
   run: {}
   grid:
@@ -41,6 +42,8 @@ furrow:
        dt: [2.0e-3], integrator: [explicit-euler]}
     - {model: 3d, resolution: [2562], eta_b_ratio: [0.25, 0.5, 1.0, 2.0, 4.0], zeta_hat: [3.0, 6.0, 9.0],
        dt: [5.0e-4], integrator: [explicit-euler]}
+    - {model: 3d, resolution: [2562, 10242], eta_b_ratio: [0.25, 0.5, 1.0, 2.0, 4.0],
+       zeta_hat: [3.0, 6.0, 9.0], dt: [5.0e-3], integrator: [linearly-implicit, bdf2]}
     - {model: axisymmetric, resolution: [200], eta_b_ratio: [0.25, 0.5, 1.0, 2.0, 4.0],
        zeta_hat: [3.0, 6.0, 9.0], dt: [1.0e-3], integrator: [explicit-euler]}
 
@@ -53,8 +56,12 @@ accuracy:
   grid:
     - {model: 3d, resolution: [162, 642], dt: [2.0e-3, 1.0e-3, 5.0e-4], integrator: [explicit-euler]}
     - {model: 3d, resolution: [2562], dt: [5.0e-4, 2.5e-4], integrator: [explicit-euler]}
+    - {model: 3d, resolution: [642, 2562, 10242], dt: [2.0e-2, 1.0e-2, 5.0e-3],
+       integrator: [linearly-implicit, implicit-midpoint, bdf2]}
     - {model: axisymmetric, resolution: [50, 100, 200, 400], dt: [4.0e-3, 2.0e-3, 1.0e-3, 5.0e-4],
        integrator: [explicit-euler]}
+    - {model: axisymmetric, resolution: [200, 400], dt: [2.0e-2, 1.0e-2, 4.0e-3],
+       integrator: [linearly-implicit, rosenbrock2]}
 
 stability:
   run: {time: {t_end: 0.3}}
@@ -63,6 +70,8 @@ stability:
        dt: [1.0e-3, 2.0e-3, 2.5e-3, 3.0e-3, 4.0e-3, 8.0e-3], integrator: [explicit-euler]}
     - {model: 3d, resolution: [2562], eta_cb: [0.0, 1.0e-6, 1.0e-4, 1.0e-2],
        dt: [2.5e-4, 5.0e-4, 7.5e-4, 1.0e-3, 2.0e-3], integrator: [explicit-euler]}
+    - {model: 3d, resolution: [642, 2562, 10242], eta_cb: [0.0, 1.0e-6, 1.0e-4],
+       dt: [5.0e-3, 1.0e-2, 2.0e-2, 4.0e-2], integrator: [linearly-implicit, implicit-midpoint, bdf2]}
 
 figures:
   meridians: {eta_b_ratio: 1.0, zeta_hat: 9.0, times: [0.0, 0.5, 1.0, 2.0]}
