@@ -18,7 +18,8 @@ _LAZY = {
     "simulate": "cortex.simulation",
 }
 _SUBMODULES = ("exact", "axisym", "io", "mesh", "fit", "forces", "assembly", "solve", "flow", "validation", "plotting", "bench", "checks",
-               "simulation", "dynamics", "integrators", "implicit", "scenes", "trajectory", "config")
+               "simulation", "dynamics", "integrators", "implicit", "scenes", "trajectory", "config",
+               "summary", "render", "export", "compare")
 
 
 def __getattr__(name):

@@ -509,6 +509,10 @@ def resolve(config, overrides: Iterable[str] | None = None) -> dict:
     resolved = _merge(_merge(defaults(), _scene_defaults(scene)), user)
     _check_schema(resolved)  # the scene's defaults too
     resolved = _normalise(_schema(), resolved, [])
+    if resolved["time"]["integrator"] == "auto":
+        from cortex.integrators import default_for
+
+        resolved["time"]["integrator"] = default_for(resolved["model"], bool(resolved["physics"]["fixed_shape"]))
 
     base = resolved.get("base_dir")
     resolved["base_dir"] = str((folder / base).resolve() if base is not None else folder)

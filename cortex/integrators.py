@@ -21,6 +21,21 @@ from __future__ import annotations
 
 INTEGRATORS: dict[str, type] = {}
 
+#: ``time.integrator: auto`` -> the integrator of each model that reaches the accuracy targets
+#: at the least cost (issue 7's measurements): bdf2 (3D: stable at 25x the explicit limit, the
+#: furrow radius within 0.04 % of the explicit small-dt run), rosenbrock2 (1D).  A fixed shape
+#: does not move: explicit-euler (one instantaneous solve per step).
+DEFAULT_INTEGRATOR = {"3d": "bdf2", "axisymmetric": "rosenbrock2"}
+
+
+def default_for(model: str, fixed_shape: bool = False) -> str:
+    """The integrator ``auto`` stands for.
+
+    >>> default_for("3d"), default_for("axisymmetric"), default_for("3d", fixed_shape=True)
+    ('bdf2', 'rosenbrock2', 'explicit-euler')
+    """
+    return "explicit-euler" if fixed_shape else DEFAULT_INTEGRATOR[model]
+
 
 def register(name: str):
     """Class decorator: make an integrator available as ``time.integrator: name``."""

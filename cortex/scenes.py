@@ -43,7 +43,8 @@ SCENES: dict[str, dict] = {
         "axisymmetric": False,
         "defaults": {
             "active": {"zeta0": 1.0, "zeta_hat": 0.0, "seed": 1, "degrees": [2, 3, 4]},
-            "time": {"t_end": 1.0e-3, "dt": 1.0e-3, "furrow_stop": 0.0, "save_every": 1},
+            "time": {"t_end": 1.0e-3, "dt": 1.0e-3, "furrow_stop": 0.0, "save_every": 1,
+                     "integrator": "explicit-euler"},  # the instantaneous flow of the sphere
         },
     },
     "furrow-shear": {

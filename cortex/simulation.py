@@ -225,7 +225,7 @@ def run(resolved: dict, *, output=None, progress=None, model=None, resume: bool 
     furrow_stop = float(tcfg.get("furrow_stop") or 0.0)
     limits = dict(tcfg.get("limits") or {})
     checkpoint_every = int((resolved.get("output") or {}).get("checkpoint_every") or 0)
-    n_steps = max(1, int(math.ceil(t_end / dt - 1e-9)))
+    t_done = t_end - 1e-9 * dt  # t_end reached (up to the round-off of the summed steps)
     integrator_cls = integrators.get(tcfg["integrator"])
     if model is None:
         model = model_class(resolved["model"])(resolved)
@@ -259,8 +259,9 @@ def run(resolved: dict, *, output=None, progress=None, model=None, resume: bool 
             while True:
                 t_step = _time.perf_counter()
                 t = float(state.t)
+                step_dt = min(dt, t_end - t) if t < t_done else dt  # the last step lands on t_end
                 try:
-                    solution = integrator.solve(model, state, dt, history)
+                    solution = integrator.solve(model, state, step_dt, history)
                 except _Stop:
                     raise
                 except np.linalg.LinAlgError as exc:
@@ -281,21 +282,21 @@ def run(resolved: dict, *, output=None, progress=None, model=None, resume: bool 
                     if furrow_stop > 0 and diag.get("furrow_radius", np.inf) <= furrow_stop:
                         final = ("completed", "furrow_stop", f"the furrow radius {diag['furrow_radius']:.6g} reached "
                                  f"time.furrow_stop = {furrow_stop:g} at t = {t:.6g}")
-                    elif state.step >= n_steps:
+                    elif t >= t_done:
                         final = ("completed", "t_end", f"time.t_end = {t_end:g} reached")
                 except _Stop as stop:
                     final = (stop.status, stop.reason, stop.message)
                 if state.step % save_every == 0 or final is not None:
                     recorder.record_frame(int(state.step), t, model.frame(state, solution))
                 if progress is not None:
-                    progress(dict(step=int(state.step), time=t, t_end=t_end, dt=dt,
+                    progress(dict(step=int(state.step), time=t, t_end=t_end, dt=step_dt,
                                   furrow_radius=diag.get("furrow_radius", float("nan")),
                                   step_wall_time=diag["step_wall_time"]))
                 if final is not None:
                     status = final
                     break
                 try:
-                    state = integrator.advance(model, state, solution, dt, history)
+                    state = integrator.advance(model, state, solution, step_dt, history)
                 except np.linalg.LinAlgError as exc:
                     raise _Stop("failed", "solver", f"a solve of the step from t = {t:.6g} failed: {exc}") from None
                 except ValueError as exc:

@@ -237,7 +237,7 @@ def test_end_to_end_subprocess_tiny_furrow(tmp_path):
 def test_end_to_end_unstable_run_exits_0_with_its_file(tmp_path, capsys):
     xr = pytest.importorskip("xarray")
     path = tmp_path / "furrow.yaml"
-    path.write_text("scene: furrow\nmesh: {n_nodes: 162}\ntime: {dt: 0.05, t_end: 2.0}\n")
+    path.write_text("scene: furrow\nmesh: {n_nodes: 162}\ntime: {integrator: explicit-euler, dt: 0.05, t_end: 2.0}\n")
     out = tmp_path / "run.nc"
     assert main(["simulate", str(path), "-o", str(out)]) == 0  # dt far above the explicit limit
     err = capsys.readouterr().err

@@ -84,14 +84,21 @@ def test_every_leaf_has_a_default_that_validates():
 def test_integrator_enum_equals_registered_integrators():
     if importlib.util.find_spec("cortex.integrators") is None:
         pytest.skip("cortex.integrators does not exist yet")
-    from cortex.integrators import INTEGRATORS
+    from cortex.integrators import DEFAULT_INTEGRATOR, INTEGRATORS
 
     enum = cc.schema()["properties"]["time"]["properties"]["integrator"]["enum"]
-    assert set(INTEGRATORS) <= set(enum), "an integrator is registered but not in the schema's enum"
-    missing = [name for name in enum if name not in INTEGRATORS]
-    if missing:  # resolve() refuses them with "not available yet"; issue 7 registers them
-        pytest.xfail(f"the schema lists {missing}, not registered in cortex.integrators yet (issue 7)")
-    assert enum == list(INTEGRATORS)
+    # "auto" (the default) stands for the model's own choice, itself registered
+    assert enum[0] == "auto" and set(DEFAULT_INTEGRATOR.values()) <= set(INTEGRATORS)
+    assert enum[1:] == list(INTEGRATORS)
+
+
+def test_auto_integrator_resolves_to_the_models_default():
+    assert cc.resolve({})["time"]["integrator"] == "bdf2"
+    assert cc.resolve({"model": "axisymmetric"})["time"]["integrator"] == "rosenbrock2"
+    assert cc.resolve({"scene": "sphere-harmonics"})["time"]["integrator"] == "explicit-euler"
+    assert cc.resolve({"time": {"integrator": "linearly-implicit"}})["time"]["integrator"] == "linearly-implicit"
+    # the resolved name is what is hashed: auto and its value give the same run
+    assert cc.config_hash(cc.resolve({})) == cc.config_hash(cc.resolve({"time": {"integrator": "bdf2"}}))
 
 
 def test_registered_scenes_are_in_the_enum():
@@ -187,7 +194,10 @@ def test_empty_file_is_all_defaults(tmp_path, plain_scenes):
     path = tmp_path / "empty.yaml"
     path.write_text("# nothing\n")
     r = resolve(path)
-    assert {k: v for k, v in r.items() if k != "base_dir"} == {k: v for k, v in cc.defaults().items() if k != "base_dir"}
+    expected = {k: v for k, v in cc.defaults().items() if k != "base_dir"}
+    assert expected["time"]["integrator"] == "auto"
+    expected["time"] = {**expected["time"], "integrator": "bdf2"}  # auto: the 3D model's default
+    assert {k: v for k, v in r.items() if k != "base_dir"} == expected
 
 
 # --------------------------------------------------------------------------- refusals
@@ -223,7 +233,7 @@ REFUSALS = [
     ({"active": {"degrees": [0]}}, "active.degrees[0]: must be >= 1, got 0"),
     ({"scene": "blob"}, "scene: unknown scene 'blob' (choose from sphere-harmonics, furrow, furrow-shear, folds)"),
     ({"time": {"integrator": "rk4"}},
-     "time.integrator: unknown integrator 'rk4' (choose from explicit-euler, linearly-implicit, implicit-midpoint, bdf2, rosenbrock2)"),
+     "time.integrator: unknown integrator 'rk4' (choose from auto, explicit-euler, linearly-implicit, implicit-midpoint, bdf2, rosenbrock2)"),
     ({"model": "auto"}, "model: must be one of 3d, axisymmetric, got 'auto'"),
     ({"mesh": {"n_nodes": 100}}, "mesh.n_nodes: must be one of 42, 162, 642, 2562, 10242, 40962, 163842, got 100"),
     ({"solver": {"fit_degree": 5}}, "solver.fit_degree: must be one of 2, 3, 4, got 5"),

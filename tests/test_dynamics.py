@@ -21,7 +21,7 @@ REFERENCE_9 = {0.1: 0.869041, 0.2: 0.808709, 0.5: 0.698742}
 @functools.lru_cache(maxsize=None)
 def furrow_run(n_nodes=642, dt=2e-3, t_end=0.2):
     return cortex.simulate({"scene": "furrow", "mesh": {"n_nodes": n_nodes},
-                            "time": {"dt": dt, "t_end": t_end, "save_every": 25}})
+                            "time": {"integrator": "explicit-euler", "dt": dt, "t_end": t_end, "save_every": 25}})
 
 
 # ------------------------------------------------------------------------ observables
@@ -127,7 +127,7 @@ def test_furrow_follows_the_axisymmetric_reference_at_642_nodes():
 def test_furrow_about_any_axis_gives_the_same_curve():
     axis = np.array([1.0, 2.0, -0.5])
     ds = cortex.simulate({"mesh": {"n_nodes": 642}, "active": {"axis": axis.tolist()},
-                          "time": {"dt": 2e-3, "t_end": 0.05, "save_every": 25}})
+                          "time": {"integrator": "explicit-euler", "dt": 2e-3, "t_end": 0.05, "save_every": 25}})
     ref = furrow_run()
     r_tilt = ds.furrow_radius.values
     r_z = ref.furrow_radius.sel(time=ds.time.values, method="nearest").values
@@ -164,7 +164,8 @@ def test_trajectory_layout_and_netcdf_round_trip(tmp_path):
 
 def test_explicit_step_far_above_its_limit_ends_unstable_with_the_data(tmp_path):
     out = tmp_path / "unstable.nc"
-    ds = cortex.simulate({"mesh": {"n_nodes": 642}, "time": {"dt": 1e-2, "t_end": 0.5}}, output=out)
+    ds = cortex.simulate({"mesh": {"n_nodes": 642}, "time": {"integrator": "explicit-euler", "dt": 1e-2, "t_end": 0.5}},
+                         output=out)
     assert ds.attrs["status"] == "unstable"
     assert ds.attrs["status_reason"] == "grid_mode"
     assert "grid_mode" in ds.attrs["status_message"]

@@ -17,7 +17,7 @@ import xarray as xr
 from cortex import config, trajectory
 from cortex.simulation import checkpoint_path, run
 
-SMALL = {"mesh": {"n_nodes": 162}, "time": {"dt": 2e-3, "t_end": 0.03, "save_every": 4},
+SMALL = {"mesh": {"n_nodes": 162}, "time": {"integrator": "explicit-euler", "dt": 2e-3, "t_end": 0.03, "save_every": 4},
          "output": {"checkpoint_every": 5}}
 
 
@@ -99,7 +99,8 @@ _CHILD = textwrap.dedent("""
     import sys
     from cortex import config
     from cortex.simulation import run
-    resolved = config.resolve({"mesh": {"n_nodes": 642}, "time": {"dt": 1e-3, "t_end": 0.1, "save_every": 10},
+    resolved = config.resolve({"mesh": {"n_nodes": 642},
+                               "time": {"integrator": "explicit-euler", "dt": 1e-3, "t_end": 0.1, "save_every": 10},
                                "output": {"checkpoint_every": 3}})
     def progress(info):
         print(info["step"], flush=True)

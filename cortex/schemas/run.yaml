@@ -192,7 +192,10 @@ properties:
     properties:
       integrator:
         description: >-
-          Time integrator (cortex.integrators.INTEGRATORS). explicit-euler: the paper's rule,
+          Time integrator (cortex.integrators.INTEGRATORS). auto (the default): the model's own
+          choice, cortex.integrators.DEFAULT_INTEGRATOR (bdf2 in 3D, rosenbrock2 in 1D: the
+          cheapest to the accuracy targets of issue 7; explicit-euler for a fixed shape), recorded
+          in the resolved config by its name. explicit-euler: the paper's rule,
           nodes move along their fitted normals (MODEL.md section 4), stable only for dt ~ h^2;
           linearly-implicit (first order; both models), implicit-midpoint and bdf2 (second order;
           bdf2 also damps the stiffest modes; 3D model): the normal force taken at the moved shape
@@ -200,8 +203,8 @@ properties:
           step limit; rosenbrock2 (axisymmetric model): the two-stage Rosenbrock-W scheme ROS2 on
           the same linearisation, second order, stable to dt = 0.02 on the furrow.
         type: string
-        enum: [explicit-euler, linearly-implicit, implicit-midpoint, bdf2, rosenbrock2]
-        default: explicit-euler
+        enum: [auto, explicit-euler, linearly-implicit, implicit-midpoint, bdf2, rosenbrock2]
+        default: auto
       volume_correction:
         description: >-
           Linearly implicit integrators only: the volume constraint of every step keeps the
