@@ -22,7 +22,17 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["save_dataset", "load_dataset", "netcdf_safe_attrs", "atomic_output"]
+__all__ = ["save_dataset", "load_dataset", "netcdf_safe_attrs", "atomic_output", "creation_date"]
+
+
+def creation_date() -> str:
+    """ISO date of now (UTC, seconds), or of ``SOURCE_DATE_EPOCH`` when set (reproducible builds)."""
+    import datetime
+
+    epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
+    when = (datetime.datetime.fromtimestamp(int(epoch), datetime.timezone.utc) if epoch.isdigit()
+            else datetime.datetime.now(datetime.timezone.utc))
+    return when.isoformat(timespec="seconds")
 
 
 @contextmanager

@@ -19,7 +19,6 @@ Units: lengths in R, viscosities in η_s, times in t_a = η_s/ζ0, wall times in
 from __future__ import annotations
 
 import csv
-import datetime
 import math
 
 import numpy as np
@@ -64,7 +63,9 @@ _TEXT = ("status", "status_reason", "path", "study")
 
 
 def _now() -> str:
-    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    from cortex.io import creation_date
+
+    return creation_date()  # honours SOURCE_DATE_EPOCH
 
 
 def _get(config: dict, dotted: str):
@@ -220,7 +221,7 @@ def summary_dataset(table):
 
     return xr.Dataset(data, coords=coords,
                       attrs=dict(Conventions="CF-1.11", title="cortex shape-evolution summary",
-                                 source=f"cortex {__version__} (cortex.summary)", n_runs=n, created=_now()))
+                                 source=f"cortex {__version__} (cortex.summary)", n_runs=n, created=_now(), nondeterministic="created"))
 
 
 def write_summary(table, csv_path, nc_path=None) -> None:

@@ -21,8 +21,6 @@ fields.  :func:`mesh_at` rebuilds the surface of a saved frame.
 
 from __future__ import annotations
 
-import datetime
-import os
 import sys
 
 import numpy as np
@@ -224,10 +222,9 @@ def provenance(title: str, model: str) -> dict:
 
     from cortex import __version__
 
-    epoch = os.environ.get("SOURCE_DATE_EPOCH")
-    when = (datetime.datetime.fromtimestamp(int(epoch), datetime.timezone.utc) if epoch and epoch.isdigit()
-            else datetime.datetime.now(datetime.timezone.utc))
-    now = when.isoformat(timespec="seconds")
+    from cortex.io import creation_date
+
+    now = creation_date()
     return {
         "Conventions": CONVENTIONS,
         "title": title,
