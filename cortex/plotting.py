@@ -291,13 +291,7 @@ def plot_furrow_radius(runs, path, dpi: int = 150):
                 ax.set_xlabel("time  [$t_a = \\eta_s/\\zeta_0$]")
             if j == 0:
                 ax.set_ylabel("furrow radius  [R]")
-    handles, names = [], []
-    for ax in axes.flat:
-        for h, n in zip(*ax.get_legend_handles_labels()):
-            if n not in names:
-                handles.append(h)
-                names.append(n)
-    fig.legend(handles, names, loc="outside lower center", ncol=min(3, len(names)), fontsize="small")
+    _figure_legend(fig, axes, max_columns=3)
     fig.suptitle("furrow radius over time: 3D (solid) against axisymmetric (dashed); x: unstable run")
     return _save(fig, path, dpi)
 
@@ -421,12 +415,18 @@ def plot_stability_map(table, path, dpi: int = 150):
         ax.set_xlabel("time step Δt  [$t_a$]")
     for ax in list(axes.flat)[len(cells):]:
         ax.set_visible(False)
+    _figure_legend(fig, axes)
+    fig.suptitle("stability map of the furrow runs\n(a failure: its reason and time in $t_a$)", fontsize="medium")
+    return _save(fig, path, dpi)
+
+
+def _figure_legend(fig, axes, max_columns=None) -> None:
+    """One legend below the panels with every distinct label of ``axes`` (small multiples)."""
     handles, names = [], []
     for ax in axes.flat:
         for h, n in zip(*ax.get_legend_handles_labels()):
             if n not in names:
                 handles.append(h)
                 names.append(n)
-    fig.legend(handles, names, loc="outside lower center", ncol=len(names), fontsize="small")
-    fig.suptitle("stability map of the furrow runs\n(a failure: its reason and time in $t_a$)", fontsize="medium")
-    return _save(fig, path, dpi)
+    ncol = len(names) if max_columns is None else min(max_columns, len(names))
+    fig.legend(handles, names, loc="outside lower center", ncol=max(ncol, 1), fontsize="small")

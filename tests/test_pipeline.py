@@ -19,17 +19,6 @@ from cortex.io import load_dataset, save_dataset
 REPO = Path(__file__).resolve().parents[1]
 
 
-def _axisymmetric_model_missing() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("cortex.axisym.model") is None
-
-
-#: The pipeline's configs sweep the axisymmetric model too; the pipeline refuses at start-up
-#: while the simulation layer has no axisymmetric model (cortex.axisym.model).
-needs_axisymmetric_model = pytest.mark.skipif(
-    _axisymmetric_model_missing(), reason="cortex.axisym.model (the axisymmetric model of cortex.simulate) "
-    "is not there yet: the pipeline refuses its configs at start-up")
 SNAKEFILE = REPO / "Snakefile"
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -195,7 +184,6 @@ def validation_cases(grid):
             * len(grid["fits"]) * len(grid.get("reference_neighbours", [0])))
 
 
-@needs_axisymmetric_model
 @pytest.mark.parametrize("configfile", [None, "config/paper.yaml", ".test/config.yaml"])
 def test_dry_run_builds_the_dag(tmp_path, configfile):
     args = ["-n"] + (["--configfile", str(REPO / configfile)] if configfile else [])
@@ -246,7 +234,6 @@ def test_bad_config_stops_at_start_naming_the_key(tmp_path, bad, key):
     assert not (tmp_path / "results").exists()
 
 
-@needs_axisymmetric_model
 def test_slurm_profile_dry_run(tmp_path):
     pytest.importorskip("snakemake_executor_plugin_slurm", reason='the slurm extra: pip install -e ".[slurm]"')
     res, text = snakemake(tmp_path, "-n", "--profile", str(REPO / "workflow/profiles/slurm"),

@@ -19,17 +19,6 @@ from cortex.summary import SWEPT
 REPO = Path(__file__).resolve().parents[1]
 
 
-def _axisymmetric_model_missing() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("cortex.axisym.model") is None
-
-
-#: The pipeline's configs sweep the axisymmetric model too; the pipeline refuses at start-up
-#: while the simulation layer has no axisymmetric model (cortex.axisym.model).
-needs_axisymmetric_model = pytest.mark.skipif(
-    _axisymmetric_model_missing(), reason="cortex.axisym.model (the axisymmetric model of cortex.simulate) "
-    "is not there yet: the pipeline refuses its configs at start-up")
 TEST_CONFIG = REPO / ".test" / "config.yaml"
 PNG = b"\x89PNG\r\n\x1a\n"
 FIGURES = ("convergence", "reference_neighbour", "accuracy_speed", "furrow_radius", "meridians", "stability_map",
@@ -66,7 +55,6 @@ def pipeline(tmp_path_factory):
     return work, counts, text
 
 
-@needs_axisymmetric_model
 @pytest.mark.slow
 def test_every_expected_file(pipeline):
     work, counts, _ = pipeline
@@ -97,7 +85,6 @@ def test_every_expected_file(pipeline):
     assert config["validation"]["sizes"] == [42, 162]
 
 
-@needs_axisymmetric_model
 @pytest.mark.slow
 def test_export_has_the_swept_coordinates(pipeline):
     work, _, _ = pipeline
@@ -127,7 +114,6 @@ def test_export_has_the_swept_coordinates(pipeline):
     assert ds.attrs["Conventions"] == "CF-1.11" and "data_dictionary" in ds.attrs
 
 
-@needs_axisymmetric_model
 @pytest.mark.slow
 def test_rerun_is_a_no_op_and_report_builds(pipeline):
     work, _, _ = pipeline

@@ -19,17 +19,6 @@ from cortex.validation import SCALARS, aggregate_validation, convergence_table, 
 REPO = Path(__file__).resolve().parents[1]
 
 
-def _axisymmetric_model_missing() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("cortex.axisym.model") is None
-
-
-#: The pipeline's configs sweep the axisymmetric model too; the pipeline refuses at start-up
-#: while the simulation layer has no axisymmetric model (cortex.axisym.model).
-needs_axisymmetric_model = pytest.mark.skipif(
-    _axisymmetric_model_missing(), reason="cortex.axisym.model (the axisymmetric model of cortex.simulate) "
-    "is not there yet: the pipeline refuses its configs at start-up")
 SNAKEFILE = REPO / "Snakefile"
 NODE_VARS = {"position": ("node", "xyz"), "velocity": ("node", "xyz"), "velocity_exact": ("node", "xyz"),
              "zeta": ("node",), "node_area": ("node",)}
@@ -165,7 +154,6 @@ def _snakemake(workdir, *args, timeout=240):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
 
 
-@needs_axisymmetric_model
 def test_snakemake_tiny_sweep(tmp_path):
     config = tmp_path / "tiny.yaml"
     config.write_text("validation: {sizes: [42, 162], methods: [collocation], modes: [fixed], "
@@ -193,7 +181,6 @@ def test_snakemake_tiny_sweep(tmp_path):
     assert "Nothing to be done" in again.stdout + again.stderr
 
 
-@needs_axisymmetric_model
 def test_snakemake_dry_run_default_config(tmp_path):
     res = _snakemake(tmp_path, "-n", "results/validation/validation.nc", timeout=120)
     assert res.returncode == 0, res.stderr[-3000:]
