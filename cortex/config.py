@@ -509,6 +509,8 @@ def resolve(config, overrides: Iterable[str] | None = None) -> dict:
     resolved = _merge(_merge(defaults(), _scene_defaults(scene)), user)
     _check_schema(resolved)  # the scene's defaults too
     resolved = _normalise(_schema(), resolved, [])
+    if "dt" not in (user.get("time") or {}) and resolved["time"]["dt"] > resolved["time"]["t_end"]:
+        resolved["time"]["dt"] = resolved["time"]["t_end"]  # a default step longer than the whole run
     if resolved["time"]["integrator"] == "auto":
         from cortex.integrators import default_for
 

@@ -33,7 +33,9 @@ SCENES: dict[str, dict] = {
         "axisymmetric": True,
         "defaults": {
             "active": {"zeta0": 1.0, "zeta_hat": 9.0, "sigma": 10.0, "p": 2.0},
-            "time": {"t_end": 5.0, "furrow_stop": 0.3},
+            # dt for the default (implicit) integrators: bdf2 in 3D (stable to ~25x the explicit
+            # limit, 2562 nodes), rosenbrock2 in 1D (furrow radius within 1.4e-4 of dt -> 0)
+            "time": {"t_end": 5.0, "furrow_stop": 0.3, "dt": 5.0e-3},
         },
     },
     "sphere-harmonics": {

@@ -159,8 +159,10 @@ def _check_limits(diag: dict, limits: dict, history: dict, t: float):
             crossed = run >= GRID_MODE_STEPS
         if crossed:
             word = "above" if how != "below" else "below"
+            hint = (" (a growing grid-scale normal mode: a smaller time.dt, or an implicit time.integrator "
+                    "such as bdf2, stays stable)" if name == "grid_mode" else "")
             raise _Stop(status, name, f"{key} = {value:.4g} is {word} the limit time.limits.{name} = {limit:g} "
-                                      f"at t = {t:.6g}")
+                                      f"at t = {t:.6g}{hint}")
 
 
 def _non_finite(diag: dict, t: float):

@@ -251,7 +251,8 @@ def test_simulation_calls_progress_with_the_documented_fields():
     from cortex.simulation import simulate
 
     infos = []
-    ds = simulate({"scene": "furrow"}, overrides=["mesh.n_nodes=162", "time.t_end=0.003"], progress=infos.append)
+    ds = simulate({"scene": "furrow"}, overrides=["mesh.n_nodes=162", "time.t_end=0.003", "time.dt=1e-3"],
+                  progress=infos.append)
     assert ds.attrs["status"] == "completed"
     assert [info["step"] for info in infos] == [0, 1, 2, 3]
     for info in infos:
