@@ -19,7 +19,7 @@ _LAZY = {
 }
 _SUBMODULES = ("exact", "axisym", "io", "mesh", "fit", "forces", "assembly", "solve", "flow", "validation", "plotting", "bench", "checks",
                "simulation", "dynamics", "integrators", "implicit", "scenes", "trajectory", "config",
-               "summary", "render", "export", "compare")
+               "summary", "render", "export", "compare", "stability")
 
 
 def __getattr__(name):
