@@ -40,7 +40,9 @@ def _open(ds):
             with xr.open_dataset(path) as opened:
                 return opened.load(), path.stem
         except (OSError, ValueError) as exc:
-            raise ValueError(f"export-vtk: {str(path)!r} is not a readable NetCDF trajectory ({exc})") from None
+            reason = " ".join(str(exc).split())
+            reason = reason if len(reason) <= 160 else reason[:157] + "..."
+            raise ValueError(f"export-vtk: {str(path)!r} is not a readable NetCDF trajectory ({reason})") from None
     return ds, "trajectory"
 
 

@@ -171,3 +171,14 @@ def test_resume_of_multistep_integrators_repeats_the_uninterrupted_run(tmp_path,
     resumed = run(resolved, output=tmp_path / "part.nc", resume=True, log=lambda line: None)
     assert resumed.attrs["resumed_from_step"] == 4
     assert deterministic(resumed).drop_attrs().identical(deterministic(full).drop_attrs())
+
+
+@pytest.mark.parametrize("content", [b"garbage", b"", b"CDF\x01" + b"\x00" * 20])
+def test_unreadable_trajectory_files_are_refused_in_one_line(tmp_path, capsys, content):
+    from cortex.cli import main
+
+    path = tmp_path / "bad.nc"
+    path.write_bytes(content)
+    assert main(["export-vtk", str(path), str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: export-vtk:") and len(err.strip().splitlines()) == 1
