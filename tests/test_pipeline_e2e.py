@@ -124,3 +124,67 @@ def test_rerun_is_a_no_op_and_report_builds(pipeline):
     html = (work / "results/report.html").read_text(errors="replace")
     for name in FIGURES:
         assert f"{name}.png" in html, name
+
+
+def _browser():
+    """A headless Chromium through selenium, or a skip naming what is missing."""
+    webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed (pip install -e '.[test]')")
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    driver = shutil.which("chromedriver")
+    if chromium is None or driver is None:
+        pytest.skip("headless Chromium is not installed (Debian: apt-get install chromium chromium-driver)")
+    opts = webdriver.ChromeOptions()
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                 "--window-size=1400,1000"):
+        opts.add_argument(flag)
+    opts.binary_location = chromium
+    return webdriver.Chrome(service=webdriver.ChromeService(driver), options=opts)
+
+
+def test_report_shows_a_figure_in_a_real_browser(pipeline, tmp_path):
+    """The report is a JavaScript app: navigate Furrow > Other > the furrow-radius figure and check
+    that the browser draws it (a screenshot with the plot's pixels), not only the HTML text."""
+    import time
+
+    import matplotlib.image as mpimg
+    from selenium.webdriver.common.by import By
+
+    work, _, _ = pipeline
+    report = work / "results/report.html"
+    if not report.exists():
+        res, text = _snakemake(work, "--report", "results/report.html")
+        assert res.returncode == 0, text[-3000:]
+    browser = _browser()
+    try:
+        browser.get(report.as_uri())
+
+        def click(xpath):
+            for _ in range(50):
+                found = browser.find_elements(By.XPATH, xpath)
+                if found:
+                    found[0].click()
+                    time.sleep(0.3)
+                    return
+                time.sleep(0.2)
+            raise AssertionError(f"not in the report page: {xpath}")
+
+        click("//a[normalize-space()='Furrow']")
+        click("//a[normalize-space()='Other']")
+        click("//tr[td[normalize-space()='results/figures/furrow_radius.png']]//a[@iconname='eye']")
+        for _ in range(50):
+            shown = [img for img in browser.find_elements(By.TAG_NAME, "img")
+                     if "furrow_radius" in (img.get_attribute("src") or "")[:200] and img.is_displayed()]
+            if shown:
+                break
+            time.sleep(0.2)
+        assert shown, "the furrow-radius figure is not displayed"
+        assert shown[0].size["width"] > 200 and shown[0].size["height"] > 200
+        shot = tmp_path / "report.png"
+        browser.save_screenshot(str(shot))
+    finally:
+        browser.quit()
+    pixels = mpimg.imread(shot)[..., :3]
+    figure = pixels[:, 400:]  # right of the report's side bar
+    assert (figure.mean(axis=2) < 0.5).mean() > 0.005  # dark axes, ticks and curves are drawn
+    assert (figure.std(axis=2) > 0.1).mean() > 0.001  # and the coloured curves
