@@ -271,22 +271,17 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
     if friction > 0:
         diag = np.arange(size_v)
         blocks.append((diag, diag, np.full(size_v, -float(friction))))  # drag −γv on the left
+    def field_blocks(offset, force_on_field, definition):
+        """Triplets of a nodal field unknown f at ``offset`` (M or σ): its force on the velocity
+        rows, and its definition rows f_ν − (linear map of the stencil velocities) = 0."""
+        rows = offset + np.arange(n)
+        return [(node_rows, offset + stencil[:, :, None], force_on_field),
+                (rows[:, None, None], stencil_cols, definition), (rows, rows, np.ones(n))]
+
     if has_moment:
-        force_on_m, rate = moment_blocks(geo, coeffs, basis, maps, fixed_shape, eta_cb)
-        mrow = size_v + np.arange(n)
-        blocks += [
-            (node_rows, size_v + stencil[:, :, None], force_on_m),
-            (mrow[:, None, None], stencil_cols, rate),
-            (mrow, mrow, np.ones(n)),
-        ]
+        blocks += field_blocks(size_v, *moment_blocks(geo, coeffs, basis, maps, fixed_shape, eta_cb))
     if mixed:
-        force_on_s, rate_s = bulk_tension_blocks(geo, coeffs, basis, maps, fixed_shape, lam)
-        srow = size_m + np.arange(n)
-        blocks += [
-            (node_rows, size_m + stencil[:, :, None], force_on_s),
-            (srow[:, None, None], stencil_cols, rate_s),
-            (srow, srow, np.ones(n)),
-        ]
+        blocks += field_blocks(size_m, *bulk_tension_blocks(geo, coeffs, basis, maps, fixed_shape, lam))
     cache = getattr(geo.mesh, "topology_cache", None)
     matrix = _sparse(blocks, size, cache, ("pattern", size, fixed_shape, has_moment, friction > 0, mixed, id(stencil)))
 

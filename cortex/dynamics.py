@@ -259,12 +259,6 @@ def load_mesh(config: dict) -> tuple[Mesh, dict]:
     return mesh, dict(mesh_file=str(name), mesh_file_radius=radius, mesh_file_centroid=center)
 
 
-def initial_mesh(config: dict) -> Mesh:
-    """The mesh of ``config['mesh']``: an icosphere of ``n_nodes`` (unit radius) or ``file``
-    scaled to unit volume-equivalent radius (:func:`load_mesh`)."""
-    return load_mesh(config)[0]
-
-
 class SurfaceModel(Model):
     """The 3D cortex on a triangulated surface (``model: 3d``)."""
 
@@ -332,10 +326,12 @@ class SurfaceModel(Model):
 
     def moved(self, state, vn, normal, dt) -> SurfaceState:
         """The state with every node moved by dt·v^n along ``normal``; ζ attached to the nodes."""
+        return self.moved_to(state, state.mesh.points + dt * vn[:, None] * normal, dt)
+
+    def moved_to(self, state, points, dt) -> SurfaceState:
+        """The state at t + dt with the nodes at ``points`` (same connectivity, ζ attached)."""
         t0 = time.perf_counter()
-        points = state.mesh.points + dt * vn[:, None] * normal
-        mesh = state.mesh.moved(points)
-        new = SurfaceState(mesh, state.zeta, state.t + dt, state.step + 1)
+        new = SurfaceState(state.mesh.moved(points), state.zeta, state.t + dt, state.step + 1)
         new.extra["update_time"] = time.perf_counter() - t0
         return new
 

@@ -100,11 +100,8 @@ class ExplicitEuler(Integrator):
 
 # ---------------------------------------------------------------------------- linearly implicit (3D)
 def _move_to(model, state, points, dt):
-    """The model's state at t + dt with the nodes at ``points`` (``model.moved`` at unit speed)."""
-    import numpy as np
-
-    x = state.mesh.points
-    return model.moved(state, np.ones(len(x)), (points - x) / dt, dt)
+    """The model's state at t + dt with the nodes at ``points``."""
+    return model.moved_to(state, points, dt)
 
 
 #: A step of the linearly implicit integrators is repeated (at most START_PASSES solves) while its

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from cortex.io import atomic_output
+from cortex.io import atomic_output, creation_date
 
 __all__ = [
     "SWEPT", "SUMMARY", "run_parameters", "run_summary", "furrow_radius_at", "time_to_radius",
@@ -61,11 +61,6 @@ SUMMARY = {
 
 _TEXT = ("status", "status_reason", "path", "study")
 
-
-def _now() -> str:
-    from cortex.io import creation_date
-
-    return creation_date()  # honours SOURCE_DATE_EPOCH
 
 
 def _get(config: dict, dotted: str):
@@ -221,7 +216,7 @@ def summary_dataset(table):
 
     return xr.Dataset(data, coords=coords,
                       attrs=dict(Conventions="CF-1.11", title="cortex shape-evolution summary",
-                                 source=f"cortex {__version__} (cortex.summary)", n_runs=n, created=_now(), nondeterministic="created"))
+                                 source=f"cortex {__version__} (cortex.summary)", n_runs=n, created=creation_date(), nondeterministic="created"))
 
 
 def write_summary(table, csv_path, nc_path=None) -> None:

@@ -28,7 +28,10 @@ import math
 import numpy as np
 
 from cortex import checks
-from cortex.io import atomic_output
+from cortex.io import atomic_output, creation_date
+
+#: Attributes and variables that differ between reruns (dates, wall times).
+NONDETERMINISTIC = "created geometry_time assembly_time solve_time"
 
 __all__ = [
     "MODES", "PARAMETERS", "SCALARS", "validate_case", "aggregate_validation",
@@ -169,15 +172,10 @@ def validate_case(n_nodes: int, method: str, mode: str, eta_b_ratio: float, seed
         fit=fit_label(fit_degree, fit_rings), fit_degree=fit_degree, fit_rings=fit_rings,
         reference_neighbour=reference_neighbour, seed=seed,
         eta_s=ETA_S, eta_b=eta_b, eta_cb=eta_cb, zeta0=ZETA0, l_values=list(L_VALUES), radius=1.0,
-        cortex_version=__version__, created=_now(), nondeterministic="created geometry_time assembly_time solve_time",
+        cortex_version=__version__, created=creation_date(), nondeterministic=NONDETERMINISTIC,
     )
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
-
-def _now() -> str:
-    from cortex.io import creation_date
-
-    return creation_date()  # honours SOURCE_DATE_EPOCH
 
 
 # --------------------------------------------------------------------------- aggregation
@@ -240,7 +238,7 @@ def aggregate_validation(paths):
     out["fit"].attrs = {"long_name": "local surface fit: d<degree>r<rings> (d2r1 = quadratic 1-ring)"}
     out["reference_neighbour"].attrs = {"units": "1", "long_name": "index of the 1-ring neighbour fixing the local frames"}
     out.attrs = dict(Conventions="CF-1.11", title="cortex sphere validation sweep",
-                     **_common_attrs(datasets, paths), n_runs=len(paths), created=_now(), nondeterministic="created geometry_time assembly_time solve_time")
+                     **_common_attrs(datasets, paths), n_runs=len(paths), created=creation_date(), nondeterministic=NONDETERMINISTIC)
     return out
 
 
@@ -419,6 +417,6 @@ def viscosity_ratio_map(sizes=(642, 2562), ratios=VISCOSITY_RATIOS, modes=MODES,
         Conventions="CF-1.11", title=f"cortex sphere validation ({kind}): E2 against eta_b/eta_s",
         method=method, seed=seed, eta_s=ETA_S, eta_cb=eta_cb, zeta0=ZETA0, l_values=list(L_VALUES),
         radius=1.0, mixed_bulk_ratio=MIXED_BULK_RATIO, usable_ratio=USABLE_RATIO, mesh_kind=kind,
-        cortex_version=__version__, created=_now(), nondeterministic="created geometry_time assembly_time solve_time",
+        cortex_version=__version__, created=creation_date(), nondeterministic=NONDETERMINISTIC,
     )
     return xr.Dataset(data, coords=coords, attrs=attrs)

@@ -25,7 +25,6 @@ import statistics
 import time
 from pathlib import Path
 
-import numpy as np
 
 from .evolve import simulate
 from .model import furrow_tension

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cortex import checks, trajectory
+from cortex import checks, scenes, trajectory
 from cortex.simulation import Model
 
 from .shape import GL_NODES, GL_WEIGHTS, Shape, sphere
@@ -102,8 +102,7 @@ def furrow_tension(s, zeta0: float = 1.0, zeta_hat: float = 3.0, sigma: float = 
     >>> float(furrow_tension(np.pi / 2, zeta_hat=9.0))
     10.0
     """
-    s = np.asarray(s, dtype=float)
-    return zeta0 + zeta_hat * np.exp(-sigma * np.abs(s - 0.5 * np.pi) ** p)
+    return scenes.initial_tension({"zeta0": zeta0, "zeta_hat": zeta_hat, "sigma": sigma, "p": p}, s)
 
 
 @dataclass
@@ -215,8 +214,6 @@ class AxisymmetricModel(Model):
         self.max_nodes = checks.integer("solver.max_nodes", _get(cfg, "solver", "max_nodes", DEFAULT_MAX_NODES),
                                         shape.n_intervals + 1)
         if zeta is None:
-            from cortex import scenes
-
             self.initial_zeta = np.asarray(scenes.initial_tension(active, shape.s), dtype=float)
         else:
             self.initial_zeta = active_tension_spline(shape, zeta).values.copy()
