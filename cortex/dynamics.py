@@ -284,6 +284,7 @@ class SurfaceModel(Model):
         self.observables = tuple(scenes.SCENES.get(config.get("scene"), {}).get("observables", ()))
         self.mesh0, self.mesh_info = load_mesh(config)
         self.solver_reuse: dict = {}  # factorisations/preconditioners kept across the steps (cortex.solve)
+        self._last_geometry: Geometry | None = None
         # the fill-reducing ordering from the initial shape, whatever step a run starts (or resumes) at
         node_order(self.mesh0, 1 if self.method == "collocation" else 2)
 
@@ -306,9 +307,18 @@ class SurfaceModel(Model):
         u[:, 0] = self.shear_rate * state.mesh.points[:, 2]
         return u
 
+    def geometry(self, mesh: Mesh) -> Geometry:
+        """The local fits of ``mesh``; the last one is kept, so that an integrator solving several
+        times on the same shape (the implicit schemes' repeated passes) fits it once."""
+        last = self._last_geometry
+        if last is None or last.mesh.topology_cache is not mesh.topology_cache \
+                or not np.array_equal(last.mesh.points, mesh.points):
+            last = self._last_geometry = Geometry(mesh, **self.fit)
+        return last
+
     def build(self, state: SurfaceState) -> Built:
         t0 = time.perf_counter()
-        geo = Geometry(state.mesh, **self.fit)
+        geo = self.geometry(state.mesh)
         t1 = time.perf_counter()
         system = assemble(geo, state.zeta, self.eta_s, self.eta_b, self.eta_cb, self.fixed_shape,
                           self.friction, self.external_flow(state))
