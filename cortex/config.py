@@ -157,6 +157,11 @@ def loads(text: str, source: str = "<string>") -> Any:
         data = yaml.load(text, Loader=Loader)
     except yaml.YAMLError as exc:
         raise _yaml_error(exc, text, source) from None
+    except (ValueError, OverflowError) as exc:  # PyYAML's scanner on an out-of-range escape such as "\U99999999"
+        raise ConfigError(f"{source}: malformed YAML: invalid escape sequence in a quoted string "
+                          f"({_one_line(str(exc))})") from None
+    except RecursionError:
+        raise ConfigError(f"{source}: malformed YAML: nested too deeply") from None
     return {} if data is None else data
 
 

@@ -452,3 +452,14 @@ def test_hash_changes_with_every_value(plain_scenes):
         seen.add(h)
         count += 1
     assert count == 2 + 3 + 6 + 10 + 13 + 8 + 4  # every leaf but base_dir: top, mesh, physics, active, time, solver, output
+
+
+@pytest.mark.parametrize("text", ['time: {integrator: "\\U99999999"}', 'scene: "\\U0011ffff"', "[" * 5000])
+def test_yaml_that_breaks_the_scanner_is_a_config_error(tmp_path, text):
+    """Found by the fuzz test: PyYAML's scanner raises OverflowError/ValueError (not YAMLError) on
+    out-of-range escapes; they are refused in one line like any malformed YAML."""
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=r"^.*bad\.yaml.*: malformed YAML: ") as info:
+        resolve(path)
+    assert "\n" not in str(info.value)
