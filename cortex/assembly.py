@@ -103,6 +103,7 @@ class LinearSystem:
     info: dict = field(default_factory=dict)
     has_bulk_tension: bool = False  # σ_ν unknowns (mixed bulk formulation) after M_ν
     constraint_rhs: np.ndarray | None = None  # c, (m,)
+    stencil_rings: int = 1  # rings of the fit stencil (1 or 2): the reach of the matrix's coupling
 
     @property
     def constraint_values(self) -> np.ndarray:
@@ -305,7 +306,7 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
     return LinearSystem(
         matrix, multipliers, constraints, rhs, names, n, d, has_moment, row_weights, geo.mesh, coeffs,
         info={"nnz": matrix.nnz, "size": size + len(names), "bulk": "mixed" if mixed else "direct"},
-        has_bulk_tension=mixed,
+        has_bulk_tension=mixed, stencil_rings=int(getattr(geo.fit, "rings", 1)),
     )
 
 

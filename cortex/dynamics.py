@@ -44,7 +44,7 @@ from cortex.fit import Geometry
 from cortex.flow import Flow, solve_assembled
 from cortex.mesh import Mesh, icosphere, read_mesh
 from cortex.simulation import Model
-from cortex.solve import node_order
+from cortex.solve import matrix_reach, node_order
 
 
 @dataclass
@@ -286,7 +286,7 @@ class SurfaceModel(Model):
         self.solver_reuse: dict = {}  # factorisations/preconditioners kept across the steps (cortex.solve)
         self._last_geometry: Geometry | None = None
         # the fill-reducing ordering from the initial shape, whatever step a run starts (or resumes) at
-        node_order(self.mesh0, 1 if self.method == "collocation" else 2)
+        node_order(self.mesh0, matrix_reach(self.method, self.fit["rings"]))
 
     # -- pieces -------------------------------------------------------------------------
     def initial_state(self) -> SurfaceState:

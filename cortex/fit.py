@@ -116,25 +116,16 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
         ``check=False``: the eigenvalues are then skipped unless the solve fails, a fit whose
         weights are only an intermediate, e.g. the first pass of :func:`fit_surface`).
     """
-    u = local[..., 0] / scale[:, None]
-    w = local[..., 1] / scale[:, None]
-    basis = np.stack(
-        [u**i * w**j / (factorial(i) * factorial(j)) for i, j in monomial_exponents(degree)], axis=-1
-    )  # (N, K+1, n_coeff): S1.4 for degree 2
+    basis = _monomials(local[..., 0] / scale[:, None], local[..., 1] / scale[:, None], degree)
+    # (N, K+1, n_coeff): S1.4 for degree 2; rows of the node itself and of padding entries zeroed
     fit_mask = mask.copy()
     fit_mask[:, 0] = False
     basis = basis * fit_mask[..., None]
-    alpha = np.matmul(np.swapaxes(basis, 1, 2), basis)  # (N, 5, 5), S1.7
+    basis_t = np.swapaxes(basis, 1, 2)
+    alpha = np.matmul(basis_t, basis)  # (N, 5, 5), S1.7
     condition = None
     coeff = None
-    if not check:
-        try:
-            coeff = np.linalg.solve(alpha, np.swapaxes(basis, 1, 2))[:, :5]
-        except np.linalg.LinAlgError:
-            coeff = None
-        if coeff is not None and not np.all(np.isfinite(coeff)):
-            coeff = None
-    if coeff is None:  # checked: the condition numbers, a clear error for a singular fit
+    if check:  # the condition numbers, a clear error for a singular fit
         eig = np.linalg.eigvalsh(alpha)
         condition = eig[:, -1] / np.maximum(eig[:, 0], np.finfo(float).tiny)
         if np.any(eig[:, 0] <= 1e-12 * eig[:, -1]):
@@ -143,7 +134,13 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
                 f"degree-{degree} fit is singular at nodes {bad[:10].tolist()}: their stencils do not "
                 f"determine the {basis.shape[-1]} coefficients (degenerate or too small neighbourhood)"
             )
-        coeff = np.linalg.solve(alpha, np.swapaxes(basis, 1, 2))[:, :5]  # (N, 5, K+1): β·Φᵀ, S1.8
+    inv5 = _inverse_rows(alpha, 5)  # (N, 5, n_coeff): the first five rows of α⁻¹
+    if inv5 is not None:
+        coeff = np.matmul(inv5, basis_t)  # (N, 5, K+1): β·Φᵀ, S1.8
+    if coeff is None or not np.all(np.isfinite(coeff)):  # (nearly) singular: LAPACK decides
+        if not check:
+            return fit_weights(local, mask, scale, degree, check=True)
+        coeff = np.linalg.solve(alpha, basis_t)[:, :5]
     # f_ν enters through (f_a − f_ν): its weight is minus the sum of the others (S1.14).
     coeff[:, :, 0] = -coeff[:, :, 1:].sum(axis=2)
     inv = 1.0 / scale[:, None]
@@ -152,6 +149,36 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
     value = np.zeros_like(coeff[:, :1])
     value[:, 0, 0] = 1.0
     return np.concatenate([value, coeff], axis=1), condition
+
+
+def _monomials(u: np.ndarray, w: np.ndarray, degree: int) -> np.ndarray:
+    """ξ^i η^j / (i! j!) for the exponents of :func:`monomial_exponents`, stacked on a new last
+    axis (powers by repeated products: several times cheaper than ``u**i``)."""
+    up, wp = [np.ones_like(u), u], [np.ones_like(w), w]
+    for _ in range(2, degree + 1):
+        up.append(up[-1] * u)
+        wp.append(wp[-1] * w)
+    return np.stack([up[i] * wp[j] * (1.0 / (factorial(i) * factorial(j))) for i, j in monomial_exponents(degree)],
+                    axis=-1)
+
+
+def _inverse_rows(a: np.ndarray, rows: int) -> np.ndarray | None:
+    """The first ``rows`` rows of the inverses of a stack of symmetric matrices a (N, m, m),
+    (N, rows, m) — α⁻¹ solved against ``rows`` unit vectors instead of against all K+1 stencil
+    columns of Φᵀ (the quartic 2-ring fit: 5 right-hand sides instead of ~37, 3.5× cheaper).
+    None where LAPACK finds a singular matrix (the caller then checks the fits).
+
+    >>> rng = np.random.default_rng(0)
+    >>> b = rng.normal(size=(4, 9, 5)); a = np.swapaxes(b, 1, 2) @ b
+    >>> bool(np.allclose(_inverse_rows(a, 2), np.linalg.inv(a)[:, :2], rtol=1e-12, atol=1e-12))
+    True
+    """
+    m = a.shape[1]
+    unit = np.broadcast_to(np.eye(m)[:, :rows], (a.shape[0], m, rows))
+    try:
+        return np.swapaxes(np.linalg.solve(a, unit), 1, 2)  # (α⁻¹)ᵀ = α⁻¹: its columns are its rows
+    except np.linalg.LinAlgError:
+        return None
 
 
 @dataclass(frozen=True)
@@ -164,14 +191,15 @@ class LocalFit:
     weights: np.ndarray  # (N, 6, K+1) derivative weights
     condition: np.ndarray  # (N,) condition number of α
     shape: np.ndarray  # (N, 6) height h and its fitted derivatives (h, A, B, C, D, E)
+    rings: int = 1  # the stencil's rings (1: 1-ring, widened where the valence is small; 2: 2-ring)
 
 
-def _fit_in_frame(points, stencil, mask, frame, scale, degree, check=True) -> LocalFit:
+def _fit_in_frame(points, stencil, mask, frame, scale, degree, check=True, rings=1) -> LocalFit:
     offsets = points[stencil] - points[:, None, :]  # (N, K+1, 3)
     local = np.matmul(offsets, np.swapaxes(frame, 1, 2))  # (N, K+1, 3): ξ, η, h
     weights, condition = fit_weights(local[..., :2], mask, scale, degree, check)
     shape = np.einsum("nka,na->nk", weights, local[..., 2] * mask)
-    return LocalFit(stencil, mask, frame, weights, condition, shape)
+    return LocalFit(stencil, mask, frame, weights, condition, shape, rings)
 
 
 def fit_surface(mesh, reference_neighbour: int = 0, realign: bool = True, degree: int = 2, rings: int = 1) -> LocalFit:
@@ -201,10 +229,10 @@ def fit_surface(mesh, reference_neighbour: int = 0, realign: bool = True, degree
     scale = np.where(mask, dist, 0.0).max(axis=1)
     # the first pass only orients the frame of the second: its conditioning is checked there
     fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(mesh.vertex_normals, reference), scale, degree,
-                        check=not realign)
+                        check=not realign, rings=rings)
     if realign:
         normal = chart_normals(fit.frame, fit.shape)
-        fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(normal, reference), scale, degree)
+        fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(normal, reference), scale, degree, rings=rings)
     return fit
 
 

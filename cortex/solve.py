@@ -31,16 +31,27 @@ import scipy.sparse.linalg as spla
 METHODS = ("collocation", "least-squares")
 
 
-def nested_dissection(points: np.ndarray, edges: np.ndarray, leaf: int = 64) -> np.ndarray:
+def nested_dissection(points: np.ndarray, edges: np.ndarray, leaf: int = 8) -> np.ndarray:
     """Geometric nested-dissection ordering of mesh nodes, (N,) permutation.
 
     ``points`` (N, 3) node positions, ``edges`` (E, 2) the node graph.  Recursively splits the
-    nodes at the median of their principal axis; the nodes of one half that touch the other
-    form the separator, numbered after both halves.  For a surface mesh this keeps the LU fill
+    nodes at the median of their principal axis; the endpoints on one side of the cut edges
+    (the side with fewer of them) form the separator, numbered after both halves; parts of at
+    most ``leaf`` nodes are numbered as they are.  For a surface mesh this keeps the LU fill
     near O(N log N) (SuperLU's own column orderings do not see the node-block structure and
-    fill 1.5–3× more).
+    fill 1.5–3× more).  Measured on the furrow matrix (4 unknowns per node): leaves of 8
+    nodes and the smaller separator fill 20 % less than leaves of 64 and the left-side
+    separator (2562 nodes: 2.54M against 3.18M non-zeros of L+U; 10242: 12.9M against 15.3M),
+    and each triangular solve is as much faster.
+
+    >>> from cortex.mesh import icosphere
+    >>> m = icosphere(162)
+    >>> order = nested_dissection(m.points, m.edges)
+    >>> sorted(order.tolist()) == list(range(162))
+    True
     """
     side = np.zeros(len(points), dtype=bool)
+    in_sep = np.zeros(len(points), dtype=bool)
     blocks = []
 
     def split(idx, sub_edges):
@@ -53,27 +64,41 @@ def nested_dissection(points: np.ndarray, edges: np.ndarray, leaf: int = 64) -> 
         side[idx] = left
         a, b = side[sub_edges[:, 0]], side[sub_edges[:, 1]]
         cross = a != b
-        separator = np.unique(np.where(a[cross], sub_edges[cross, 0], sub_edges[cross, 1]))
-        side[separator] = False  # separator nodes leave the left half
-        in_sep = np.zeros(len(points), dtype=bool)
+        ends_left = np.unique(np.where(a[cross], sub_edges[cross, 0], sub_edges[cross, 1]))
+        ends_right = np.unique(np.where(a[cross], sub_edges[cross, 1], sub_edges[cross, 0]))
+        separator = ends_left if len(ends_left) <= len(ends_right) else ends_right
         in_sep[separator] = True
         keep = ~(in_sep[sub_edges[:, 0]] | in_sep[sub_edges[:, 1]])
         e = sub_edges[keep]
         lft = side[e[:, 0]] & side[e[:, 1]]
+        rgt = ~side[e[:, 0]] & ~side[e[:, 1]]
         left_nodes = idx[left & ~in_sep[idx]]
-        right_nodes = idx[~left]
+        right_nodes = idx[~left & ~in_sep[idx]]
+        in_sep[separator] = False
         split(left_nodes, e[lft])
-        split(right_nodes, e[~lft & ~side[e[:, 0]] & ~side[e[:, 1]]])
+        split(right_nodes, e[rgt])
         blocks.append(separator)
 
     split(np.arange(len(points)), np.asarray(edges))
     return np.concatenate(blocks)
 
 
+def matrix_reach(method: str, rings: int = 1) -> int:
+    """How many mesh edges apart two coupled nodes of the solved matrix can be: the fit
+    stencil's ``rings`` for the collocation matrix, twice that for its normal equations.
+
+    >>> matrix_reach("collocation", 2), matrix_reach("least-squares", 1)
+    (2, 2)
+    """
+    return int(rings) * (1 if method == "collocation" else 2)
+
+
 def node_order(mesh, reach: int = 1) -> np.ndarray:
     """Fill-reducing ordering of the mesh nodes: nested dissection of the graph that couples
-    nodes up to ``reach`` edges apart (1: the collocation matrix; 2: its normal equations KᵀWK,
-    whose 2-ring coupling 1-ring separators would not separate).
+    nodes up to ``reach`` edges apart (:func:`matrix_reach`: 1 for the collocation matrix of a
+    1-ring fit; 2 for its normal equations KᵀWK or for a 2-ring fit, whose 2-ring coupling
+    1-ring separators would not separate — a 1-ring ordering filled the quartic 2-ring matrix
+    2× more at 2562 nodes; 4 for the normal equations of a 2-ring fit).
 
     Computed once per connectivity: a mesh made by ``Mesh.moved`` (a time step) reuses the
     ordering of the first mesh (a slightly moved surface is dissected just as well)."""
@@ -86,9 +111,20 @@ def node_order(mesh, reach: int = 1) -> np.ndarray:
 def _node_order(mesh, reach: int) -> np.ndarray:
     if reach == 1:
         return nested_dissection(mesh.points, mesh.edges)
-    ring, mask = mesh.padded_rings(order=2)
-    rows = np.broadcast_to(np.arange(mesh.n_nodes)[:, None], ring.shape)
-    return nested_dissection(mesh.points, np.stack([rows[mask], ring[mask]], axis=1))
+    if reach == 2:
+        ring, mask = mesh.padded_rings(order=2)
+        rows = np.broadcast_to(np.arange(mesh.n_nodes)[:, None], ring.shape)
+        return nested_dissection(mesh.points, np.stack([rows[mask], ring[mask]], axis=1))
+    n = mesh.n_nodes
+    e = np.asarray(mesh.edges)
+    adj = sp.csr_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n))
+    adj = adj + sp.identity(n, format="csr")
+    graph = adj
+    for _ in range(reach - 1):
+        graph = (graph @ adj).tocsr()
+        graph.data[:] = 1.0
+    coo = sp.triu(graph, k=1).tocoo()
+    return nested_dissection(mesh.points, np.stack([coo.row, coo.col], axis=1))
 
 
 def dof_permutation(node_order: np.ndarray, dofs_per_node: int, has_moment: bool,
@@ -403,11 +439,18 @@ def _krylov_solution(system, precondition, max_iterations: int, converged: float
     Constraint rows are weighted so that GMRES's 2-norm bounds both relative residuals of
     :func:`_relative_residuals`.  Returns (x, p, force residual, worst residual, iterations).
     """
-    from threadpoolctl import threadpool_limits
-
     # many small vector operations: threaded BLAS only adds wake-up latency (and spins on a busy machine)
-    with threadpool_limits(limits=1, user_api="blas"):
+    with _thread_controller().limit(limits=1, user_api="blas"):
         return _gmres_solution(system, precondition, max_iterations, converged, guess)
+
+
+@functools.lru_cache(maxsize=1)
+def _thread_controller():
+    """One threadpoolctl controller per process: ``threadpool_limits`` inspects the loaded libraries
+    on every call (0.4–0.8 ms, once per time step), the controller once."""
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
 
 
 def _gmres_solution(system, precondition, max_iterations, converged, guess):
@@ -537,7 +580,7 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     if backend == "pardiso" and not pardiso_available():
         raise ValueError("backend 'pardiso' needs the optional package pypardiso (pip install 'cortex[pardiso]')")
-    reach = 1 if method == "collocation" else 2
+    reach = matrix_reach(method, getattr(system, "stencil_rings", 1))
     perm = dof_permutation(node_order(system.mesh, reach), system.dofs_per_node, system.has_moment,
                            getattr(system, "has_bulk_tension", False))
     t0 = time.perf_counter()
