@@ -115,7 +115,7 @@ class LinearSystem:
 
 def active_force(geo, coeffs: ForceCoefficients, zeta: np.ndarray) -> np.ndarray:
     """Force density (N, 3) of the active tension ζ g^αβ alone."""
-    return np.einsum("nik,nk->ni", coeffs.zeta, geo.derivatives(zeta))
+    return np.matmul(coeffs.zeta, geo.derivatives(zeta)[:, :, None])[..., 0]
 
 
 def velocity_bases(geo, fixed_shape: bool) -> np.ndarray:
@@ -167,9 +167,19 @@ def _stencil_maps(geo, basis):
     Returns ``tang`` (N,d,3) (P_ν applied to the basis at each node), ``tang_s`` (N,S,d,3) and
     ``normal_s`` (N,S,d), gathered over each node's stencil.
     """
-    tang = np.einsum("nij,ndj->ndi", geo.tangent_projectors, basis)
-    normal = np.einsum("ndi,ni->nd", basis, geo.normal)
+    tang = _in_basis(basis, geo.tangent_projectors)  # P symmetric: P bᵀ per unknown
+    normal = _in_basis(basis, geo.normal)
     return tang, tang[geo.fit.stencil], normal[geo.fit.stencil]
+
+
+def _in_basis(basis, field):
+    """Σ_i basis[n, d, i] field[n, i, …] → (N, d, …), with the Cartesian (identity) basis of the
+    deformable shell returned as it is (exactly what the product gives, without computing it)."""
+    if basis.shape[1] == 3 and basis.strides[0] == 0 and np.array_equal(basis[0], np.eye(3)):
+        return field
+    n = basis.shape[0]
+    flat = np.matmul(basis, field.reshape(n, 3, -1))
+    return flat.reshape((n, basis.shape[1]) + field.shape[2:])
 
 
 def velocity_block(geo, coeffs, basis, maps, fixed_shape):
@@ -181,12 +191,18 @@ def velocity_block(geo, coeffs, basis, maps, fixed_shape):
     # one three-operand einsum.
     # batched matmuls (several times faster than einsum for these small per-node blocks):
     # (coefficients × weights)[n,i,a,l] = Σ_k vt[n,i,k,l] w[n,k,a];  block[n,a,i,d] = Σ_l (…)[n,i,a,l] tang_s[n,a,d,l]
-    cw = np.matmul(np.swapaxes(weights, 1, 2)[:, None], coeffs.vt)  # (N, 3, S, 3)
-    block = np.matmul(cw.transpose(0, 2, 1, 3), np.swapaxes(tang_s, 2, 3))  # (N, S, 3, d)
+    n, width = weights.shape[0], weights.shape[2]
+    # one (9×6)(6×S) product per node: cw[n,a,i,l] = Σ_k vt[n,i,k,l] w[n,k,a]
+    vt = np.swapaxes(coeffs.vt, 2, 3).reshape(n, 9, weights.shape[1])
+    cw = np.matmul(vt, weights).reshape(n, 3, 3, width).transpose(0, 3, 1, 2)  # (N, S, i, l)
     if fixed_shape:
+        block = np.matmul(cw, np.swapaxes(tang_s, 2, 3))  # (N, S, 3, d)
         return np.einsum("nri,naid->nard", basis, block)  # rows: tangential projections
-    vn_w = np.matmul(coeffs.vn, weights)  # (N, 3, S)
-    return block + np.swapaxes(vn_w, 1, 2)[..., None] * normal_s[:, :, None, :]
+    # Cartesian unknowns: tang_s is the projector P = I − ν⊗ν of the stencil node, so
+    # Σ_l cw[…, l] P[l, d] = cw[…, d] − (cw·ν) ν_d; with the normal-velocity term (vn·w) ν_d
+    vn_w = np.swapaxes(np.matmul(coeffs.vn, weights), 1, 2)  # (N, S, 3)
+    nu = normal_s[:, :, None, :]  # (N, S, 1, 3)
+    return cw + (vn_w - (cw * nu).sum(axis=3))[..., None] * nu
 
 
 def moment_blocks(geo, coeffs, basis, maps, fixed_shape, eta_cb):
@@ -199,9 +215,9 @@ def moment_blocks(geo, coeffs, basis, maps, fixed_shape, eta_cb):
     qt, qn = curvature_rate_coefficients(geo)
     tang, _, normal_s = maps
     rate = np.zeros(normal_s.shape)
-    rate[:, 0] = np.einsum("ni,ndi->nd", qt, tang)
+    rate[:, 0] = np.matmul(tang, qt[:, :, None])[..., 0]
     if not fixed_shape:
-        rate += np.einsum("na,nad->nad", np.einsum("nk,nka->na", qn, weights), normal_s)
+        rate += np.matmul(qn[:, None], weights)[:, 0, :, None] * normal_s
     return force_on_m, -eta_cb * rate
 
 
@@ -291,12 +307,12 @@ def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, externa
     if friction > 0 and external_flow is not None:
         force = force - friction * np.asarray(external_flow, dtype=float)  # +γu_ext moved right
     rhs = np.zeros(size)
-    rhs[:size_v] = np.einsum("ndi,ni->nd", basis, force).ravel()
+    rhs[:size_v] = _in_basis(basis, force).ravel()
 
     fields, names = _multiplier_fields(geo, fixed_shape, friction)
     multipliers = np.zeros((size, len(names)))
     for j, fld in enumerate(fields):
-        multipliers[:size_v, j] = np.einsum("ndi,ni->nd", basis, fld).ravel()
+        multipliers[:size_v, j] = _in_basis(basis, fld).ravel()
     area = geo.mesh.node_areas
     constraints = (multipliers * np.concatenate([np.repeat(area, d), np.zeros(size - size_v)])[:, None]).T
     row_weights = np.ones(size)

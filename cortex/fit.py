@@ -244,6 +244,23 @@ def chart_normals(frame: np.ndarray, shape: np.ndarray) -> np.ndarray:
     return n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
+def _inverse_2x2(a: np.ndarray) -> np.ndarray:
+    """Inverses of a stack of 2×2 matrices (N, 2, 2) in closed form (LAPACK's per-matrix call
+    costs more than the arithmetic).
+
+    >>> a = np.array([[[2.0, 1.0], [1.0, 3.0]]])
+    >>> bool(np.allclose(_inverse_2x2(a), np.linalg.inv(a)))
+    True
+    """
+    det = a[:, 0, 0] * a[:, 1, 1] - a[:, 0, 1] * a[:, 1, 0]
+    out = np.empty_like(a)
+    out[:, 0, 0] = a[:, 1, 1]
+    out[:, 1, 1] = a[:, 0, 0]
+    out[:, 0, 1] = -a[:, 0, 1]
+    out[:, 1, 0] = -a[:, 1, 0]
+    return out / det[:, None, None]
+
+
 def check_not_folded(mesh) -> None:
     """Refuse a mesh with folded faces: a face whose normal points against the normals of its
     nodes (a local fold or self-overlap, which no local fit can represent)."""
@@ -284,11 +301,14 @@ class Geometry:
         )  # (N, 2, 2)
         self.second = h2[..., None] * n0[:, None, None, :]
         self.normal = chart_normals(frame, shape)
-        self.metric = np.einsum("nai,nbi->nab", self.tangents, self.tangents)
-        self.inv_metric = np.linalg.inv(self.metric)
-        self.curvature = -np.einsum("ni,nabi->nab", self.normal, self.second)
-        self.mean_curvature = np.einsum("nab,nab->n", self.inv_metric, self.curvature)
-        dual = np.einsum("nab,nbi->nai", self.inv_metric, self.tangents)  # e^α
+        # batched matmuls (several times faster than einsum on these 2×3 blocks)
+        n = mesh.n_nodes
+        tangents_t = np.swapaxes(self.tangents, 1, 2)
+        self.metric = np.matmul(self.tangents, tangents_t)
+        self.inv_metric = _inverse_2x2(self.metric)
+        self.curvature = -np.matmul(self.second.reshape(n, 4, 3), self.normal[:, :, None]).reshape(n, 2, 2)
+        self.mean_curvature = np.matmul(self.inv_metric.reshape(n, 1, 4), self.curvature.reshape(n, 4, 1))[:, 0, 0]
+        dual = np.matmul(self.inv_metric, self.tangents)  # e^α
         self.dual_tangents = dual
         self.curvature_tensor = np.matmul(np.swapaxes(dual, 1, 2), np.matmul(self.curvature, dual))  # Σ C_ab e^a_i e^b_j
 
@@ -323,7 +343,7 @@ class Geometry:
     @cached_property
     def metric_derivative(self) -> np.ndarray:
         """∂_γ g_αβ, (N, γ, α, β) = ∂_αγX·e_β + e_α·∂_βγX."""
-        a = np.einsum("nagi,nbi->ngab", self.second, self.tangents)
+        a = np.swapaxes(np.matmul(self.second, np.swapaxes(self.tangents, 1, 2)[:, None]), 1, 2)  # (N, γ, α, β)
         return a + np.swapaxes(a, 2, 3)
 
     @cached_property
@@ -335,17 +355,18 @@ class Geometry:
     @cached_property
     def christoffel(self) -> np.ndarray:
         """Γ^γ_αβ, (N, γ, α, β) = g^γμ e_μ·∂_α∂_β X."""
-        return np.einsum("ngm,nmi,nabi->ngab", self.inv_metric, self.tangents, self.second)
+        n = self.n_nodes
+        return np.matmul(self.dual_tangents, self.second.reshape(n, 4, 3).transpose(0, 2, 1)).reshape(n, 2, 2, 2)
 
     @cached_property
     def log_area_gradient(self) -> np.ndarray:
         """Γ^β_βα = ∂_α ln √g, (N, α)."""
-        return np.einsum("nbba->na", self.christoffel)
+        return self.christoffel[:, 0, 0] + self.christoffel[:, 1, 1]
 
     @cached_property
     def normal_derivative(self) -> np.ndarray:
         """∂_γ n = C_γδ e^δ, (N, γ, 3) (Weingarten)."""
-        return np.einsum("ngd,ndi->ngi", self.curvature, self.dual_tangents)
+        return np.matmul(self.curvature, self.dual_tangents)
 
     @cached_property
     def curvature_derivative(self) -> np.ndarray:
@@ -361,9 +382,9 @@ class Geometry:
     def raised_curvature(self) -> tuple[np.ndarray, np.ndarray]:
         """C^αβ (N,2,2) and its chart derivative ∂_γ C^αβ (N,γ,2,2)."""
         gi, dgi, c, dc = self.inv_metric, self.inv_metric_derivative, self.curvature, self.curvature_derivative
-        c_gi = np.einsum("nmv,nvb->nmb", c, gi)
-        cup = np.einsum("nam,nmb->nab", gi, c_gi)
-        half = np.einsum("ngam,nmb->ngab", dgi, c_gi)  # ∂g^αμ C_μν g^νβ; its transpose is the third term
+        c_gi = np.matmul(c, gi)
+        cup = np.matmul(gi, c_gi)
+        half = np.matmul(dgi, c_gi[:, None])  # ∂g^αμ C_μν g^νβ; its transpose is the third term
         dcup = half + np.swapaxes(half, 2, 3) + np.matmul(np.matmul(gi[:, None], dc), gi[:, None])
         return cup, dcup
 
@@ -371,7 +392,7 @@ class Geometry:
     def mean_curvature_gradient(self) -> np.ndarray:
         """Cartesian surface gradient ∇_s H = g^αβ ∂_β H e_α, (N, 3)."""
         dh = self.derivatives(self.mean_curvature)[:, D_XI : D_ETA + 1]
-        return np.einsum("nab,nb,nai->ni", self.inv_metric, dh, self.tangents)
+        return np.matmul(np.matmul(dh[:, None], self.inv_metric), self.tangents)[:, 0]  # g^αβ symmetric
 
     @cached_property
     def tangent_projectors(self) -> np.ndarray:

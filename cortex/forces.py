@@ -83,11 +83,19 @@ def isotropic_tension_coefficients(geo, tensor, dtensor):
 
     Returns (value (N,3), gradient (N,2,3)):  f = [(∂_γA^γβ + Γ_γA^γβ) e_β + A^αβ ∂_α∂_βX] s + A^γβ e_β ∂_γ s.
     """
-    e, x2, lg = geo.tangents, geo.second, geo.log_area_gradient
-    flux = np.einsum("nggb->nb", dtensor) + np.einsum("ng,ngb->nb", lg, tensor)
-    value = np.einsum("nb,nbi->ni", flux, e) + np.einsum("nab,nbai->ni", tensor, x2)
-    gradient = np.einsum("ngb,nbi->ngi", tensor, e)
+    # batched matmuls throughout (4-6× faster than einsum for these 2×2 and 2×3 blocks)
+    e, lg = geo.tangents, geo.log_area_gradient
+    n = e.shape[0]
+    flux = dtensor[:, 0, 0] + dtensor[:, 1, 1] + np.matmul(lg[:, None], tensor)[:, 0]
+    value = np.matmul(flux[:, None], e)[:, 0] + np.matmul(tensor.reshape(n, 1, 4), _second_transposed(geo))[:, 0]
+    gradient = np.matmul(tensor, e)
     return value, gradient
+
+
+def _second_transposed(geo) -> np.ndarray:
+    """∂_b∂_a X as (N, (a, b), 3): x2t[n, 2a + b] = ∂_b∂_a X (a matmul operand)."""
+    x2 = geo.second
+    return np.ascontiguousarray(np.swapaxes(x2, 1, 2)).reshape(x2.shape[0], 4, 3)
 
 
 def force_coefficients(geo, eta_s: float, eta_b: float) -> ForceCoefficients:
@@ -99,17 +107,19 @@ def force_coefficients(geo, eta_s: float, eta_b: float) -> ForceCoefficients:
 
     # Viscous part: f = Q1^{μν} u_μν + Q2^{γμν} ∂_γ u_μν.
     lt, dl = elasticity_tensor(gi, dgi, eta_s, eta_b)
-    flux = np.einsum("nggbmv->nbmv", dl) + np.einsum("ng,ngbmv->nbmv", lg, lt)
-    q1 = np.einsum("nbmv,nbi->nimv", flux, e) + np.einsum("nabmv,nbai->nimv", lt, x2)
-    q2 = np.einsum("ngbmv,nbi->nigmv", lt, e)
+    flux = dl[:, 0, 0] + dl[:, 1, 1] + np.matmul(lg[:, None], lt.reshape(n, 2, 8)).reshape(n, 2, 2, 2)
+    et = np.swapaxes(e, 1, 2)  # (N, 3, 2)
+    q1 = (np.matmul(et, flux.reshape(n, 2, 4))
+          + np.matmul(np.swapaxes(_second_transposed(geo), 1, 2), lt.reshape(n, 4, 4))).reshape(n, 3, 2, 2)
+    q2 = np.swapaxes(np.matmul(et[:, None], lt.reshape(n, 2, 2, 4)), 1, 2).reshape(n, 3, 2, 2, 2)
     # Σ_gm q2[n,i,g,m,v] ∂_m∂_g X_l and Σ_m q2[n,i,g,m,v] e_m,l as batched matmuls (faster than einsum)
     q2_gm = np.swapaxes(q2.reshape(n, 3, 4, 2), 2, 3)  # (N, i, v, (g,m))
     x2_gm = np.swapaxes(x2, 1, 2).reshape(n, 1, 4, 3)  # (N, 1, (g,m), l)
-    vt_grad = np.einsum("nimv,nml->nivl", q1, e) + np.matmul(q2_gm, x2_gm)
+    vt_grad = np.matmul(np.swapaxes(q1, 2, 3), e[:, None]) + np.matmul(q2_gm, x2_gm)
     vt_hess = np.matmul(np.swapaxes(q2, 3, 4), e[:, None, None])
     vt = _slots(gradient=vt_grad, hessian=vt_hess, shape=(n, 3, N_DERIV, 3))
-    vn_value = np.einsum("nimv,nmv->ni", q1, c) + np.einsum("nigmv,ngmv->ni", q2, dc)
-    vn_grad = np.einsum("nigmv,nmv->nig", q2, c)
+    vn_value = (np.matmul(q1.reshape(n, 3, 4), c.reshape(n, 4, 1)) + np.matmul(q2.reshape(n, 3, 8), dc.reshape(n, 8, 1)))[..., 0]
+    vn_grad = np.matmul(q2.reshape(n, 3, 2, 4), c.reshape(n, 1, 4, 1))[..., 0]
     vn = _slots(value=vn_value, gradient=vn_grad, shape=(n, 3, N_DERIV))
 
     # Active tension ζ g^αβ.
@@ -119,9 +129,9 @@ def force_coefficients(geo, eta_s: float, eta_b: float) -> ForceCoefficients:
     # Bending moment: tension M C^αβ plus the normal tension t_n^α = g^αβ ∂_β M.
     cup, dcup = geo.raised_curvature
     m_value, m_grad = isotropic_tension_coefficients(geo, cup, dcup)
-    normal_flux = np.einsum("naag->ng", dgi) + np.einsum("na,nag->ng", lg, gi)  # ∂_α g^αγ + Γ_α g^αγ
+    normal_flux = dgi[:, 0, 0] + dgi[:, 1, 1] + np.matmul(lg[:, None], gi)[:, 0]  # ∂_α g^αγ + Γ_α g^αγ
     m_grad = m_grad + normal_flux[:, :, None] * n_vec[:, None, :]
-    m_grad = m_grad + np.einsum("nag,nai->ngi", gi, geo.normal_derivative)
+    m_grad = m_grad + np.matmul(np.swapaxes(gi, 1, 2), geo.normal_derivative)
     m_hess = gi[:, :, :, None] * n_vec[:, None, None, :]  # (N, α, β, 3)
     moment = _slots(
         value=m_value,
@@ -137,8 +147,8 @@ def curvature_rate_coefficients(geo):
     n = geo.n_nodes
     gi, c = geo.inv_metric, geo.curvature
     cup, _ = geo.raised_curvature
-    value = -np.einsum("nab,nab->n", cup, c)
-    gradient = np.einsum("nab,ngab->ng", gi, geo.christoffel)
+    value = -np.matmul(cup.reshape(n, 1, 4), c.reshape(n, 4, 1))[:, 0, 0]
+    gradient = np.matmul(geo.christoffel.reshape(n, 2, 4), gi.reshape(n, 4, 1))[..., 0]
     qn = _slots(value=value[:, None], gradient=gradient[:, None], hessian=-gi[:, None], shape=(n, 1, N_DERIV))
     return geo.mean_curvature_gradient, qn[:, 0]
 
