@@ -247,7 +247,7 @@ FURROW_SIZES = (642, 2562)
 #: explicit-Euler step used per size (about half the measured stability limit, MODEL.md §4)
 FURROW_DT = {162: 5e-3, 642: 1e-3, 2562: 3e-4, 10242: 8e-5}
 FURROW_FIELDS = ["n_nodes", "integrator", "dt", "steps", "geometry_s", "assembly_s", "solve_s", "update_s",
-                 "diagnostics_s", "step_s", "furrow_radius", "status"]
+                 "diagnostics_s", "step_s", "furrow_radius", "status", "load"]
 
 
 def bench_furrow(sizes=FURROW_SIZES, steps: int = 20, integrator: str = "explicit-euler", csv_path=None,
@@ -276,7 +276,7 @@ def bench_furrow(sizes=FURROW_SIZES, steps: int = 20, integrator: str = "explici
         row = dict(n_nodes=n, integrator=integrator, dt=dt, steps=int(ds.sizes["time"]),
                    geometry_s=med["geometry"], assembly_s=med["assembly"], solve_s=med["linear_solve"],
                    update_s=statistics.median(update), step_s=statistics.median(step),
-                   furrow_radius=float(ds.furrow_radius.values[-1]), status=ds.attrs["status"])
+                   furrow_radius=float(ds.furrow_radius.values[-1]), status=ds.attrs["status"], load=_load())
         row["diagnostics_s"] = row["step_s"] - row["geometry_s"] - row["assembly_s"] - row["solve_s"] - row["update_s"]
         rows.append(row)
         if progress:
@@ -288,12 +288,13 @@ def bench_furrow(sizes=FURROW_SIZES, steps: int = 20, integrator: str = "explici
 
 def format_furrow_table(rows: list[dict]) -> str:
     """The furrow-step rows as a text table (medians)."""
-    head = ["N", "integrator", "dt", "geometry", "assembly", "solve", "update", "diagnostics", "step"]
+    head = ["N", "integrator", "dt", "geometry", "assembly", "solve", "update", "diagnostics", "step", "load"]
     lines = [f"cortex bench furrow: median over {rows[0]['steps'] - 1 if rows else '-'} steps (first excluded)",
              "  ".join(f"{h:>11s}" for h in head)]
     for r in rows:
         cells = [str(r["n_nodes"]), r["integrator"], f"{r['dt']:.1e}"] + [
-            _fmt_s(r[k]) for k in ("geometry_s", "assembly_s", "solve_s", "update_s", "diagnostics_s", "step_s")]
+            _fmt_s(r[k]) for k in ("geometry_s", "assembly_s", "solve_s", "update_s", "diagnostics_s", "step_s")] + [
+            r.get("load", "?")]
         lines.append("  ".join(f"{c:>11s}" for c in cells))
     return "\n".join(lines)
 

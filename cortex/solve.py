@@ -31,7 +31,7 @@ import scipy.sparse.linalg as spla
 METHODS = ("collocation", "least-squares")
 
 
-def nested_dissection(points: np.ndarray, edges: np.ndarray, leaf: int = 8) -> np.ndarray:
+def nested_dissection(points: np.ndarray, edges: np.ndarray, leaf: int = 16) -> np.ndarray:
     """Geometric nested-dissection ordering of mesh nodes, (N,) permutation.
 
     ``points`` (N, 3) node positions, ``edges`` (E, 2) the node graph.  Recursively splits the
@@ -39,10 +39,11 @@ def nested_dissection(points: np.ndarray, edges: np.ndarray, leaf: int = 8) -> n
     (the side with fewer of them) form the separator, numbered after both halves; parts of at
     most ``leaf`` nodes are numbered as they are.  For a surface mesh this keeps the LU fill
     near O(N log N) (SuperLU's own column orderings do not see the node-block structure and
-    fill 1.5–3× more).  Measured on the furrow matrix (4 unknowns per node): leaves of 8
-    nodes and the smaller separator fill 20 % less than leaves of 64 and the left-side
-    separator (2562 nodes: 2.54M against 3.18M non-zeros of L+U; 10242: 12.9M against 15.3M),
-    and each triangular solve is as much faster.
+    fill 1.5–3× more).  Measured on the furrow matrix (4 unknowns per node): leaves of 16
+    nodes and the smaller separator fill 18 % less than leaves of 64 and the left-side
+    separator (2562 nodes: 2.60M against 3.18M non-zeros of L+U; 10242: 13.2M against 15.3M),
+    and each triangular solve is as much faster; leaves of 8 fill 2 % less again but double
+    the (Python) recursion, 40 ms of a cold solve at 2562 nodes.
 
     >>> from cortex.mesh import icosphere
     >>> m = icosphere(162)
@@ -409,7 +410,10 @@ REUSE_MAX_ITERATIONS = 30
 #: ``cortex bench scaling --solvers``: SuperLU 0.5× the fresh cost from 642 nodes, 0.23× at
 #: 10242; PARDISO's numerical factorisation is 3× cheaper, reuse pays only above 2562 nodes)
 REUSE_MIN_UNKNOWNS = {"superlu": 2000, "pardiso": 20000}
-REUSE_REFRESH_ITERATIONS = 14
+#: measured (furrow, 2562 nodes, 40 steps, CPU mean per solve in one run): refresh above 8
+#: iterations 66 ms, above 10 64 ms, above 14 77 ms (the iterations grow by ~0.5 per step after a
+#: factorisation; at 10242 nodes, Δt = 8e-5, they stay below 9 for 30 steps)
+REUSE_REFRESH_ITERATIONS = 10
 #: relative residual (force and constraint, as in :func:`_relative_residuals`) a Krylov solve
 #: must reach; 10× tighter than the default ``tolerance`` so that its velocities match a fresh
 #: factorisation's to ~1e-10 relative
