@@ -227,13 +227,37 @@ def fit_surface(mesh, reference_neighbour: int = 0, realign: bool = True, degree
     reference = reference_directions(mesh, int(reference_neighbour))
     dist = np.linalg.norm(mesh.points[stencil] - mesh.points[:, None, :], axis=2)
     scale = np.where(mask, dist, 0.0).max(axis=1)
-    # the first pass only orients the frame of the second: its conditioning is checked there
-    fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(mesh.vertex_normals, reference), scale, degree,
-                        check=not realign, rings=rings)
-    if realign:
-        normal = chart_normals(fit.frame, fit.shape)
-        fit = _fit_in_frame(mesh.points, stencil, mask, local_frames(normal, reference), scale, degree, rings=rings)
-    return fit
+    first_frame = local_frames(mesh.vertex_normals, reference)
+    if not realign:
+        return _fit_in_frame(mesh.points, stencil, mask, first_frame, scale, degree, check=True, rings=rings)
+    # the first pass only orients the frame of the second (its conditioning is checked there), and
+    # only its fitted slope (A, B) is used: one solve of α against Φᵀh per node instead of the weights
+    slope = _fitted_slope(mesh.points, stencil, mask, first_frame, scale, degree)
+    if slope is None:  # singular or non-finite: the full, checked fit names the nodes
+        slope = _fit_in_frame(mesh.points, stencil, mask, first_frame, scale, degree, check=True).shape
+    normal = chart_normals(first_frame, slope)
+    return _fit_in_frame(mesh.points, stencil, mask, local_frames(normal, reference), scale, degree, rings=rings)
+
+
+def _fitted_slope(points, stencil, mask, frame, scale, degree) -> np.ndarray | None:
+    """The fitted first derivatives (A, B) of the height over the frame's tangent plane, in the
+    slots D_XI, D_ETA of an (N, 6) shape array (the others 0) — what :func:`chart_normals` needs
+    of a first pass; the same least-squares fit as :func:`fit_weights`, solved for the one
+    right-hand side Φᵀh.  None where LAPACK finds α singular or the result is not finite."""
+    offsets = points[stencil] - points[:, None, :]
+    local = np.matmul(offsets, np.swapaxes(frame, 1, 2))  # (N, K+1, 3): ξ, η, h
+    basis = _monomials(local[..., 0] / scale[:, None], local[..., 1] / scale[:, None], degree)
+    fit_mask = mask.copy()
+    fit_mask[:, 0] = False
+    basis = basis * fit_mask[..., None]
+    basis_t = np.swapaxes(basis, 1, 2)
+    try:
+        coeff = np.linalg.solve(np.matmul(basis_t, basis), np.matmul(basis_t, (local[..., 2] * mask)[..., None]))
+    except np.linalg.LinAlgError:
+        return None
+    shape = np.zeros((len(points), N_DERIV))
+    shape[:, D_XI : D_ETA + 1] = coeff[:, 0:2, 0] / scale[:, None]
+    return shape if np.all(np.isfinite(shape)) else None
 
 
 def chart_normals(frame: np.ndarray, shape: np.ndarray) -> np.ndarray:
