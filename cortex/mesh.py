@@ -367,8 +367,8 @@ class Mesh:
     @cached_property
     def centroid(self) -> np.ndarray:
         """(3,) area-weighted centroid of the surface (not of the enclosed volume)."""
-        fc = self._points[self._faces].mean(axis=1)
-        return _readonly(self.face_areas @ fc / self.area)
+        # Σ_f A_f (x_a + x_b + x_c)/3 = Σ_ν A_ν x_ν with the barycentric node areas (no (F, 3, 3) gather)
+        return _readonly(self.node_areas @ self._points / self.area)
 
     # ---- export ---------------------------------------------------------- #
     def to_pyvista(self):
