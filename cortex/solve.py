@@ -529,7 +529,11 @@ def default_backend(n_unknowns: int, trajectory: bool = True) -> str:
     ``CORTEX_LU=pardiso``: measured 0.35–0.6× SuperLU's fresh factorisation from 642 nodes, but
     a whole furrow step with SuperLU + Krylov reuse costs the same within the noise at 2562
     nodes (0.14–0.16 s CPU both), and PARDISO crashed (segfault inside MKL) when one analysed
-    handle served a cold solve and a trajectory in turn; so it is not the default."""
+    handle served a cold solve and a trajectory in turn; so it is not the default.  Measured
+    again after the nested-dissection and refresh tuning (``cortex bench scaling --solvers``,
+    CPU mean per furrow step, load 7–9): PARDISO (fresh to 20000 unknowns, Krylov above) 0.8× of
+    SuperLU + Krylov at 2562 nodes (59 against 73 ms) and 0.87× at 10242 (160 against 183 ms) —
+    a real but modest gain, left opt-in for CI parity and the crash history."""
     forced = os.environ.get("CORTEX_LU", "").strip().lower()
     if forced:
         if forced not in BACKENDS:
