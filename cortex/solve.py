@@ -497,9 +497,15 @@ def _gmres_solution(system, precondition, max_iterations, converged, guess):
 
 def _extrapolated_guess(reuse, key):
     """Polynomial extrapolation of the last solutions of systems like this one (the solution of a
-    slowly changing system changes smoothly): quadratic 3z₂ − 3z₁ + z₀ from three, linear
-    2z₁ − z₀ from two (measured at 2562 nodes: 2–5 fewer GMRES iterations than none); or None."""
+    slowly changing system changes smoothly): cubic 4z₃ − 6z₂ + 4z₁ − z₀ from four, quadratic
+    3z₂ − 3z₁ + z₀ from three, linear 2z₁ − z₀ from two (measured at 2562 nodes: the quadratic 2–5
+    fewer GMRES iterations than none; the cubic one about one fewer again after a refresh — 186
+    against 190 iterations and 2 against 3 factorisations over 28 explicit furrow steps; bdf2 at
+    642 nodes: 103 against 101, the same); or None."""
     sols = [s[1:] for s in reuse.get("solutions", []) if s[0] == key]
+    if len(sols) >= 4:
+        (x0, p0), (x1, p1), (x2, p2), (x3, p3) = sols[-4:]
+        return 4.0 * x3 - 6.0 * x2 + 4.0 * x1 - x0, 4.0 * p3 - 6.0 * p2 + 4.0 * p1 - p0
     if len(sols) >= 3:
         (x0, p0), (x1, p1), (x2, p2) = sols[-3:]
         return 3.0 * (x2 - x1) + x0, 3.0 * (p2 - p1) + p0
@@ -627,8 +633,8 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
         if reuse is not None:
             reuse.pop("preconditioner", None)
         raise SingularSystem(f"the linear solve did not converge (relative residual {worst:.2e})")
-    if reuse is not None:  # the last three solutions, for the next initial guess
-        reuse["solutions"] = [s for s in reuse.get("solutions", []) if s[0] == _reuse_key(system, method)][-2:]
+    if reuse is not None:  # the last four solutions, for the next initial guess
+        reuse["solutions"] = [s for s in reuse.get("solutions", []) if s[0] == _reuse_key(system, method)][-3:]
         reuse["solutions"].append((_reuse_key(system, method), x, p))
     info = {
         "residual": residual,
