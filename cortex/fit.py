@@ -341,16 +341,19 @@ class Geometry:
     def n_nodes(self) -> int:
         return self.mesh.n_nodes
 
-    def derivatives(self, field: np.ndarray) -> np.ndarray:
+    def derivatives(self, field: np.ndarray, first: int = 0, stop: int = N_DERIV) -> np.ndarray:
         """Fitted value and derivatives of a nodal field at every node.
 
-        ``field`` (N, …) → (N, 6, …): [value, ∂_ξ, ∂_η, ∂_ξξ, ∂_ηη, ∂_ξη] in each node's chart.
+        ``field`` (N, …) → (N, 6, …): [value, ∂_ξ, ∂_η, ∂_ξξ, ∂_ηη, ∂_ξη] in each node's chart;
+        only the entries ``first:stop`` of that axis with those arguments (e.g. ``D_XI, D_ETA + 1``
+        for the gradient: a third of the work).
         """
         field = np.asarray(field, dtype=float)
         gathered = field[self.fit.stencil]  # (N, K+1, …)
         n, width = gathered.shape[:2]
-        flat = np.matmul(self.fit.weights, gathered.reshape(n, width, -1))  # (N, 6, prod(…))
-        return flat.reshape((n, self.fit.weights.shape[1]) + gathered.shape[2:])
+        weights = self.fit.weights[:, first:stop]
+        flat = np.matmul(weights, gathered.reshape(n, width, -1))  # (N, stop - first, prod(…))
+        return flat.reshape((n, weights.shape[1]) + gathered.shape[2:])
 
     @cached_property
     def operators(self) -> list[sp.csr_matrix]:
@@ -395,7 +398,7 @@ class Geometry:
     @cached_property
     def curvature_derivative(self) -> np.ndarray:
         """∂_γ C_δε (N, γ, δ, ε), with the Cartesian curvature tensor's gradient from the stencil."""
-        dcart = self.derivatives(self.curvature_tensor)[:, D_XI : D_ETA + 1]  # (N, 2, 3, 3)
+        dcart = self.derivatives(self.curvature_tensor, D_XI, D_ETA + 1)  # (N, 2, 3, 3)
         cc, e, x2 = self.curvature_tensor, self.tangents, self.second
         et = np.swapaxes(e, 1, 2)[:, None]  # (N, 1, 3, ε)
         t1 = np.swapaxes(np.matmul(np.matmul(x2, cc[:, None]), et), 1, 2)  # Σ ∂_δγX_i C_ij e_εj → (N, γ, δ, ε)
@@ -415,7 +418,7 @@ class Geometry:
     @cached_property
     def mean_curvature_gradient(self) -> np.ndarray:
         """Cartesian surface gradient ∇_s H = g^αβ ∂_β H e_α, (N, 3)."""
-        dh = self.derivatives(self.mean_curvature)[:, D_XI : D_ETA + 1]
+        dh = self.derivatives(self.mean_curvature, D_XI, D_ETA + 1)
         return np.matmul(np.matmul(dh[:, None], self.inv_metric), self.tangents)[:, 0]  # g^αβ symmetric
 
     @cached_property

@@ -64,17 +64,21 @@ class ForceCoefficients:
 
 
 def elasticity_tensor(gi: np.ndarray, dgi: np.ndarray, eta_s: float, eta_b: float):
-    """L^αβμν (N,2,2,2,2) and its chart derivative ∂_γ L^αβμν (N,γ,2,2,2,2) from g^αβ and ∂_γ g^αβ."""
+    """L^αβμν (N,2,2,2,2) and its chart derivative ∂_γ L^αβμν (N,γ,2,2,2,2) from g^αβ and ∂_γ g^αβ.
+
+    Outer products by broadcasting; the shear part's second term is the first with μ ↔ ν
+    swapped, and the bulk part (λ = η_b − η_s) is skipped when λ = 0 (adding it would add zeros).
+    """
     lam = eta_b - eta_s
-    lt = eta_s * (np.einsum("nam,nbv->nabmv", gi, gi) + np.einsum("nav,nbm->nabmv", gi, gi))
-    lt += lam * np.einsum("nab,nmv->nabmv", gi, gi)
-    dl = eta_s * (
-        np.einsum("ngam,nbv->ngabmv", dgi, gi)
-        + np.einsum("nam,ngbv->ngabmv", gi, dgi)
-        + np.einsum("ngav,nbm->ngabmv", dgi, gi)
-        + np.einsum("nav,ngbm->ngabmv", gi, dgi)
-    )
-    dl += lam * (np.einsum("ngab,nmv->ngabmv", dgi, gi) + np.einsum("nab,ngmv->ngabmv", gi, dgi))
+    am_bv = gi[:, :, None, :, None] * gi[:, None, :, None, :]  # g^αμ g^βν
+    lt = eta_s * (am_bv + np.swapaxes(am_bv, 3, 4))
+    # ∂_γ(g^αμ g^βν) = ∂_γg^αμ g^βν + g^αμ ∂_γg^βν, then the same with μ ↔ ν
+    d_am_bv = dgi[:, :, :, None, :, None] * gi[:, None, None, :, None, :] + gi[:, None, :, None, :, None] * dgi[:, :, None, :, None, :]
+    dl = eta_s * (d_am_bv + np.swapaxes(d_am_bv, 4, 5))
+    if lam != 0.0:
+        lt += lam * (gi[:, :, :, None, None] * gi[:, None, None, :, :])
+        dl += lam * (dgi[:, :, :, :, None, None] * gi[:, None, None, None, :, :]
+                     + gi[:, None, :, :, None, None] * dgi[:, :, None, None, :, :])
     return lt, dl
 
 
