@@ -215,6 +215,14 @@ class CollocationSystem:
         shift : None or (g_nodes (n, k, k), g_mid (n-1, k, k)) added to J A at nodes / midpoints.
         Returns an opaque factorisation for :meth:`solve_factored`.
         """
+        factors = self._factor_only(shift)
+        if not self.fixed:
+            # the response to a unit pressure, and its volume flux
+            (y_d, f_d), = self._back_substitute(factors, [(self.d_nodes, self.d_mid)])
+            factors["pressure_response"] = (y_d, f_d, self._flux_integral(y_d, f_d))
+        return factors
+
+    def _factor_only(self, shift):
         a_nodes, a_mid = self.a_nodes, self.a_mid
         if shift is not None:
             a_nodes = a_nodes + shift[0]
@@ -246,27 +254,26 @@ class CollocationSystem:
         lu, piv, info = lapack.dgbtrf(ab, kl, ku, overwrite_ab=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"collocation matrix is singular (dgbtrf info={info})")
-        factors = {"lu": lu, "piv": piv, "kl": kl, "ku": ku, "a_nodes": a_nodes, "a_mid": a_mid}
-        if not self.fixed:
-            # the response to a unit pressure, and its volume flux
-            y_d, f_d = self._back_substitute(factors, self.d_nodes, self.d_mid)
-            factors["pressure_response"] = (y_d, f_d, self._flux_integral(y_d, f_d))
-        return factors
+        return {"lu": lu, "piv": piv, "kl": kl, "ku": ku, "a_nodes": a_nodes, "a_mid": a_mid}
 
-    def _back_substitute(self, factors, b_nodes, b_mid):
+    def _back_substitute(self, factors, sources):
+        """Solutions (y (n, k), f (n, k)) for sources [(b_nodes, b_mid), ...], one dgbtrs for all."""
         a_mid = factors["a_mid"]
         h = self.h[:, None]
-        bi, bj = b_nodes[:-1], b_nodes[1:]
-        const = h / 6.0 * (bi + bj + 4.0 * b_mid - 0.5 * h * _matvec(a_mid, bj - bi))
-        rhs = np.zeros((self.k * self.n, 1))
         p = len(self.bc[0])
-        rhs[p:p + self.k * (self.n - 1), 0] = const.reshape(-1)
+        rhs = np.zeros((self.k * self.n, len(sources)))
+        for column, (b_nodes, b_mid) in enumerate(sources):
+            bi, bj = b_nodes[:-1], b_nodes[1:]
+            const = h / 6.0 * (bi + bj + 4.0 * b_mid - 0.5 * h * _matvec(a_mid, bj - bi))
+            rhs[p:p + self.k * (self.n - 1), column] = const.reshape(-1)
         x, info = lapack.dgbtrs(factors["lu"], factors["kl"], factors["ku"], rhs, factors["piv"])
         if info != 0:
             raise np.linalg.LinAlgError(f"dgbtrs failed (info={info})")
-        y = x[:, 0].reshape(self.n, self.k)
-        f = _matvec(factors["a_nodes"], y) + b_nodes
-        return y, f
+        out = []
+        for column, (b_nodes, _) in enumerate(sources):
+            y = x[:, column].reshape(self.n, self.k)
+            out.append((y, _matvec(factors["a_nodes"], y) + b_nodes))
+        return out
 
     def _flux_integral(self, y, f):
         """Cumulative V(s_i) = int_0^s_i 2 pi J x v^n (Simpson with the collocation midpoint), (n,)."""
@@ -284,7 +291,11 @@ class CollocationSystem:
         """
         if b_nodes is None:
             b_nodes, b_mid = self.b_nodes, self.b_mid
-        y, f = self._back_substitute(factors, b_nodes, b_mid)
+        (y, f), = self._back_substitute(factors, [(b_nodes, b_mid)])
+        return self._with_pressure(factors, y, f)
+
+    def _with_pressure(self, factors, y, f):
+        """(Y, F) of :meth:`solve_factored` from the plain solution (y, f) of a source."""
         if self.fixed:
             return np.ascontiguousarray(y.T), np.ascontiguousarray(f.T)
         y_d, f_d, volume_d = factors["pressure_response"]
@@ -302,8 +313,17 @@ class CollocationSystem:
         return Y, F
 
     def solve(self, shift=None, b_nodes=None, b_mid=None):
-        """Factor and solve once: (Y, F) as :meth:`solve_factored`."""
-        return self.solve_factored(self.factor(shift), b_nodes, b_mid)
+        """Factor and solve once: (Y, F) as :meth:`solve_factored` (the source and the unit
+        pressure in one back-substitution)."""
+        factors = self._factor_only(shift)
+        if b_nodes is None:
+            b_nodes, b_mid = self.b_nodes, self.b_mid
+        if self.fixed:
+            (y, f), = self._back_substitute(factors, [(b_nodes, b_mid)])
+        else:
+            (y, f), (y_d, f_d) = self._back_substitute(factors, [(b_nodes, b_mid), (self.d_nodes, self.d_mid)])
+            factors["pressure_response"] = (y_d, f_d, self._flux_integral(y_d, f_d))
+        return self._with_pressure(factors, y, f)
 
     # ------------------------------------------------------------------ accuracy
     def equation_residual(self, y: np.ndarray, f: np.ndarray) -> float:
@@ -337,17 +357,20 @@ class CollocationSystem:
         if self._lobatto is None:
             raise ValueError("rms_residuals: the system was built with lobatto=False")
         rows = self.k if self.fixed else self.k + 1
-        sol = HermiteSolution(self.mesh, y[:rows], f[:rows])
-        middle = self.mesh[:-1] + 0.5 * self.h
-        offset = _LOBATTO_OFFSET * self.h
+        # the cubic Hermite interpolant at the fractions 1/2 -+ offset of every interval: fixed weights
+        y0, y1 = y[:rows, :-1], y[:rows, 1:]
+        hf0, hf1 = f[:rows, :-1] * self.h, f[:rows, 1:] * self.h
+        jump = (y0 - y1) / self.h
         r2 = []
-        for (a, b, d, flux, _), pts in zip(self._lobatto, (middle - offset, middle + offset)):
-            yy = sol(pts)
+        for (a, b, d, flux, _), t in zip(self._lobatto, (0.5 - _LOBATTO_OFFSET, 0.5 + _LOBATTO_OFFSET)):
+            t2, t3 = t * t, t * t * t
+            yy = (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * hf0 + (3 * t2 - 2 * t3) * y1 + (t3 - t2) * hf1
+            dy = (6 * t2 - 6 * t) * jump + ((3 * t2 - 4 * t + 1) * hf0 + (3 * t2 - 2 * t) * hf1) / self.h
             fy = _matvec(a, yy[:self.k].T).T + b.T
             if not self.fixed:
                 fy = fy + d.T * y[-1, 0]
                 fy = np.concatenate([fy, (flux * yy[VN])[None]])
-            r = (sol(pts, 1) - fy) / (scale + np.abs(fy))
+            r = (dy - fy) / (scale + np.abs(fy))
             r2.append(np.sum(r * r, axis=0))
         return np.sqrt(0.5 * 49.0 / 90.0 * (r2[0] + r2[1]))
 

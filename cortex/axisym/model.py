@@ -31,7 +31,7 @@ import numpy as np
 from cortex import checks, scenes, trajectory
 from cortex.simulation import Model
 
-from .shape import GL_NODES, GL_WEIGHTS, Shape, sphere
+from .shape import Shape, sphere
 from .solve import (DEFAULT_ATOL, DEFAULT_MAX_NODES, DEFAULT_METHOD, DEFAULT_RTOL, METHODS, CollocationSystem,
                     FlowSolution, _solve_linear, active_tension_spline, check_viscosities, solve_flow)
 from .splines import EVEN, ParitySpline
@@ -259,7 +259,9 @@ class AxisymmetricModel(Model):
         Raises ValueError when the moved meridian is invalid.
         """
         start = _time.perf_counter()
-        shape, zeta = advance_shape(state.shape, state.zeta, solution.flow, dt)
+        system = solution.flow.system if solution.flow.method == "linear" else None
+        zeta_spline = system.zeta if system is not None and system.shape is state.shape else None
+        shape, zeta = advance_shape(state.shape, state.zeta, solution.flow, dt, zeta_spline=zeta_spline)
         if self.volume_correction:
             shape, zeta = self.corrected(shape, zeta)
         return self.next_state(state, shape, zeta, solution, dt, update_time=_time.perf_counter() - start)
@@ -347,8 +349,6 @@ class AxisymmetricModel(Model):
 
 def volume_and_area(shape: Shape) -> tuple[float, float]:
     """Enclosed volume 2 pi int x^2 z' and area 4 pi int x J (both halves; R^3, R^2) in one evaluation."""
-    h = shape.half_length / shape.n_intervals
-    pts = (shape.s[:-1, None] + h * GL_NODES[None, :]).ravel()
-    wts = np.tile(h * GL_WEIGHTS, shape.n_intervals)
-    (x, xp), (_, zp) = shape.derivatives(pts, 1)
+    wts = shape.quadrature_weights()
+    (x, xp), (_, zp) = shape.gauss_derivatives(1)
     return float(2.0 * np.pi * np.sum(wts * x * x * zp)), float(4.0 * np.pi * np.sum(wts * x * np.hypot(xp, zp)))

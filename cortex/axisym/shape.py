@@ -103,6 +103,21 @@ class Shape:
         zs = [both[nu, ..., 1] for nu in range(order + 1)]
         return xs, zs
 
+    def gauss_derivatives(self, order: int = 1) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Derivatives 0..order of x and z at the 6 Gauss-Legendre points of every knot interval,
+        flattened interval by interval (as :meth:`derivatives` at ``s_i + h GL_NODES``, to round-off)."""
+        both = self._xz_spline.at_fractions(GL_NODES, order).reshape(order + 1, -1, 2)
+        return [both[nu, :, 0] for nu in range(order + 1)], [both[nu, :, 1] for nu in range(order + 1)]
+
+    def knot_derivatives(self, order: int = 1) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Derivatives 0..order of x and z at the knots (as :meth:`derivatives` at ``self.s``, to round-off)."""
+        both = self._xz_spline.at_fractions((0.0,), order, count=self.n_intervals + 1)[:, :, 0]
+        return [both[nu, :, 0] for nu in range(order + 1)], [both[nu, :, 1] for nu in range(order + 1)]
+
+    def quadrature_weights(self) -> np.ndarray:
+        """Weights of the Gauss points of :meth:`gauss_derivatives` (label units, R)."""
+        return np.tile((self.half_length / self.n_intervals) * GL_WEIGHTS, self.n_intervals)
+
     def geometry(self, s) -> Geometry:
         """All geometric coefficients of the ODE at the points s (array (m,), 0 <= s <= L_h)."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
@@ -152,26 +167,18 @@ class Shape:
         """Pole-to-pole distance 2 |z(0)| along the symmetry axis (R)."""
         return float(-2.0 * self.z[0])
 
-    def _quadrature_points(self) -> tuple[np.ndarray, np.ndarray]:
-        h = self.half_length / self.n_intervals
-        pts = (self.s[:-1, None] + h * GL_NODES[None, :]).ravel()
-        wts = np.tile(h * GL_WEIGHTS, self.n_intervals)
-        return pts, wts
-
     @property
     def volume(self) -> float:
         """Enclosed volume 2 pi int_0^{L_h} x^2 z' ds (both halves; R^3)."""
-        pts, wts = self._quadrature_points()
-        (x, _), (_, zp) = self.derivatives(pts, 1)
-        return float(2.0 * np.pi * np.sum(wts * x**2 * zp))
+        (x, _), (_, zp) = self.gauss_derivatives(1)
+        return float(2.0 * np.pi * np.sum(self.quadrature_weights() * x**2 * zp))
 
     @property
     def area(self) -> float:
         """Surface area 4 pi int_0^{L_h} x J ds (both halves; R^2)."""
-        pts, wts = self._quadrature_points()
-        (x, xp), (_, zp) = self.derivatives(pts, 1)
+        (x, xp), (_, zp) = self.gauss_derivatives(1)
         jac = np.hypot(xp, zp)
-        return float(4.0 * np.pi * np.sum(wts * x * jac))
+        return float(4.0 * np.pi * np.sum(self.quadrature_weights() * x * jac))
 
     def sample_meridian(self, n_samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The full meridian, pole -> equator -> pole, at n_samples points (odd n).

@@ -118,6 +118,38 @@ def _derivative_weights(spacing: float, max_order: int) -> tuple[np.ndarray, np.
     return power, factor
 
 
+@functools.lru_cache(maxsize=32)
+def _fraction_weights(fractions: tuple, max_order: int) -> np.ndarray:
+    """W[nu, k, p]: d^nu/dt^nu of t^p at t = fractions[k] (the label scaling 1/h^nu left out)."""
+    t = np.asarray(fractions, dtype=float)
+    weights = np.zeros((max_order + 1, t.size, _DEGREE + 1))
+    for nu in range(max_order + 1):
+        for p in range(nu, _DEGREE + 1):
+            weights[nu, :, p] = math.perm(p, nu) * t ** (p - nu)
+    weights.flags.writeable = False
+    return weights
+
+
+@functools.lru_cache(maxsize=64)
+def _fraction_tables(fractions: tuple, max_order: int, spacing: float, pole) -> tuple:
+    """Weights of :meth:`ParitySpline.at_fractions` (cached per spline spacing: a shape's splines share it).
+
+    plus (O K, 6): derivative nu of t^p / h^nu at t_k; minus (O, K, 6, d): the same at the mirror
+    fractions times pole (-1)^nu / 2; mirror_j (3, K): the mirror intervals of intervals 0, 1, 2.
+    """
+    t = np.asarray(fractions)
+    scale = (1.0 / spacing) ** np.arange(max_order + 1)
+    plus = _fraction_weights(fractions, max_order) * scale[:, None, None]
+    mirror_t = tuple(float(x) for x in np.where(t > 0.0, 1.0 - t, 0.0))
+    sign = np.multiply.outer(0.5 * (-1.0) ** np.arange(max_order + 1) * scale, np.atleast_1d(pole).astype(float))
+    minus = _fraction_weights(mirror_t, max_order)[..., None] * sign[:, None, None, :]  # (O, K, 6, d)
+    mirror_j = -np.arange(3)[:, None] - (t > 0.0)[None, :]
+    out = (plus.reshape(-1, _DEGREE + 1), minus, mirror_j)
+    for arr in out:
+        arr.flags.writeable = False
+    return out
+
+
 def _periodic_quintic_coefficients(samples: np.ndarray) -> np.ndarray:
     """B-spline coefficients c_j (centred at sample j) interpolating periodic samples."""
     period = samples.shape[0]
@@ -164,6 +196,7 @@ class ParitySpline:
         self.values = values
         self.half_length = float(half_length)
         self.pole = pole if pole.ndim else int(pole)
+        self._pole_key = tuple(float(p) for p in np.atleast_1d(pole))
         self.equator = equator if equator.ndim else int(equator)
         n = values.shape[0] - 1
         self.spacing = self.half_length / n
@@ -229,6 +262,48 @@ class ParitySpline:
 
     def __call__(self, s, nu: int = 0) -> np.ndarray:
         return self.evaluate(s, nu)[nu]
+
+    def at_fractions(self, fractions, max_order: int = 0, count: int | None = None) -> np.ndarray:
+        """All derivatives 0..max_order at the points s = (j + t_k) h of every knot interval.
+
+        The same values as :meth:`evaluate` at those points (to round-off), without locating the
+        points: the fractions t_k in [0, 1) are the same in every interval (e.g. Gauss nodes, or
+        0 for the knots), so the evaluation is one matrix product with the interval polynomials.
+
+        Parameters
+        ----------
+        fractions : sequence of K numbers in [0, 1)
+        max_order : highest derivative (label units, 1/h^nu included)
+        count : intervals j = 0 .. count - 1 (default N, the whole half meridian; N + 1 with
+            fractions (0,) gives the knots s_0 .. s_N)
+
+        Returns
+        -------
+        array (max_order + 1, count, K[, d])
+
+        >>> spl = ParitySpline(np.sin(np.linspace(0, np.pi / 2, 9)), np.pi / 2, ODD, EVEN)
+        >>> knots = spl.at_fractions((0.0,), 1, count=9)[:, :, 0]
+        >>> bool(np.allclose(knots, spl.evaluate(np.linspace(0, np.pi / 2, 9), 1), atol=1e-15))
+        True
+        """
+        fractions = tuple(float(t) for t in np.atleast_1d(fractions))
+        count = self._n if count is None else int(count)
+        if not (0 < count <= self._n + 1) or not all(0.0 <= t < 1.0 for t in fractions):
+            raise ValueError(f"at_fractions: need 0 < count <= {self._n + 1} and fractions in [0, 1), "
+                             f"got count {count}, fractions {fractions}")
+        plus_w, minus_w, mirror_j = _fraction_tables(fractions, max_order, self.spacing, self._pole_key)
+        n_frac = len(fractions)
+        table = self._polynomials if self._polynomials.ndim == 3 else self._polynomials[:, :, None]
+        poly = table[_LOW:_LOW + count]  # (count, 6, d)
+        out = plus_w @ poly  # (count, O K, d)
+        # within three spacings of the pole the exact odd/even part (S(s) +/- S(-s)) / 2, as evaluate:
+        # -s = (-j - 1 + (1 - t)) h, or -j h for t = 0 (the same interval: exact parity at s = 0);
+        # minus_w carries the sign pole (-1)^nu and the factor 1/2
+        near = min(3, count)
+        mirror = (minus_w[None] * table[_LOW + mirror_j[:near]][:, None]).sum(axis=3)  # (near, O, K, d)
+        out[:near] = 0.5 * out[:near] + mirror.reshape(near, -1, mirror.shape[-1])
+        out = out.reshape(count, max_order + 1, n_frac, -1).transpose(1, 0, 2, 3)
+        return out if self._polynomials.ndim == 3 else out[..., 0]
 
     def derivatives(self, s, orders=(0, 1, 2, 3)) -> list[np.ndarray]:
         """The listed derivatives at the points s."""

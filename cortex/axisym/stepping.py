@@ -196,8 +196,7 @@ def reparametrise(x: np.ndarray, z: np.ndarray, zeta: np.ndarray, half_length: f
     label = np.linspace(0.0, half_length, x.size)
     curve = curve_spline(x, z, half_length)
     h = label[1] - label[0]
-    pts = (label[:-1, None] + h * GL_NODES[None, :]).ravel()
-    values, slopes = curve.evaluate(pts, 1)
+    values, slopes = curve.at_fractions(GL_NODES, 1, count=label.size - 1).reshape(2, -1, 2)  # Gauss points
     speed = np.hypot(slopes[:, 0], slopes[:, 1])
     weights = np.tile(h * GL_WEIGHTS, label.size - 1)
     arc = np.concatenate([[0.0], np.cumsum((weights * speed).reshape(label.size - 1, -1).sum(axis=1))])

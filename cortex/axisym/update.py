@@ -47,11 +47,10 @@ def cumulative_arc_length(curve: ParitySpline, label: np.ndarray) -> np.ndarray:
     result is (N + 1, n_curves).
     """
     h = label[1] - label[0]
-    pts = (label[:-1, None] + h * GL_NODES[None, :]).ravel()
-    tangent = curve(pts, 1)
-    speed = np.hypot(tangent[:, 0::2], tangent[:, 1::2]).reshape(label.size - 1, GL_NODES.size, -1)
-    arc = np.concatenate([np.zeros((1, speed.shape[2])),
-                          np.cumsum(h * np.einsum("ikc,k->ic", speed, GL_WEIGHTS), axis=0)])
+    tangent = curve.at_fractions(GL_NODES, 1, count=label.size - 1)[1]  # (N, 6 Gauss points, columns)
+    speed = np.hypot(tangent[:, :, 0::2], tangent[:, :, 1::2])
+    arc = np.zeros((label.size, speed.shape[2]))
+    np.cumsum(h * np.einsum("ikc,k->ic", speed, GL_WEIGHTS), axis=0, out=arc[1:])
     return arc[:, 0] if curve.values.shape[1] == 2 else arc
 
 
@@ -61,14 +60,16 @@ def invert_arc_length(arc: np.ndarray, label: np.ndarray, targets: np.ndarray,
 
     S(l) = l S_N / l_N + d(l) with d odd about both ends (interpolated by a parity
     spline); solved by Newton's iteration l -> l - (S(l) - target) / S'(l).
+    ``arc`` and ``targets`` may also be (N + 1, c): c curves inverted at once (one spline,
+    one evaluation per iteration), the result (N + 1, c).
     """
     ratio = label[-1] / arc[-1]
-    deviation = arc - label / ratio
+    deviation = arc - np.multiply.outer(label, 1.0 / ratio)
     deviation[0] = deviation[-1] = 0.0
     spl_d = ParitySpline(deviation, label[-1], ODD, ODD)
     lab = targets * ratio
     for _ in range(max_iter):
-        d, dd = spl_d.evaluate(lab, 1)
+        d, dd = _evaluate_columns(spl_d, lab)
         new = lab - (lab / ratio + d - targets) / (1.0 / ratio + dd)
         change = np.max(np.abs(new - lab))
         lab = new
@@ -80,7 +81,19 @@ def invert_arc_length(arc: np.ndarray, label: np.ndarray, targets: np.ndarray,
     raise ValueError("arc-length inversion did not converge (the time step moves points too far)")
 
 
-def advance_shape(shape: Shape, zeta: np.ndarray, flow: FlowSolution, dt: float) -> tuple[Shape, np.ndarray]:
+def _evaluate_columns(spline: ParitySpline, points: np.ndarray) -> np.ndarray:
+    """Value and first derivative of a spline at points: column c of a (m, c) spline at points[:, c]."""
+    if points.ndim == 1:
+        return spline.evaluate(points, 1)
+    both = spline.evaluate(points.T.reshape(-1), 1)  # every column at every column's points
+    m, c = points.shape
+    both = both.reshape(2, c, m, c)
+    columns = np.arange(c)
+    return np.moveaxis(both[:, columns, :, columns], 0, 2)  # (2, m, c)
+
+
+def advance_shape(shape: Shape, zeta: np.ndarray, flow: FlowSolution, dt: float,
+                  zeta_spline: ParitySpline | None = None) -> tuple[Shape, np.ndarray]:
     """One explicit Euler step: the new Shape and the active tension at its knots.
 
     Parameters
@@ -89,11 +102,12 @@ def advance_shape(shape: Shape, zeta: np.ndarray, flow: FlowSolution, dt: float)
     zeta : array (N + 1,), active tension at the knots at time t
     flow : FlowSolution on ``shape``
     dt : time step (t_a)
+    zeta_spline : optional, the even/even parity spline of ``zeta`` on ``shape`` (built when not given)
 
     Raises ValueError when the moved meridian is not a valid shape (e.g. the neck
     crossed the axis).
     """
-    (_, xp), (_, zp) = shape.derivatives(shape.s, 1)
+    (_, xp), (_, zp) = shape.knot_derivatives(1)
     jac = np.hypot(xp, zp)
     cos_psi, sin_psi = xp / jac, zp / jac
     normal_x, normal_z = sin_psi, -cos_psi
@@ -116,9 +130,10 @@ def advance_shape(shape: Shape, zeta: np.ndarray, flow: FlowSolution, dt: float)
     new_half_length = float(arc_l[-1])
     arc_e *= new_half_length / arc_e[-1]
     targets = np.linspace(0.0, new_half_length, label.size)
-    label_l = invert_arc_length(arc_l, label, targets)
-    label_e = invert_arc_length(arc_e, label, targets)
-    zeta_spline = ParitySpline(zeta, shape.half_length, EVEN, EVEN)
+    labels = invert_arc_length(arcs, label, np.stack([targets, targets], axis=1))
+    label_l, label_e = labels[:, 0], labels[:, 1]
+    if zeta_spline is None:
+        zeta_spline = ParitySpline(zeta, shape.half_length, EVEN, EVEN)
     new_xz = curves(label_l)
     new_shape = Shape(new_xz[:, 0], new_xz[:, 1], new_half_length)
     return new_shape, zeta_spline(label_e)
