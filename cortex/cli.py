@@ -346,6 +346,7 @@ def _cmd_simulate(args) -> int:
         return 2
     if args.dry_run:
         sys.stdout.write(to_yaml(resolved))
+        print(f"# model: {resolved['model']} ({resolved['model_reason']})")
         print(f"# config_hash: {config_hash(resolved)}")
         return 0
     if args.output is None:

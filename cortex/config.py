@@ -54,7 +54,11 @@ from typing import Any, Iterable, Mapping
 import yaml
 
 __all__ = ["ConfigError", "Loader", "PROGRESS_FIELDS", "schema", "defaults", "load", "loads",
-           "apply_overrides", "resolve", "config_hash", "to_yaml", "mesh_path"]
+           "apply_overrides", "resolve", "choose_model", "model_keys", "config_hash", "to_yaml", "mesh_path"]
+
+#: Top-level keys of a resolved config that are not part of :func:`config_hash` (where to read
+#: files from; why ``model`` has its value, derived from the hashed keys and the user's input).
+UNHASHED = ("base_dir", "model_reason")
 
 #: Keys every ``progress(info)`` call of the simulation layer provides (after every step).
 PROGRESS_FIELDS = {
@@ -516,6 +520,10 @@ def resolve(config, overrides: Iterable[str] | None = None) -> dict:
     resolved = _normalise(_schema(), resolved, [])
     if "dt" not in (user.get("time") or {}) and resolved["time"]["dt"] > resolved["time"]["t_end"]:
         resolved["time"]["dt"] = resolved["time"]["t_end"]  # a default step longer than the whole run
+    if resolved["model"] == "auto":
+        resolved["model"], resolved["model_reason"] = choose_model(resolved, user)
+    elif user.get("model_reason") is None:
+        resolved["model_reason"] = "given"
     if resolved["time"]["integrator"] == "auto":
         from cortex.integrators import default_for
 
@@ -527,6 +535,119 @@ def resolve(config, overrides: Iterable[str] | None = None) -> dict:
         resolved["mesh"]["n_nodes"] = None
     _check_combinations(resolved)
     return resolved
+
+
+# --------------------------------------------------------------------------- model: auto
+
+
+@functools.lru_cache(maxsize=1)
+def _model_keys() -> dict:
+    out: dict = {}
+
+    def walk(node, path):
+        for key, sub in (node.get("properties") or {}).items():
+            if "x-model" in sub:
+                out.setdefault(sub["x-model"], []).append(".".join(path + [key]))
+            walk(sub, path + [key])
+
+    walk(_schema(), [])
+    return {model: tuple(keys) for model, keys in out.items()}
+
+
+def model_keys() -> dict:
+    """{model: key paths only that model reads} (the schema's ``x-model`` marks).
+
+    >>> model_keys()["axisymmetric"][:2]
+    ('mesh.n_intervals', 'solver.rtol')
+    """
+    return dict(_model_keys())
+
+
+def _given(user: Mapping, dotted: str) -> bool:
+    node = user
+    for part in dotted.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return False
+        node = node[part]
+    return node is not None
+
+
+def _mirror_symmetric(rings: list) -> bool:
+    """Whether a set of rings (position in degrees, zeta_hat, sigma, p) equals its mirror image
+    about the equator (position -> 180 - position)."""
+    def key(ring, mirror):
+        pos = 180.0 - ring["position"] if mirror else ring["position"]
+        return (round(pos, 9), ring["zeta_hat"], ring["sigma"], ring["p"])
+
+    return sorted(key(r, False) for r in rings) == sorted(key(r, True) for r in rings)
+
+
+def choose_model(resolved: Mapping, user: Mapping) -> tuple[str, str]:
+    """``model: auto``: the model that answers the run's question, and why.
+
+    ``resolved``: the config with the scene's and the schema's defaults merged in (rings filled
+    or not); ``user``: what the user gave (file/dict plus overrides), which decides the
+    questions "was this key asked for". The rules, in order, are the schema's (``model``):
+    fixed shape -> 3d; a non-axisymmetric scene -> 3d; a config breaking the symmetry of the
+    1D model -> 3d; a 3D-only key given -> 3d; a one-model integrator -> that model;
+    otherwise axisymmetric. A key only the other model reads, given, is a ConfigError.
+
+    Returns (model, reason); the reason starts with ``auto:``.
+
+    >>> resolve({})["model"], resolve({"scene": "folds"})["model"]
+    ('axisymmetric', '3d')
+    >>> resolve({"mesh": {"n_nodes": 2562}})["model_reason"]
+    'auto: mesh.n_nodes given (a key only the 3d model reads): the 3D surface model'
+    """
+    scene = resolved["scene"]
+    physics, active = resolved["physics"], resolved["active"]
+    keys = _model_keys()
+    given = {model: [k for k in keys.get(model, ()) if _given(user, k)] for model in ("3d", "axisymmetric")}
+    integrator = resolved["time"]["integrator"]
+    supported = None
+    if integrator != "auto":
+        integrators = _registry("integrators", "INTEGRATORS")
+        if integrators is not None and integrator in integrators:
+            supported = tuple(getattr(integrators[integrator], "models", ()) or ())
+
+    choice, reason = None, None
+    entry = (_registry("scenes", "SCENES") or {}).get(scene)
+    scene_axisymmetric = entry is None or (bool(entry.get("axisymmetric", True))
+                                           and "axisymmetric" in (entry.get("models") or ("axisymmetric",)))
+    rings = active.get("rings")
+    if rings is not None:
+        rings = [{"position": r["position"], "zeta_hat": r.get("zeta_hat", active["zeta_hat"]),
+                  "sigma": r.get("sigma", active["sigma"]), "p": r.get("p", active["p"])} for r in rings]
+    if physics["fixed_shape"]:
+        choice, reason = "3d", ("physics.fixed_shape: the shape cannot move: the fixed-shape flow of the 3D "
+                                "model (the axisymmetric model has no fixed-shape runs)")
+    elif not scene_axisymmetric:
+        choice, reason = "3d", f"scene {scene} is not axisymmetric: the 3D surface model"
+    elif physics["friction"] != 0 or physics["shear_rate"] != 0:
+        key = "physics.friction" if physics["friction"] != 0 else "physics.shear_rate"
+        value = physics[key.split(".")[1]]
+        choice, reason = "3d", f"{key} = {_show(value)} (the axisymmetric model has none): the 3D surface model"
+    elif active.get("modes") or active.get("degrees"):
+        key = "active.modes" if active.get("modes") else "active.degrees"
+        choice, reason = "3d", f"{key}: a spherical-harmonic pattern is not axisymmetric: the 3D surface model"
+    elif rings is not None and not _mirror_symmetric(rings):
+        choice, reason = "3d", ("active.rings are not mirror-symmetric about the equator (the axisymmetric "
+                                "model is up-down symmetric): the 3D surface model")
+    elif given["3d"]:
+        choice, reason = "3d", f"{given['3d'][0]} given (a key only the 3d model reads): the 3D surface model"
+    elif supported is not None and len(supported) == 1:
+        choice = supported[0]
+        reason = f"time.integrator {integrator} exists only in the {choice} model"
+    else:
+        choice = "axisymmetric"
+        reason = (f"scene {scene} is axisymmetric (an up-down symmetric ring pattern, no friction, shear or "
+                  f"harmonic modes) and so are its observables (furrow radius, pole distance, volume, area, pressure, meridian): the 1D "
+                  f"meridian model, mesh.n_intervals = {resolved['mesh']['n_intervals']}")
+    other = "axisymmetric" if choice == "3d" else "3d"
+    if given[other]:
+        raise ConfigError(f"model: auto chose {choice} ({reason}), but {given[other][0]} is read only by the "
+                          f"{other} model; remove it or set model explicitly")
+    return choice, "auto: " + reason
 
 
 def _check_combinations(cfg: dict) -> None:
@@ -600,8 +721,8 @@ def mesh_path(resolved: Mapping) -> Path | None:
 
 def config_hash(resolved: Mapping) -> str:
     """sha256 (hex) of the canonical JSON of a resolved config: sorted keys, compact
-    separators, without ``base_dir``. Equal configs (1 == 1.0 for a float key) hash equal."""
-    body = {k: v for k, v in resolved.items() if k != "base_dir"}
+    separators, without ``base_dir`` and ``model_reason`` (:data:`UNHASHED`). Equal configs (1 == 1.0 for a float key) hash equal."""
+    body = {k: v for k, v in resolved.items() if k not in UNHASHED}
     text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
     return hashlib.sha256(text.encode("ascii")).hexdigest()
 

@@ -78,7 +78,7 @@ def test_every_leaf_has_a_default_that_validates():
     assert d["time"]["limits"] == {"grid_mode": 0.5, "residual": 1e-6, "fit_condition": 1e8,
                                    "triangle_quality": 0.05, "volume_drift": 0.05}
     assert d["physics"]["eta_cb"] == 1e-6 and isinstance(d["physics"]["eta_cb"], float)
-    assert d["scene"] == "furrow" and d["model"] == "3d" and d["mesh"]["n_nodes"] == 642
+    assert d["scene"] == "furrow" and d["model"] == "auto" and d["mesh"]["n_nodes"] == 642
 
 
 def test_integrator_enum_equals_registered_integrators():
@@ -93,12 +93,13 @@ def test_integrator_enum_equals_registered_integrators():
 
 
 def test_auto_integrator_resolves_to_the_models_default():
-    assert cc.resolve({})["time"]["integrator"] == "bdf2"
+    assert cc.resolve({"model": "3d"})["time"]["integrator"] == "bdf2"
     assert cc.resolve({"model": "axisymmetric"})["time"]["integrator"] == "rosenbrock2"
+    assert cc.resolve({})["time"]["integrator"] == "rosenbrock2"  # model auto: the axisymmetric furrow
     assert cc.resolve({"scene": "sphere-harmonics"})["time"]["integrator"] == "explicit-euler"
     assert cc.resolve({"time": {"integrator": "linearly-implicit"}})["time"]["integrator"] == "linearly-implicit"
     # the resolved name is what is hashed: auto and its value give the same run
-    assert cc.config_hash(cc.resolve({})) == cc.config_hash(cc.resolve({"time": {"integrator": "bdf2"}}))
+    assert cc.config_hash(cc.resolve({"model": "3d"})) == cc.config_hash(cc.resolve({"model": "3d", "time": {"integrator": "bdf2"}}))
 
 
 def test_registered_scenes_are_in_the_enum():
@@ -195,8 +196,11 @@ def test_empty_file_is_all_defaults(tmp_path, plain_scenes):
     path.write_text("# nothing\n")
     r = resolve(path)
     expected = {k: v for k, v in cc.defaults().items() if k != "base_dir"}
-    assert expected["time"]["integrator"] == "auto"
-    expected["time"] = {**expected["time"], "integrator": "bdf2"}  # auto: the 3D model's default
+    assert expected["time"]["integrator"] == "auto" and expected["model"] == "auto"
+    expected["time"] = {**expected["time"], "integrator": "rosenbrock2"}  # auto: the 1D model's default
+    expected["model"] = "axisymmetric"  # auto: the furrow is axisymmetric
+    expected["model_reason"] = r["model_reason"]
+    assert r["model_reason"].startswith("auto: scene furrow is axisymmetric")
     assert {k: v for k, v in r.items() if k != "base_dir"} == expected
 
 
@@ -204,7 +208,7 @@ def test_empty_file_is_all_defaults(tmp_path, plain_scenes):
 
 
 REFUSALS = [
-    ({"foo": 1}, "foo: unknown key (allowed: scene, model, base_dir, mesh, physics, active, time, solver, output)"),
+    ({"foo": 1}, "foo: unknown key (allowed: scene, model, model_reason, base_dir, mesh, physics, active, time, solver, output)"),
     ({"physics": {"eta_x": 1}}, "physics.eta_x: unknown key (allowed: eta_s, eta_b, eta_cb, friction, shear_rate, fixed_shape)"),
     ({"time": {"limits": {"speed": 1}}},
      "time.limits.speed: unknown key (allowed: grid_mode, residual, fit_condition, triangle_quality, volume_drift)"),
@@ -234,7 +238,7 @@ REFUSALS = [
     ({"scene": "blob"}, "scene: unknown scene 'blob' (choose from sphere-harmonics, furrow, furrow-shear, folds)"),
     ({"time": {"integrator": "rk4"}},
      "time.integrator: unknown integrator 'rk4' (choose from auto, explicit-euler, linearly-implicit, implicit-midpoint, bdf2, rosenbrock2)"),
-    ({"model": "auto"}, "model: must be one of 3d, axisymmetric, got 'auto'"),
+    ({"model": "1d"}, "model: must be one of auto, 3d, axisymmetric, got '1d'"),
     ({"mesh": {"n_nodes": 100}}, "mesh.n_nodes: must be one of 42, 162, 642, 2562, 10242, 40962, 163842, got 100"),
     ({"solver": {"fit_degree": 5}}, "solver.fit_degree: must be one of 2, 3, 4, got 5"),
     ({"solver": {"method": "magic"}}, "solver.method: must be one of collocation, least-squares, got 'magic'"),
@@ -330,7 +334,7 @@ def test_overrides_win_over_the_file(tmp_path, plain_scenes):
 
 
 @pytest.mark.parametrize("item, message", [
-    ("physic.eta_s=1", "physic: unknown key (allowed: scene, model, base_dir, mesh, physics, active, time, solver, output)"),
+    ("physic.eta_s=1", "physic: unknown key (allowed: scene, model, model_reason, base_dir, mesh, physics, active, time, solver, output)"),
     ("physics.eta_x=1", "physics.eta_x: unknown key (allowed: eta_s, eta_b, eta_cb, friction, shear_rate, fixed_shape)"),
     ("active.axis.0=1", "active.axis.0: active.axis is a value, not a section (set it whole, e.g. active.axis=...)"),
     ("time.dt", "--set 'time.dt': expected section.key=value, e.g. time.dt=5e-4"),
@@ -421,7 +425,9 @@ def test_hash_is_stable_under_key_order_and_base_dir(tmp_path, plain_scenes):
     other = dict(r, base_dir=str(tmp_path))
     assert config_hash(other) == h
     assert config_hash(resolve({"time": {"dt": 5e-4, "t_end": 5}})) == h  # 5 and 5.0 are the same value
-    canonical = json.dumps({k: v for k, v in r.items() if k != "base_dir"}, sort_keys=True, separators=(",", ":"))
+    assert config_hash(dict(r, model_reason="another reason")) == h  # derived, not hashed
+    canonical = json.dumps({k: v for k, v in r.items() if k not in ("base_dir", "model_reason")}, sort_keys=True,
+                           separators=(",", ":"))
     import hashlib
     assert h == hashlib.sha256(canonical.encode()).hexdigest()
 
@@ -431,7 +437,7 @@ def test_hash_changes_with_every_value(plain_scenes):
     seen = {config_hash(r)}
     count = 0
     for path, value in leaves(r):
-        if path == ("base_dir",):
+        if path in (("base_dir",), ("model_reason",)):
             continue
         changed = copy.deepcopy(r)
         node = changed

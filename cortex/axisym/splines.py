@@ -104,18 +104,27 @@ def _neighbour_index(period: int) -> np.ndarray:
     return index
 
 
-@functools.lru_cache(maxsize=16)
-def _derivative_weights(spacing: float, max_order: int) -> tuple[np.ndarray, np.ndarray]:
-    """Power index and factor: d^nu/ds^nu of sum_p a_p t^p is sum_p a_p F[nu, p] t^I[nu, p]."""
+@functools.lru_cache(maxsize=8)
+def _derivative_table(max_order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Power index and factor for a unit spacing: d^nu/dt^nu of sum_p a_p t^p is sum_p a_p F[nu, p] t^I[nu, p]."""
     power = np.zeros((max_order + 1, _DEGREE + 1), dtype=np.intp)
     factor = np.zeros((max_order + 1, _DEGREE + 1))
     for nu in range(max_order + 1):
         for p in range(nu, _DEGREE + 1):
             power[nu, p] = p - nu
-            factor[nu, p] = math.perm(p, nu) / spacing ** nu
+            factor[nu, p] = math.perm(p, nu)
     power.flags.writeable = False
     factor.flags.writeable = False
     return power, factor
+
+
+def _derivative_weights(spacing: float, max_order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Power index and factor: d^nu/ds^nu of sum_p a_p t^p is sum_p a_p F[nu, p] t^I[nu, p] (t = s/h - j).
+
+    (Not cached by spacing: every shape of a trajectory has its own; the table is.)
+    """
+    power, factor = _derivative_table(max_order)
+    return power, factor / (spacing ** np.arange(max_order + 1))[:, None]
 
 
 @functools.lru_cache(maxsize=32)
@@ -131,20 +140,19 @@ def _fraction_weights(fractions: tuple, max_order: int) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=64)
-def _fraction_tables(fractions: tuple, max_order: int, spacing: float, pole) -> tuple:
-    """Weights of :meth:`ParitySpline.at_fractions` (cached per spline spacing: a shape's splines share it).
+def _fraction_tables(fractions: tuple, max_order: int, pole: tuple) -> tuple:
+    """Weights of :meth:`ParitySpline.at_fractions` (without the label scaling 1/h^nu).
 
-    plus (O K, 6): derivative nu of t^p / h^nu at t_k; minus (O, K, 6, d): the same at the mirror
+    plus (O, K, 6): derivative nu of t^p at t_k; minus (O, K, 6, d): the same at the mirror
     fractions times pole (-1)^nu / 2; mirror_j (3, K): the mirror intervals of intervals 0, 1, 2.
     """
     t = np.asarray(fractions)
-    scale = (1.0 / spacing) ** np.arange(max_order + 1)
-    plus = _fraction_weights(fractions, max_order) * scale[:, None, None]
+    plus = _fraction_weights(fractions, max_order)
     mirror_t = tuple(float(x) for x in np.where(t > 0.0, 1.0 - t, 0.0))
-    sign = np.multiply.outer(0.5 * (-1.0) ** np.arange(max_order + 1) * scale, np.atleast_1d(pole).astype(float))
+    sign = np.multiply.outer(0.5 * (-1.0) ** np.arange(max_order + 1), np.asarray(pole, dtype=float))
     minus = _fraction_weights(mirror_t, max_order)[..., None] * sign[:, None, None, :]  # (O, K, 6, d)
     mirror_j = -np.arange(3)[:, None] - (t > 0.0)[None, :]
-    out = (plus.reshape(-1, _DEGREE + 1), minus, mirror_j)
+    out = (plus, minus, mirror_j)
     for arr in out:
         arr.flags.writeable = False
     return out
@@ -225,12 +233,15 @@ class ParitySpline:
             self._full_polynomials = self._interval_polynomials(np.arange(self.period_intervals))
         return self._full_polynomials.take(j % self.period_intervals, axis=0)
 
-    def _evaluate_raw(self, s: np.ndarray, max_order: int) -> np.ndarray:
-        """Derivatives 0..max_order of the periodic spline S at s (no parity symmetrisation)."""
+    def _evaluate_raw(self, s: np.ndarray, max_order: int, columns: np.ndarray | None = None) -> np.ndarray:
+        """Derivatives 0..max_order of the periodic spline S at s (no parity symmetrisation);
+        with ``columns`` (int (m,)) only column columns[i] at point s[i]: result (max_order + 1, m)."""
         u = s / self.spacing
         j = np.floor(u)
         t = u - j
         poly = self._polynomials_of(j.astype(np.intp))  # (m, 6, ...)
+        if columns is not None:
+            poly = poly[np.arange(s.size), :, columns]  # (m, 6)
         powers = np.empty((s.size, _DEGREE + 1))
         powers[:, 0] = 1.0
         powers[:, 1] = t
@@ -242,23 +253,30 @@ class ParitySpline:
             return (weights @ poly[:, :, None])[:, :, 0].T  # (max_order + 1, m)
         return np.moveaxis(weights @ poly, 0, 1)  # (max_order + 1, m, d)
 
-    def evaluate(self, s, max_order: int = 0) -> np.ndarray:
-        """All derivatives 0..max_order at the points s: array (max_order + 1, m[, d])."""
+    def evaluate(self, s, max_order: int = 0, columns=None) -> np.ndarray:
+        """All derivatives 0..max_order at the points s: array (max_order + 1, m[, d]).
+
+        ``columns`` (vector splines only): integer array of the shape of s, the column to
+        evaluate at each point; the result is then (max_order + 1, *s.shape).
+        """
         s = np.asarray(s, dtype=float)
         flat = s.reshape(-1)
+        cols = None if columns is None else np.asarray(columns, dtype=np.intp).reshape(-1)
         near = np.abs(flat) < self._pole_zone
         if not np.any(near):
-            out = self._evaluate_raw(flat, max_order)
+            out = self._evaluate_raw(flat, max_order, cols)
         else:
             sn = flat[near]
-            both = self._evaluate_raw(np.concatenate([flat, -sn]), max_order)
+            both = self._evaluate_raw(np.concatenate([flat, -sn]), max_order,
+                                      None if cols is None else np.concatenate([cols, cols[near]]))
             out, minus = both[:, :flat.size], both[:, flat.size:]
             plus = out[:, near]
+            pole = self.pole if cols is None or np.ndim(self.pole) == 0 else self.pole[cols[near]]
             for nu in range(max_order + 1):
                 # d^nu/ds^nu of f(-s) is (-1)^nu f^(nu)(-s)
-                sign = self.pole * (-1) ** nu
+                sign = pole * (-1) ** nu
                 out[nu][near] = 0.5 * (plus[nu] + sign * minus[nu])
-        return out.reshape((max_order + 1,) + s.shape + out.shape[2:])
+        return out.reshape((max_order + 1,) + s.shape + (out.shape[2:] if cols is None else ()))
 
     def __call__(self, s, nu: int = 0) -> np.ndarray:
         return self.evaluate(s, nu)[nu]
@@ -291,7 +309,10 @@ class ParitySpline:
         if not (0 < count <= self._n + 1) or not all(0.0 <= t < 1.0 for t in fractions):
             raise ValueError(f"at_fractions: need 0 < count <= {self._n + 1} and fractions in [0, 1), "
                              f"got count {count}, fractions {fractions}")
-        plus_w, minus_w, mirror_j = _fraction_tables(fractions, max_order, self.spacing, self._pole_key)
+        plus_w, minus_w, mirror_j = _fraction_tables(fractions, max_order, self._pole_key)
+        scale = (1.0 / self.spacing) ** np.arange(max_order + 1)
+        plus_w = (plus_w * scale[:, None, None]).reshape(-1, _DEGREE + 1)
+        minus_w = minus_w * scale[:, None, None, None]
         n_frac = len(fractions)
         table = self._polynomials if self._polynomials.ndim == 3 else self._polynomials[:, :, None]
         poly = table[_LOW:_LOW + count]  # (count, 6, d)

@@ -85,11 +85,7 @@ def _evaluate_columns(spline: ParitySpline, points: np.ndarray) -> np.ndarray:
     """Value and first derivative of a spline at points: column c of a (m, c) spline at points[:, c]."""
     if points.ndim == 1:
         return spline.evaluate(points, 1)
-    both = spline.evaluate(points.T.reshape(-1), 1)  # every column at every column's points
-    m, c = points.shape
-    both = both.reshape(2, c, m, c)
-    columns = np.arange(c)
-    return np.moveaxis(both[:, columns, :, columns], 0, 2)  # (2, m, c)
+    return spline.evaluate(points, 1, columns=np.broadcast_to(np.arange(points.shape[1]), points.shape))
 
 
 def advance_shape(shape: Shape, zeta: np.ndarray, flow: FlowSolution, dt: float,

@@ -22,11 +22,35 @@ properties:
     default: furrow
   model:
     description: >-
-      3d: the triangulated-surface shell; axisymmetric: the 1D meridian model (cortex.axisym).
-      (auto, a choice by the question asked, comes later.)
+      3d: the triangulated-surface shell; axisymmetric: the 1D meridian model (cortex.axisym,
+      mesh.n_intervals); auto (the default): the least model that answers the run's question,
+      cortex.config.choose_model, recorded by its name in the resolved config (and so hashed)
+      with the reason in model_reason. The first rule that applies decides:
+      (1) physics.fixed_shape true: 3d, the fixed-shape flow (the shape cannot move; the
+      axisymmetric model has no fixed-shape runs);
+      (2) a scene that is not axisymmetric (sphere-harmonics, furrow-shear, folds): 3d;
+      (3) a config that breaks the axial or the up-down symmetry the 1D model assumes:
+      physics.friction or physics.shear_rate not 0, active.modes or active.degrees given,
+      active.rings not mirror-symmetric about the equator: 3d;
+      (4) a key that only the 3d model reads given (x-model 3d in this schema: mesh.n_nodes,
+      mesh.file, solver.method, fit_degree, fit_rings, reference_neighbour, output.float32): 3d
+      (a 3D mesh, fit or node fields asked for);
+      (5) a time.integrator that only one model has: that model;
+      (6) otherwise axisymmetric: the furrow scene's observables (furrow radius, pole distance,
+      volume, area, pressure, the meridian) are the 1D model's, in a fraction of the time.
+      A key that only the other model reads (x-model) given with the choice, e.g. mesh.n_intervals
+      with rule 4, is refused, not ignored. The division axis (active.axis, active.tilt) only
+      orients the problem and does not decide.
     type: string
-    enum: [3d, axisymmetric]
-    default: 3d
+    enum: [auto, 3d, axisymmetric]
+    default: auto
+  model_reason:
+    description: >-
+      Set by cortex.config.resolve: why model has its value ("auto: ..." with the rule, or
+      "given"). Recorded as the Dataset attribute model_reason and printed by
+      `cortex simulate --dry-run`; not part of the config hash.
+    type: [string, "null"]
+    default: null
   base_dir:
     description: >-
       Folder that relative paths (mesh.file) are read from. Set by cortex.config.resolve to the
@@ -39,6 +63,7 @@ properties:
     additionalProperties: false
     properties:
       n_nodes:
+        x-model: 3d  # read by this model only (model: auto, rules 4 and 6)
         description: >-
           Nodes of the initial icosphere (radius R), 10*4**k + 2. Null when mesh.file is given
           (the resolved config sets it to null then).
@@ -46,6 +71,7 @@ properties:
         enum: [42, 162, 642, 2562, 10242, 40962, 163842, null]
         default: 642
       file:
+        x-model: 3d  # read by this model only (model: auto, rules 4 and 6)
         description: >-
           A closed triangulated surface to start from instead of the icosphere (any format
           cortex.mesh.read_mesh reads, e.g. .vtp, .vtk, .ply, .obj, .stl), relative to base_dir
@@ -54,6 +80,7 @@ properties:
         minLength: 1
         default: null
       n_intervals:
+        x-model: axisymmetric  # read by this model only (model: auto, rules 4 and 6)
         description: Knot intervals of the half meridian of the axisymmetric model (N + 1 knots, uniform in arc length).
         type: integer
         minimum: 8
@@ -280,41 +307,49 @@ properties:
     additionalProperties: false
     properties:
       method:
+        x-model: 3d  # read by this model only (model: auto, rules 4 and 6)
         description: 3d flow discretisation, collocation (square system) or least-squares.
         type: string
         enum: [collocation, least-squares]
         default: collocation
       fit_degree:
+        x-model: 3d  # read by this model only (model: auto, rules 4 and 6)
         description: Degree of the local polynomial surface fit (2 is the seed's quadratic; 3 and 4 need fit_rings 2).
         type: integer
         enum: [2, 3, 4]
         default: 2
       fit_rings:
+        x-model: 3d  # read by this model only (model: auto, rules 4 and 6)
         description: "Neighbour rings of a fit stencil (1: 1-ring, widened to the 2-ring at low valence; 2: 2-ring)."
         type: integer
         enum: [1, 2]
         default: 1
       reference_neighbour:
+        x-model: 3d  # read by this model only (model: auto, rules 4 and 6)
         description: Which ring neighbour (index modulo the valence) sets a node's local tangent frame, >= 0.
         type: integer
         minimum: 0
         default: 0
       rtol:
+        x-model: axisymmetric  # read by this model only (model: auto, rules 4 and 6)
         description: Relative residual tolerance of the axisymmetric BVP solver, > 0.
         type: number
         exclusiveMinimum: 0
         default: 1.0e-4
       atol:
+        x-model: axisymmetric  # read by this model only (model: auto, rules 4 and 6)
         description: Absolute residual tolerance of the axisymmetric BVP solver, > 0.
         type: number
         exclusiveMinimum: 0
         default: 1.0e-6
       max_nodes:
+        x-model: axisymmetric  # read by this model only (model: auto, rules 4 and 6)
         description: Mesh-node limit of the axisymmetric BVP solver, > mesh.n_intervals.
         type: integer
         minimum: 9
         default: 5000
       bvp_method:
+        x-model: axisymmetric  # read by this model only (model: auto, rules 4 and 6)
         description: >-
           Collocation solve of the axisymmetric BVP: linear (the banded Lobatto IIIA system solved
           directly, cortex.axisym.collocation; needed by the implicit integrators) or solve_bvp
@@ -337,10 +372,12 @@ properties:
         type: boolean
         default: false
       float32:
+        x-model: 3d  # read by this model only (model: auto, rules 4 and 6)
         description: Store the node fields (position, velocity, normal_velocity, zeta) as float32.
         type: boolean
         default: false
       n_shape_samples:
+        x-model: axisymmetric  # read by this model only (model: auto, rules 4 and 6)
         description: Samples of the full meridian (pole to pole) stored per frame by the axisymmetric model, odd, >= 3.
         type: integer
         minimum: 3

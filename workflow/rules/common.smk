@@ -53,7 +53,7 @@ wildcard_constraints:
     zh=r"[0-9.eE+-]+",
     ecb=r"[0-9.eE+-]+",
     dt=r"[0-9.eE+-]+",
-    model=_enum("model"),
+    model="|".join(m for m in _enum("model").split("|") if m != "auto"),  # a run path names its model
     integrator=r"[a-z][a-z0-9-]*",
     base=r"base-[0-9a-f]{8}",
 
