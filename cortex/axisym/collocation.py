@@ -199,8 +199,7 @@ class CollocationSystem:
     # ------------------------------------------------------------------ coefficients
     def _coefficients(self, s: np.ndarray):
         """(J A (m, k, k), J b (m, k), J d (m, k) or None, flux (m,) or None, zeta (m,), Geometry)."""
-        geom = self.shape.geometry(s)
-        zeta = self.zeta(s)
+        geom, zeta = self.shape.geometry(s, also=self.zeta)  # one spline pass for both
         if self.fixed:
             A, b = fixed_coefficients(geom, zeta, self.visc)
             return np.ascontiguousarray(np.moveaxis(A, 2, 0)), np.ascontiguousarray(b.T), None, None, zeta, geom

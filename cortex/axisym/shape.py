@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .splines import EVEN, ODD, ParitySpline
+from .splines import EVEN, ODD, ParitySpline, joined
 
 __all__ = ["Geometry", "Shape", "sphere", "shape_from_samples"]
 
@@ -118,10 +118,21 @@ class Shape:
         """Weights of the Gauss points of :meth:`gauss_derivatives` (label units, R)."""
         return np.tile((self.half_length / self.n_intervals) * GL_WEIGHTS, self.n_intervals)
 
-    def geometry(self, s) -> Geometry:
-        """All geometric coefficients of the ODE at the points s (array (m,), 0 <= s <= L_h)."""
+    def geometry(self, s, also: ParitySpline | None = None):
+        """All geometric coefficients of the ODE at the points s (array (m,), 0 <= s <= L_h).
+
+        ``also``: a parity spline on the same knots (e.g. the active tension) evaluated at s in the
+        same pass; then the result is (Geometry, its values (m,[ d])).
+        """
         s = np.atleast_1d(np.asarray(s, dtype=float))
-        (x, xp, xpp, xppp), (z, zp, zpp, zppp) = self.derivatives(s, 3)
+        if also is None:
+            both = self._xz_spline.evaluate(s, 3)
+        else:
+            every = joined(self._xz_spline, also).evaluate(s, 3)
+            both, extra = every[..., :2], every[0, :, 2:]
+            if np.ndim(also.values) == 1:
+                extra = extra[:, 0]
+        (x, xp, xpp, xppp), (z, zp, zpp, zppp) = ([both[nu, :, c] for nu in range(4)] for c in (0, 1))
         jac = np.hypot(xp, zp)
         cos_psi = xp / jac
         sin_psi = zp / jac
@@ -135,8 +146,9 @@ class Shape:
         c2 = np.where(pole, c1, sin_psi / safe_x)
         c2 = self._regularise_near_pole(s, c1, c2)
         dH = dc1 + c * (c1 - c2)
-        return Geometry(s=s, x=x, z=z, jac=jac, cos_psi=cos_psi, sin_psi=sin_psi,
+        geom = Geometry(s=s, x=x, z=z, jac=jac, cos_psi=cos_psi, sin_psi=sin_psi,
                         c1=c1, c2=c2, dH=dH, c=c, pole=pole)
+        return geom if also is None else (geom, extra)
 
     def _regularise_near_pole(self, s, c1, c2):
         """Replace sin psi / x for 0 < s < s_c by C1 + (C2 - C1)(s_c) (s/s_c)^2.

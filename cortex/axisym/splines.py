@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-__all__ = ["ParitySpline", "EVEN", "ODD"]
+__all__ = ["ParitySpline", "EVEN", "ODD", "joined"]
 
 EVEN = 1
 ODD = -1
@@ -192,19 +192,19 @@ class ParitySpline:
         values = np.asarray(values, dtype=float)
         if values.ndim < 1 or values.shape[0] < 5:
             raise ValueError(f"values: need at least 5 knot values, got shape {values.shape}")
-        if not np.all(np.isfinite(values)):
+        if not np.isfinite(values).all():
             raise ValueError("values: knot values must be finite")
-        if not (np.isfinite(half_length) and half_length > 0):
+        if not (math.isfinite(half_length) and half_length > 0):
             raise ValueError(f"half_length: must be positive, got {half_length!r}")
         pole = np.asarray(pole, dtype=float)
         equator = np.asarray(equator, dtype=float)
         product = (pole * equator).reshape(-1)
-        if np.any(product != product[0]):
+        if product.size > 1 and np.any(product != product[0]):
             raise ValueError("pole, equator: the parity product must be the same for all columns")
         self.values = values
         self.half_length = float(half_length)
         self.pole = pole if pole.ndim else int(pole)
-        self._pole_key = tuple(float(p) for p in np.atleast_1d(pole))
+        self._pole_key = tuple(pole.reshape(-1).tolist())
         self.equator = equator if equator.ndim else int(equator)
         n = values.shape[0] - 1
         self.spacing = self.half_length / n
@@ -330,3 +330,43 @@ class ParitySpline:
         """The listed derivatives at the points s."""
         all_orders = self.evaluate(s, max(orders))
         return [all_orders[nu] for nu in orders]
+
+
+class _Joined(ParitySpline):
+    """Several parity splines on the same knots evaluated as one (their columns side by side)."""
+
+    def __init__(self, parts):
+        first = parts[0]
+        self.parts = parts
+        self.half_length, self.spacing, self._n = first.half_length, first.spacing, first._n
+        self._pole_zone = first._pole_zone
+        tables = [p._polynomials if p._polynomials.ndim == 3 else p._polynomials[:, :, None] for p in parts]
+        self._polynomials = np.concatenate(tables, axis=2)
+        self.pole = np.concatenate([np.broadcast_to(np.asarray(p.pole, dtype=float), t.shape[2:])
+                                    for p, t in zip(parts, tables)])
+        self._pole_key = tuple(self.pole.tolist())
+
+    def _polynomials_of(self, j: np.ndarray) -> np.ndarray:
+        if j.size == 0 or (j.min() >= -_LOW and j.max() <= self._n):
+            return self._polynomials.take(j + _LOW, axis=0)
+        parts = [p._polynomials_of(j) for p in self.parts]
+        return np.concatenate([q if q.ndim == 3 else q[:, :, None] for q in parts], axis=2)
+
+
+def joined(*splines: ParitySpline) -> ParitySpline:
+    """One evaluator of parity splines on the same knots (same half length and N): its columns are
+    the splines' columns in order, ``evaluate`` gives them all in one pass (the same values).
+
+    >>> a = ParitySpline(np.linspace(0, 1, 9) ** 2, 1.0, EVEN, EVEN)
+    >>> b = ParitySpline(np.stack([np.linspace(0, 1, 9), np.ones(9)], axis=-1), 1.0, [ODD, EVEN], [EVEN, ODD])
+    >>> both = joined(a, b).evaluate([0.0, 0.3, 1.0], 1)
+    >>> bool(np.allclose(both[..., 0], a.evaluate([0.0, 0.3, 1.0], 1)) and np.allclose(both[..., 1:], b.evaluate([0.0, 0.3, 1.0], 1)))
+    True
+    """
+    if not splines:
+        raise ValueError("joined: need at least one spline")
+    first = splines[0]
+    for other in splines[1:]:
+        if other._n != first._n or other.half_length != first.half_length:
+            raise ValueError("joined: the splines must share their knots (N and half length)")
+    return _Joined(list(splines))

@@ -14,8 +14,8 @@ tension at the knots and the flow:
    along the normal only, as in the 3D rule (MODEL.md section 4).
 
 The inversion uses d(s) = S(s) - s S_N/s_N, smooth and odd about both ends, and
-Newton's iteration on S(s) = sigma with S' = S_N/s_N + d'(s) (started from
-s = sigma s_N / S_N; quadratic convergence, 2-3 iterations at dt = 1e-3).
+Newton's iteration on S(s) = sigma with S' = S_N/s_N + d'(s) (started from the
+piecewise-linear inverse through the knots; quadratic convergence, 2 iterations at dt = 1e-3).
 Both moved curves are splined together (one 4-column parity spline) so their
 arc lengths come from one evaluation.
 """
@@ -67,7 +67,12 @@ def invert_arc_length(arc: np.ndarray, label: np.ndarray, targets: np.ndarray,
     deviation = arc - np.multiply.outer(label, 1.0 / ratio)
     deviation[0] = deviation[-1] = 0.0
     spl_d = ParitySpline(deviation, label[-1], ODD, ODD)
-    lab = targets * ratio
+    # start from the piecewise-linear inverse through the knots (error O(h^2 S''), one Newton
+    # step fewer than from targets * ratio; the root is the same)
+    if arc.ndim == 1:
+        lab = np.interp(targets, arc, label)
+    else:
+        lab = np.stack([np.interp(targets[:, c], arc[:, c], label) for c in range(arc.shape[1])], axis=1)
     for _ in range(max_iter):
         d, dd = _evaluate_columns(spl_d, lab)
         new = lab - (lab / ratio + d - targets) / (1.0 / ratio + dd)
