@@ -54,7 +54,7 @@ from typing import Any, Iterable, Mapping
 import yaml
 
 __all__ = ["ConfigError", "Loader", "PROGRESS_FIELDS", "schema", "defaults", "load", "loads",
-           "apply_overrides", "resolve", "choose_model", "model_keys", "config_hash", "to_yaml", "mesh_path"]
+           "apply_overrides", "resolve", "choose_model", "choose_fit", "model_keys", "config_hash", "to_yaml", "mesh_path"]
 
 #: Top-level keys of a resolved config that are not part of :func:`config_hash` (where to read
 #: files from; why ``model`` has its value, derived from the hashed keys and the user's input).
@@ -524,6 +524,8 @@ def resolve(config, overrides: Iterable[str] | None = None) -> dict:
         resolved["model"], resolved["model_reason"] = choose_model(resolved, user)
     elif user.get("model_reason") is None:
         resolved["model_reason"] = "given"
+    if resolved["solver"]["fit_degree"] == "auto":
+        resolved["solver"]["fit_degree"], resolved["solver"]["fit_rings"] = choose_fit(resolved, user)
     if resolved["time"]["integrator"] == "auto":
         from cortex.integrators import default_for
 
@@ -569,7 +571,7 @@ def _given(user: Mapping, dotted: str) -> bool:
         if not isinstance(node, Mapping) or part not in node:
             return False
         node = node[part]
-    return node is not None
+    return node is not None and node != "auto"  # auto asks for a choice, not for this model
 
 
 def _mirror_symmetric(rings: list) -> bool:
@@ -648,6 +650,30 @@ def choose_model(resolved: Mapping, user: Mapping) -> tuple[str, str]:
         raise ConfigError(f"model: auto chose {choice} ({reason}), but {given[other][0]} is read only by the "
                           f"{other} model; remove it or set model explicitly")
     return choice, "auto: " + reason
+
+
+#: The fit ``solver.fit_degree: auto`` stands for (degree, rings), measured (run schema,
+#: solver.fit_degree): the quartic 2-ring reaches the quadratic's furrow error with 4x fewer
+#: nodes in 0.5-0.7x the time at N = 162, 642, 2562; the 42-node icosphere is not measured.
+AUTO_FIT = (4, 2)
+AUTO_FIT_SMALL = {42: (2, 1)}
+
+
+def choose_fit(resolved: Mapping, user: Mapping) -> tuple[int, int]:
+    """(fit_degree, fit_rings) of ``solver.fit_degree: auto`` (a 1D run keeps the schema's
+    defaults: it has no surface fit). A user-given fit_rings 1 with a quartic is refused by
+    the usual cross-check.
+
+    >>> choose_fit(resolve({"model": "3d"}), {}), choose_fit(resolve({"model": "3d", "mesh": {"n_nodes": 42}}), {})
+    ((4, 2), (2, 1))
+    """
+    props = _schema()["properties"]["solver"]["properties"]
+    if resolved["model"] != "3d":
+        return props["fit_degree"]["default"], props["fit_rings"]["default"]
+    degree, rings = AUTO_FIT_SMALL.get(resolved["mesh"]["n_nodes"], AUTO_FIT)
+    if _given(user, "solver.fit_rings"):
+        rings = resolved["solver"]["fit_rings"]
+    return degree, rings
 
 
 def _check_combinations(cfg: dict) -> None:

@@ -240,7 +240,7 @@ REFUSALS = [
      "time.integrator: unknown integrator 'rk4' (choose from auto, explicit-euler, linearly-implicit, implicit-midpoint, bdf2, rosenbrock2)"),
     ({"model": "1d"}, "model: must be one of auto, 3d, axisymmetric, got '1d'"),
     ({"mesh": {"n_nodes": 100}}, "mesh.n_nodes: must be one of 42, 162, 642, 2562, 10242, 40962, 163842, got 100"),
-    ({"solver": {"fit_degree": 5}}, "solver.fit_degree: must be one of 2, 3, 4, got 5"),
+    ({"solver": {"fit_degree": 5}}, "solver.fit_degree: must be one of auto, 2, 3, 4, got 5"),
     ({"solver": {"method": "magic"}}, "solver.method: must be one of collocation, least-squares, got 'magic'"),
     ({"mesh": {"file": ""}}, "mesh.file: must not be empty, got ''"),
     ({"active": {"axis": [0, 0]}}, "active.axis: must be a list of 3 items, got [0, 0]"),

@@ -126,3 +126,20 @@ def test_auto_runs_the_axisymmetric_furrow_and_records_why():
     np.testing.assert_array_equal(ds["furrow_radius"].values, same["furrow_radius"].values)
     r = ds["furrow_radius"].values
     assert 0.9 < r[-1] < r[0] == 1.0  # the ring contracts
+
+
+def test_fit_auto_is_the_measured_quartic_two_ring():
+    r = resolve({"model": "3d", "solver": {"fit_degree": "auto"}})
+    assert (r["solver"]["fit_degree"], r["solver"]["fit_rings"]) == (4, 2)
+    assert cc.config_hash(r) == cc.config_hash(resolve({"model": "3d", "solver": {"fit_degree": 4, "fit_rings": 2}}))
+    small = resolve({"mesh": {"n_nodes": 42}, "solver": {"fit_degree": "auto"}})
+    assert (small["model"], small["solver"]["fit_degree"], small["solver"]["fit_rings"]) == ("3d", 2, 1)
+    # auto asks for a choice, not for the 3D model: the furrow stays axisymmetric, its fit the default
+    one = resolve({"solver": {"fit_degree": "auto"}})
+    assert one["model"] == "axisymmetric" and (one["solver"]["fit_degree"], one["solver"]["fit_rings"]) == (2, 1)
+    assert resolve({"solver": {"fit_degree": "auto"}, "scene": "folds"})["solver"]["fit_degree"] == 4
+    with pytest.raises(ConfigError, match=r"^solver.fit_rings: a degree-4 fit \(solver.fit_degree\) needs fit_rings 2, got 1$"):
+        resolve({"model": "3d", "solver": {"fit_degree": "auto", "fit_rings": 1}})
+    # the default stays the seed's quadratic 1-ring
+    d = resolve({"model": "3d"})["solver"]
+    assert (d["fit_degree"], d["fit_rings"]) == (2, 1)

@@ -314,13 +314,24 @@ properties:
         default: collocation
       fit_degree:
         x-model: 3d  # read by this model only (model: auto, rules 4 and 6)
-        description: Degree of the local polynomial surface fit (2 is the seed's quadratic; 3 and 4 need fit_rings 2).
-        type: integer
-        enum: [2, 3, 4]
+        description: >-
+          Degree of the local polynomial surface fit (2 is the seed's quadratic; 3 and 4 need
+          fit_rings 2), or auto: the measured better buy, resolved by cortex.config.resolve (and
+          hashed) as degree 4 with fit_rings 2 on every icosphere of >= 162 nodes and on mesh
+          files, 2 with 1 ring on the 42-node one (not measured). The measurement (issue 10,
+          cortex bench-style runs of the default bdf2 furrow, dt = 5e-3, to t = 0.5, relative
+          error of R_f against REFERENCE.md, CPU seconds in the same session): quadratic 1-ring
+          162 / 642 / 2562 nodes: 10.9 % 1.2 s, 6.2 % 5.4 s, 2.24 % 17.4 s; quartic 2-ring
+          162 / 642: 6.6 % 2.7 s, 2.30 % 12.7 s. The quartic reaches the quadratic's error with
+          4x fewer nodes in 0.5-0.7x the time (the sphere flow of the accuracy-speed chart
+          agrees); a step costs it 2.3x at the same N. The default stays 2 (the seed's method,
+          which the tests, the pipeline's time budget and the stability map are tuned on).
+        type: [integer, string]
+        enum: [auto, 2, 3, 4]
         default: 2
       fit_rings:
         x-model: 3d  # read by this model only (model: auto, rules 4 and 6)
-        description: "Neighbour rings of a fit stencil (1: 1-ring, widened to the 2-ring at low valence; 2: 2-ring)."
+        description: "Neighbour rings of a fit stencil (1: 1-ring, widened to the 2-ring at low valence; 2: 2-ring); set by fit_degree auto."
         type: integer
         enum: [1, 2]
         default: 1
