@@ -322,10 +322,11 @@ properties:
           cortex bench-style runs of the default bdf2 furrow, dt = 5e-3, to t = 0.5, relative
           error of R_f against REFERENCE.md, CPU seconds in the same session): quadratic 1-ring
           162 / 642 / 2562 nodes: 10.9 % 1.2 s, 6.2 % 5.4 s, 2.24 % 17.4 s; quartic 2-ring
-          162 / 642: 6.6 % 2.7 s, 2.30 % 12.7 s. The quartic reaches the quadratic's error with
-          4x fewer nodes in 0.5-0.7x the time (the sphere flow of the accuracy-speed chart
-          agrees); a step costs it 2.3x at the same N. The default stays 2 (the seed's method,
-          which the tests, the pipeline's time budget and the stability map are tuned on).
+          162 / 642 / 2562: 6.6 % 2.7 s, 2.30 % 12.7 s, 0.46 % 75 s. The quartic reaches the
+          quadratic's error with 4x fewer nodes in 0.5-0.7x the time (the sphere flow of the
+          accuracy-speed chart agrees); at the same N it costs 2.3x (162, 642) to 4.3x (2562).
+          The default stays 2 (the seed's method, which the tests, the pipeline's time budget
+          and the stability map are tuned on).
         type: [integer, string]
         enum: [auto, 2, 3, 4]
         default: 2
