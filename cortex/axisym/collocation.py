@@ -203,9 +203,8 @@ class CollocationSystem:
         if self.fixed:
             A, b = fixed_coefficients(geom, zeta, self.visc)
             return np.ascontiguousarray(np.moveaxis(A, 2, 0)), np.ascontiguousarray(b.T), None, None, zeta, geom
-        A, b, d = deformable_coefficients(geom, zeta, self.visc, points_first=True)
-        k = self.k
-        return A[:, :k, :k], b[:, :k], d[:, :k], A[:, V, VN], zeta, geom
+        A, b, d, flux = deformable_coefficients(geom, zeta, self.visc, points_first=True, without_volume=True)
+        return A, b, d, flux, zeta, geom
 
     # ------------------------------------------------------------------ linear algebra
     def factor(self, shift: tuple | None = None):

@@ -83,7 +83,8 @@ class Viscosities:
         self.K = 4.0 * self.eta_s * self.eta_b / self.e
 
 
-def deformable_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities, points_first: bool = False):
+def deformable_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities, points_first: bool = False,
+                            without_volume: bool = False):
     """Coefficients of y' = A y + b + d P for the deformable shell.
 
     Parameters
@@ -93,6 +94,9 @@ def deformable_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities,
     visc : Viscosities
     points_first : bool
         Return A as (m, 7, 7) and b, d as (m, 7) (C-contiguous) instead of (7, 7, m), (7, m).
+    without_volume : bool (with points_first)
+        The 6 states without V: A (m, 6, 6), b, d (m, 6), contiguous, and a 4th result, the
+        volume flux J 2 pi x (m,) of V' = flux v^n (V feeds back into no other row).
 
     Returns
     -------
@@ -102,9 +106,10 @@ def deformable_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities,
     m = geom.s.size
     e, r, K, eta_cb = visc.e, visc.r, visc.K, visc.eta_cb
     c, c1, c2 = geom.c, geom.c1, geom.c2
-    A = np.zeros((m, N_STATE, N_STATE))
-    b = np.zeros((m, N_STATE))
-    d = np.zeros((m, N_STATE))
+    n = N_STATE - 1 if without_volume else N_STATE
+    A = np.zeros((m, n, n))
+    b = np.zeros((m, n))
+    d = np.zeros((m, n))
     # v^s' = (T - zeta - C1 M)/e - r (c v^s + C2 v^n) - C1 v^n
     A[:, VS, VS] = -r * c
     A[:, VS, T] = 1.0 / e
@@ -136,13 +141,18 @@ def deformable_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities,
     b[:, Q] = (1.0 - r) * c2 * zeta
     d[:, Q] = -1.0
     # V' = 2 pi x v^n
-    A[:, V, VN] = 2.0 * np.pi * geom.x
+    flux = 2.0 * np.pi * geom.x
+    if not without_volume:
+        A[:, V, VN] = flux
     if np.any(geom.pole):
         _pole_limits(A, b, d, geom.pole, c1, zeta, visc)
+        flux = np.where(geom.pole, 0.0, flux)  # the pole row V' = 0 (x = 0 there anyway)
     jac = geom.jac
     A *= jac[:, None, None]
     b *= jac[:, None]
     d *= jac[:, None]
+    if without_volume:
+        return A, b, d, flux * jac
     if points_first:
         return A, b, d
     return np.moveaxis(A, 0, 2), b.T, d.T
@@ -150,6 +160,7 @@ def deformable_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities,
 
 def _pole_limits(A, b, d, pole, kappa_all, zeta_all, visc: Viscosities) -> None:
     """Overwrite the rows at the pole points by the regular limits (in place; points-first layout)."""
+    pole = np.flatnonzero(pole)
     kappa = kappa_all[pole]
     zeta = zeta_all[pole]
     two_eta_b = 2.0 * visc.eta_b
