@@ -26,7 +26,7 @@ import numpy as np
 
 from .shape import GL_NODES, GL_WEIGHTS, Shape
 from .solve import FlowSolution
-from .splines import EVEN, ODD, ParitySpline
+from .splines import EVEN, ODD, ParitySpline, joined
 
 __all__ = ["advance_shape", "curve_spline", "cumulative_arc_length", "invert_arc_length"]
 
@@ -135,6 +135,13 @@ def advance_shape(shape: Shape, zeta: np.ndarray, flow: FlowSolution, dt: float,
     label_l, label_e = labels[:, 0], labels[:, 1]
     if zeta_spline is None:
         zeta_spline = ParitySpline(zeta, shape.half_length, EVEN, EVEN)
-    new_xz = curves(label_l)
-    new_shape = Shape(new_xz[:, 0], new_xz[:, 1], new_half_length)
-    return new_shape, zeta_spline(label_e)
+    # x_l, z_l at label_l and zeta at label_e in one pass (columns 0, 1 of the curves, then zeta's)
+    n = label.size
+    values = joined(curves, zeta_spline).evaluate(np.concatenate([label_l, label_l, label_e]), 0,
+                                                  columns=_final_columns(n))[0]
+    new_shape = Shape(values[:n], values[n:2 * n], new_half_length)
+    return new_shape, values[2 * n:]
+
+
+def _final_columns(n: int) -> np.ndarray:
+    return np.repeat(np.array([0, 1, 4]), n)
