@@ -544,6 +544,10 @@ def _check_combinations(cfg: dict) -> None:
         if supported is not None and cfg["model"] not in supported:
             raise ConfigError(f"time.integrator: {name!r} is not available for the {cfg['model']} model "
                               f"(it supports {', '.join(supported)})")
+        if cfg["time"].get("adaptive") and cfg["model"] not in getattr(integrators[name], "adaptive_models", ()):
+            from cortex.simulation import adaptive_refusal
+
+            raise ConfigError(adaptive_refusal(name, cfg["model"]))
 
     mesh = cfg["mesh"]
     if mesh["file"] is None and mesh["n_nodes"] is None:

@@ -56,14 +56,24 @@ def get(name: str, models=None):
 
 
 class Integrator:
-    """Base class: ``order`` (in Δt), ``models`` (names of the models it supports)."""
+    """Base class: ``order`` (in Δt), ``models`` (names of the models it supports),
+    ``adaptive_models`` (the models on which it has a local error estimate, so that
+    ``time.adaptive`` can control its step; :meth:`error_estimate`)."""
 
     name = "?"
     order = 1
     models: tuple[str, ...] = ("3d", "axisymmetric")
+    adaptive_models: tuple[str, ...] = ()
 
     def __init__(self, config: dict):
         self.config = config
+
+    def error_estimate(self, model, state, solution, new_state, dt, history):
+        """The local error of the step state -> new_state [R] (max over nodes of a position
+        difference), of order Δt² (a first-order companion of the step), or None when the step
+        has no estimate (a start step); the controller of ``time.adaptive`` compares it with
+        ``time.tolerance``.  Only for the models in ``adaptive_models``."""
+        raise NotImplementedError(f"{self.name} has no error estimate")
 
     def solve(self, model, state, dt, history):
         raise NotImplementedError
@@ -88,14 +98,30 @@ class ExplicitEuler(Integrator):
     """
 
     order = 1
+    adaptive_models = ("3d",)
 
     def solve(self, model, state, dt, history):
-        solution = model.solve(state, model.build(state), history.get("previous"))
+        pending = history.pop("pending", None)
+        if pending is not None and pending[0] is state:  # solved by the error estimate of the last step
+            solution = pending[1]
+        else:
+            solution = model.solve(state, model.build(state), history.get("previous"))
         history["previous"] = solution
         return solution
 
     def advance(self, model, state, solution, dt, history):
         return model.advance(state, solution, dt)
+
+    def error_estimate(self, model, state, solution, new_state, dt, history):
+        """Heun against Euler: ½Δt max_ν |u_ν(t + Δt) − u_ν(t)|, u = v^n n (3D).  The flow on the
+        new state is the next step's own solve, kept for it."""
+        import numpy as np
+
+        after = model.solve(new_state, model.build(new_state), solution)
+        history["pending"] = (new_state, after)
+        u0 = solution.normal_velocity[:, None] * solution.geometry.normal
+        u1 = after.normal_velocity[:, None] * after.geometry.normal
+        return float(0.5 * dt * np.max(np.linalg.norm(u1 - u0, axis=1)))
 
 
 # ---------------------------------------------------------------------------- linearly implicit (3D)
@@ -134,7 +160,11 @@ class _LinearlyImplicit(Integrator):
     accumulation.  False: the model's ∮ v^n dS = 0 on P (O(Δt) drift for every scheme here,
     see the measurements in the report of issue 7).
 
-    Start (first step, or after a change of Δt): a linearly implicit Euler step (L-stable: the
+    Variable steps: the coefficients of each scheme follow the ratio ω = Δt_k / Δt_{k−1}
+    (``plan``), so a changed Δt (the last step landing on ``t_end``, ``time.adaptive``) keeps
+    the order.
+
+    Start (first step): a linearly implicit Euler step (L-stable: the
     initial transient of the stiff modes is damped, not reflected), solved first with the
     tension of the last flow (at t = 0 the active tension alone), then repeated with the
     tension and the predicted midpoint of the previous solve (START_PASSES, START_VOLUME; later
@@ -153,11 +183,21 @@ class _LinearlyImplicit(Integrator):
                 raise ValueError(f"time.volume_correction must be true or false, got {value!r}")
             self.volume_correction = value
 
-    def plan(self, x, x_old, u, dt):
-        """(P, Y_Z, γ, Y, β, M) from the positions x of this step and x_old of the last and
-        u = v^n n of the last flow.  P None: the state itself; Y_Z, Y None: x; M the predicted
-        midpoint of the move from Y to X^{k+1}."""
+    def plan(self, x, x_old, u, dt, ratio=1.0):
+        """(P, Y_Z, γ, Y, β, M) from the positions x of this step and x_old of the last,
+        u = v^n n of the last flow and ratio = Δt_k / Δt_{k−1}.  P None: the state itself;
+        Y_Z, Y None: x; M the predicted midpoint of the move from Y to X^{k+1}."""
         raise NotImplementedError
+
+    def error_estimate(self, model, state, solution, new_state, dt, history):
+        """The step against an Euler step with its own flow: max_ν |X^{k+1} − X^k − Δt v^n n_P|
+        (½Δt² |Ẍ| + O(Δt³)); None for the start step (an Euler step itself)."""
+        import numpy as np
+
+        if history.get("plan_start"):
+            return None
+        euler = state.mesh.points + dt * solution.normal_velocity[:, None] * solution.geometry.normal
+        return float(np.max(np.linalg.norm(new_state.mesh.points - euler, axis=1)))
 
     def _solve_plan(self, model, state, dt, history, plan, previous, volume=True):
         import time
@@ -189,7 +229,8 @@ class _LinearlyImplicit(Integrator):
             raise ValueError(f"time.integrator: {self.name} moves the surface; physics.fixed_shape must be false")
         history.setdefault("volume0", float(state.mesh.volume))
         last = history.get("last")
-        fresh = last is None or last["step"] != state.step - 1 or not np.isclose(last["dt"], dt, rtol=1e-12, atol=0)
+        fresh = last is None or last["step"] != state.step - 1
+        history["plan_start"] = fresh
         previous = history.get("previous")
         x = state.mesh.points
         if fresh:
@@ -197,7 +238,7 @@ class _LinearlyImplicit(Integrator):
             history["previous"] = solution
             return solution
         u = previous.normal_velocity[:, None] * previous.geometry.normal
-        plan = self.plan(x, last["points"], u, dt)
+        plan = self.plan(x, last["points"], u, dt, dt / last["dt"])
         for _ in range(START_PASSES):  # repeated only while the predicted midpoint is poor
             solution = self._solve_plan(model, state, dt, history, plan, previous)
             moved = self._moved_points(state, plan, solution, dt)
@@ -323,7 +364,7 @@ class LinearlyImplicitEuler(_LinearlyImplicit):
         if (config or {}).get("model") == "axisymmetric":
             _check_linear_bvp(self, config)
 
-    def plan(self, x, x_old, u, dt):
+    def plan(self, x, x_old, u, dt, ratio=1.0):
         return (None, None, 1.0, None, 1.0, x + 0.5 * dt * u)
 
     def solve(self, model, state, dt, history):
@@ -343,16 +384,17 @@ class LinearlyImplicitEuler(_LinearlyImplicit):
 class LinearlyImplicitMidpoint(_LinearlyImplicit):
     """Linearly implicit midpoint rule, second order, A-stable but not L-stable (3D).
 
-    P = X^k + ½(X^k − X^{k−1}) (extrapolated midpoint);  v: flow with the normal force at
-    ½(X^k + X^{k+1}) = X^k + ½Δt v^n n_P, linearised about P;  X^{k+1} = X^k + Δt v^n n_P.
-    Start: one linearly implicit Euler step.
+    P = X^k + ½ω(X^k − X^{k−1}) (extrapolated midpoint, ω = Δt_k/Δt_{k−1});  v: flow with the
+    normal force at ½(X^k + X^{k+1}) = X^k + ½Δt v^n n_P, linearised about P;
+    X^{k+1} = X^k + Δt v^n n_P.  Start: one linearly implicit Euler step.
     Its stiffest modes are reflected (R(∞) = −1), not damped: on fine meshes prefer bdf2.
     """
 
     order = 2
+    adaptive_models = ()  # its step is X^k + Δt v^n n_P itself: the Euler comparison says nothing
 
-    def plan(self, x, x_old, u, dt):
-        p = 1.5 * x - 0.5 * x_old
+    def plan(self, x, x_old, u, dt, ratio=1.0):
+        p = x + 0.5 * ratio * (x - x_old)
         return (p, x, 0.5, x, 1.0, p)
 
 
@@ -363,15 +405,21 @@ class LinearlyImplicitBDF2(_LinearlyImplicit):
     (3X^{k+1} − 4X^k + X^{k−1}) / (2Δt) = v^n n:   Y = (4X^k − X^{k−1})/3,
     P = 2X^k − X^{k−1} (extrapolated X^{k+1});  v: flow with the normal force at
     X^{k+1} = Y + ⅔Δt v^n n_P, linearised about P;  X^{k+1} = Y + ⅔Δt v^n n_P.
+    Variable step (ω = Δt_k/Δt_{k−1}; zero-stable for ω < 1 + √2):
+    Y = ((1 + ω)² X^k − ω² X^{k−1}) / (1 + 2ω), β = (1 + ω)/(1 + 2ω), P = X^k + ω(X^k − X^{k−1}).
     Start: one linearly implicit Euler step.  The flow recorded at t_k is the one of the
     predicted end shape P (≈ t_{k+1}).
     """
 
     order = 2
+    adaptive_models = ("3d",)
 
-    def plan(self, x, x_old, u, dt):
-        y, p = (4.0 * x - x_old) / 3.0, 2.0 * x - x_old
-        return (p, y, 2.0 / 3.0, y, 2.0 / 3.0, 0.5 * (y + p))
+    def plan(self, x, x_old, u, dt, ratio=1.0):
+        w = float(ratio)
+        y = ((1.0 + w) ** 2 * x - w * w * x_old) / (1.0 + 2.0 * w)
+        p = x + w * (x - x_old)
+        beta = (1.0 + w) / (1.0 + 2.0 * w)
+        return (p, y, beta, y, beta, 0.5 * (y + p))
 
 
 @register("rosenbrock2")
@@ -387,3 +435,8 @@ class Rosenbrock2(_Axisymmetric):
 
     order = 2
     scheme = "rosenbrock2"
+    adaptive_models = ("axisymmetric",)
+
+    def error_estimate(self, model, state, solution, new_state, dt, history):
+        """The embedded estimate Δt/2 max |k1 + k2| of the knots [R]."""
+        return float(new_state.carry["error"])

@@ -14,6 +14,10 @@ Per step k (time t_k):
    steps so far are kept), then the completion criteria (``time.furrow_stop``, ``time.t_end``);
 4. the integrator advances the state to t_{k+1}.
 
+With ``time.adaptive`` steps 1 and 4 are done together first: the step is repeated with a
+smaller Δt until the integrator's error estimate is within ``time.tolerance`` (see
+ADAPT_SAFETY); ``dt``, ``error_estimate`` and ``rejected_steps`` are recorded per step.
+
 Status (attributes ``status``, ``status_reason``, ``status_time``, ``status_message``):
 
 =============  =====================================================================
@@ -21,7 +25,8 @@ completed      ``t_end`` or ``furrow_stop`` reached
 stopped        a quality limit ended a valid run: ``triangle_quality``, ``fit_condition``,
                ``volume_drift``
 unstable       the numerics blew up: ``grid_mode`` (a growing grid-scale normal mode),
-               ``non_finite``, ``residual``, ``invalid_shape`` (the step folded the surface)
+               ``non_finite``, ``residual``, ``invalid_shape`` (the step folded the surface),
+               ``dt_min`` (``time.adaptive``: the step controller could not meet the tolerance)
 failed         ``solver`` (the linear/BVP solve failed), ``internal`` (an unexpected error)
 interrupted    Ctrl-C or SIGTERM
 =============  =====================================================================
@@ -58,6 +63,19 @@ LIMITS = {
 #: starts with a large but decaying indicator: 0.5 for the furrow on 162 nodes, 0.17 on 642.)
 GRID_MODE_STEPS = 2
 GRID_MODE_GROWTH = 2.0
+
+#: ``time.adaptive``: the step controller.  A step whose error estimate e (the integrator's
+#: :meth:`~cortex.integrators.Integrator.error_estimate`, of order Δt²) exceeds ``time.tolerance``
+#: is rejected and repeated with Δt·max(ADAPT_MIN_FACTOR, ADAPT_SAFETY·√(tol/e)); an accepted
+#: step proposes Δt·min(ADAPT_MAX_FACTOR, ADAPT_SAFETY·√(tol/e)) for the next (ADAPT_MAX_FACTOR
+#: < 1 + √2 keeps the variable-step BDF2 zero-stable).  ``time.dt`` is the first step; a step
+#: below ADAPT_DT_FLOOR·``time.dt`` ends the run ``unstable`` (reason ``dt_min``), as do
+#: ADAPT_MAX_REJECTIONS rejections of one step.  A start step without an estimate keeps Δt.
+ADAPT_SAFETY = 0.9
+ADAPT_MIN_FACTOR = 0.2
+ADAPT_MAX_FACTOR = 2.0
+ADAPT_DT_FLOOR = 1e-4
+ADAPT_MAX_REJECTIONS = 12
 
 
 class Model:
@@ -165,8 +183,13 @@ def _check_limits(diag: dict, limits: dict, history: dict, t: float):
                                       f"at t = {t:.6g}{hint}")
 
 
+#: Step diagnostics that are NaN by design where they do not apply (the adaptive controller's
+#: ``dt`` of the last state, the ``error_estimate`` of a start step).
+MAY_BE_NAN = ("dt", "error_estimate")
+
+
 def _non_finite(diag: dict, t: float):
-    bad = [k for k, v in diag.items() if isinstance(v, float) and not math.isfinite(v)]
+    bad = [k for k, v in diag.items() if isinstance(v, float) and not math.isfinite(v) and k not in MAY_BE_NAN]
     if bad:
         raise _Stop("unstable", "non_finite", f"non-finite {', '.join(bad)} at t = {t:.6g}")
 
@@ -227,6 +250,9 @@ def run(resolved: dict, *, output=None, progress=None, model=None, resume: bool 
     furrow_stop = float(tcfg.get("furrow_stop") or 0.0)
     limits = dict(tcfg.get("limits") or {})
     checkpoint_every = int((resolved.get("output") or {}).get("checkpoint_every") or 0)
+    adaptive = bool(tcfg.get("adaptive"))
+    tolerance = float(tcfg.get("tolerance") or 0.0)
+    dt_floor = ADAPT_DT_FLOOR * dt
     t_done = t_end - 1e-9 * dt  # t_end reached (up to the round-off of the summed steps)
     integrator_cls = integrators.get(tcfg["integrator"])
     if model is None:
@@ -234,6 +260,8 @@ def run(resolved: dict, *, output=None, progress=None, model=None, resume: bool 
     if model.name not in integrator_cls.models:
         raise ValueError(f"time.integrator: {integrator_cls.name!r} is not available for the {model.name} model "
                          f"(it supports {', '.join(integrator_cls.models)})")
+    if adaptive and model.name not in integrator_cls.adaptive_models:
+        raise ValueError(adaptive_refusal(integrator_cls.name, model.name))
     integrator = integrator_cls(resolved)
     from cortex.config import config_hash
 
@@ -261,9 +289,16 @@ def run(resolved: dict, *, output=None, progress=None, model=None, resume: bool 
             while True:
                 t_step = _time.perf_counter()
                 t = float(state.t)
+                if adaptive:
+                    dt = float(history.setdefault("adaptive_dt", dt))
                 step_dt = min(dt, t_end - t) if t < t_done else dt  # the last step lands on t_end
+                new_state = None
                 try:
-                    solution = integrator.solve(model, state, step_dt, history)
+                    if adaptive and t < t_done:
+                        solution, new_state, control = _adaptive_step(integrator, model, state, step_dt, history,
+                                                                      tolerance, dt_floor)
+                    else:
+                        solution = integrator.solve(model, state, step_dt, history)
                 except _Stop:
                     raise
                 except np.linalg.LinAlgError as exc:
@@ -272,6 +307,9 @@ def run(resolved: dict, *, output=None, progress=None, model=None, resume: bool 
                     raise _Stop("unstable" if state.step else "failed", "invalid_shape" if state.step else "solver",
                                 f"the flow could not be solved on the shape at t = {t:.6g}: {exc}") from None
                 diag = model.diagnostics(state, solution)
+                if adaptive:
+                    diag.update(control if new_state is not None else
+                                {"dt": math.nan, "error_estimate": math.nan, "rejected_steps": 0})
                 if "volume" in diag:
                     v0 = recorder.steps["volume"][0] if recorder.n_steps else diag["volume"]
                     diag["volume_drift"] = float(diag["volume"] / v0 - 1.0)
@@ -291,14 +329,16 @@ def run(resolved: dict, *, output=None, progress=None, model=None, resume: bool 
                 if state.step % save_every == 0 or final is not None:
                     recorder.record_frame(int(state.step), t, model.frame(state, solution))
                 if progress is not None:
-                    progress(dict(step=int(state.step), time=t, t_end=t_end, dt=step_dt,
+                    progress(dict(step=int(state.step), time=t, t_end=t_end,
+                                  dt=diag["dt"] if new_state is not None else step_dt,
                                   furrow_radius=diag.get("furrow_radius", float("nan")),
                                   step_wall_time=diag["step_wall_time"]))
                 if final is not None:
                     status = final
                     break
                 try:
-                    state = integrator.advance(model, state, solution, step_dt, history)
+                    state = new_state if new_state is not None else \
+                        integrator.advance(model, state, solution, step_dt, history)
                 except np.linalg.LinAlgError as exc:
                     raise _Stop("failed", "solver", f"a solve of the step from t = {t:.6g} failed: {exc}") from None
                 except ValueError as exc:
@@ -307,6 +347,7 @@ def run(resolved: dict, *, output=None, progress=None, model=None, resume: bool 
                 if ckpt is not None and checkpoint_every and state.step % checkpoint_every == 0:
                     _write_checkpoint(ckpt, resolved, digest, model, integrator, state, history, recorder)
                     model.reset_reuse()
+                    history.pop("pending", None)  # solved with the reuse a resumed run does not have
         except _Stop as stop:
             status = (stop.status, stop.reason, stop.message)
         except KeyboardInterrupt as exc:
@@ -333,6 +374,47 @@ def run(resolved: dict, *, output=None, progress=None, model=None, resume: bool 
     return ds
 
 
+def adaptive_refusal(integrator: str, model: str) -> str:
+    """The one-line refusal of ``time.adaptive`` for an integrator without an error estimate."""
+    able = [name for name, cls in integrators.INTEGRATORS.items() if model in cls.adaptive_models]
+    return (f"time.adaptive: the {integrator} integrator has no error estimate on the {model} model "
+            f"(adaptive steps with: {', '.join(able) or 'none'})")
+
+
+def _adaptive_step(integrator, model, state, dt, history, tolerance, dt_floor):
+    """One accepted step of the controller (see ADAPT_SAFETY): (solution, new state, control
+    diagnostics ``dt``, ``error_estimate``, ``rejected_steps``); the next proposed step is left in
+    ``history['adaptive_dt']``."""
+    t = float(state.t)
+    for rejected in range(ADAPT_MAX_REJECTIONS + 1):
+        saved = dict(history)
+        solution = integrator.solve(model, state, dt, history)
+        new_state = integrator.advance(model, state, solution, dt, history)
+        error = integrator.error_estimate(model, state, solution, new_state, dt, history)
+        if error is None:  # a start step: keep Δt
+            factor = 1.0
+        else:
+            error = float(error)
+            if not math.isfinite(error):
+                factor = ADAPT_MIN_FACTOR
+            else:
+                factor = ADAPT_SAFETY * math.sqrt(tolerance / error) if error > 0 else ADAPT_MAX_FACTOR
+                factor = min(ADAPT_MAX_FACTOR, max(ADAPT_MIN_FACTOR, factor))
+        if error is None or (math.isfinite(error) and error <= tolerance):
+            history["adaptive_dt"] = dt * factor if error is not None else dt
+            return solution, new_state, {"dt": float(dt), "error_estimate": math.nan if error is None else error,
+                                         "rejected_steps": int(rejected)}
+        history.clear()
+        history.update(saved)
+        dt = dt * min(factor, 0.5 if not math.isfinite(error) else factor)
+        if dt < dt_floor:
+            raise _Stop("unstable", "dt_min", f"the adaptive step fell to {dt:.3g} < {dt_floor:.3g} "
+                                              f"(1e-4 time.dt) at t = {t:.6g}: the error estimate {error:.3g} stays "
+                                              f"above time.tolerance")
+    raise _Stop("unstable", "dt_min", f"{ADAPT_MAX_REJECTIONS} rejected steps at t = {t:.6g} (error estimate "
+                                      f"{error:.3g} above time.tolerance)")
+
+
 def _write_checkpoint(path, resolved, digest, model, integrator, state, history, recorder):
     """The partial trajectory plus the state to continue from, written atomically."""
     import xarray as xr
@@ -348,6 +430,8 @@ def _write_checkpoint(path, resolved, digest, model, integrator, state, history,
                      "ckpt_frame_steps": np.asarray(recorder.frame_steps, dtype=np.int64),
                      "grid_mode_run": np.int64(history.get("grid_mode_run", 0)),
                      "grid_mode_min": np.float64(history.get("grid_mode_min", np.inf))}
+    if "adaptive_dt" in history:
+        partial.attrs["adaptive_dt"] = np.float64(history["adaptive_dt"])
     trajectory.write(partial, path)
 
 
@@ -381,6 +465,8 @@ def _load_checkpoint(path, digest, model, integrator, history, log):
         return empty
     history["grid_mode_run"] = int(ds.attrs.get("grid_mode_run", 0))
     history["grid_mode_min"] = float(ds.attrs.get("grid_mode_min", np.inf))
+    if "adaptive_dt" in ds.attrs:
+        history["adaptive_dt"] = float(ds.attrs["adaptive_dt"])
     log(f"cortex: resuming from {path} at step {state.step} (t = {float(state.t):.6g})")
     return state, recorder, int(state.step)
 

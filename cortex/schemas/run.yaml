@@ -234,7 +234,10 @@ properties:
         minimum: 1
         default: 10
       adaptive:
-        description: Adapt the step to keep the local error estimate below tolerance.
+        description: >-
+          Adapt the step to keep the integrator's local error estimate (of order dt^2, R) below
+          time.tolerance, time.dt being the first step (cortex.simulation, ADAPT_SAFETY). Available
+          with explicit-euler and bdf2 (3d) and rosenbrock2 (axisymmetric).
         type: boolean
         default: false
       tolerance:
