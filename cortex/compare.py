@@ -128,3 +128,43 @@ def error_table(zeta_hats=(3.0, 9.0), eta_bs=(0.5, 1.0, 2.0), n_nodes=(642,), *,
                     row[f"t={t:g}"] = float(cmp.relative_difference.sel(time=t, method="nearest"))
                 rows.append(row)
     return rows
+
+
+def flow_on_axisym_shape(ds1d, n_nodes: int = 642, *, frame: int = -1, fit_degree: int = 2, fit_rings: int = 1):
+    """The 3D flow solver on a shape of an axisymmetric trajectory, against that trajectory's flow.
+
+    The icosphere of ``n_nodes`` is mapped onto the saved meridian of ``frame`` (a node at polar
+    angle θ goes to arc length s = 2 L_h θ/π from the lower pole, its azimuth kept), ζ is taken
+    from the same meridian, and :func:`cortex.flow.solve_flow` (the physics of the 1D run) is
+    compared with the 1D v^n at the nodes.  This isolates the flow solve from the time stepping:
+    on a furrowed shape the ingression speed is a small residual of the active and pressure forces.
+
+    Returns a dict: ``vn_3d``, ``vn_1d`` (N,) [R/t_a], ``s`` (N,) [R], ``equator_3d``,
+    ``equator_1d`` (the mean v^n of the nodes within 0.05 R of the furrow plane),
+    ``relative_l2`` = ‖vn_3d − vn_1d‖ / ‖vn_1d‖, ``time``, ``furrow_radius``.
+    """
+    from scipy.interpolate import CubicSpline
+
+    from cortex.fit import Geometry
+    from cortex.flow import solve_flow
+    from cortex.mesh import Mesh, icosphere
+
+    s = ds1d["arc_length"].values[frame]
+    spline = {name: CubicSpline(s, ds1d[name].values[frame]) for name in ("x", "z", "zeta", "v_n")}
+    sphere = icosphere(int(n_nodes))
+    p = sphere.points
+    theta = np.arccos(np.clip(-p[:, 2], -1.0, 1.0))  # from the lower pole, as the meridian's arc length
+    s_node = s[-1] * theta / np.pi
+    phi = np.arctan2(p[:, 1], p[:, 0])
+    radius, height = spline["x"](s_node), spline["z"](s_node)
+    mesh = Mesh(np.column_stack([radius * np.cos(phi), radius * np.sin(phi), height]), sphere.faces)
+    attrs = ds1d.attrs
+    flow = solve_flow(mesh, spline["zeta"](s_node), float(attrs.get("physics_eta_s", 1.0)),
+                      float(attrs.get("physics_eta_b", 1.0)), float(attrs.get("physics_eta_cb", 1e-6)),
+                      geometry=Geometry(mesh, degree=fit_degree, rings=fit_rings))
+    vn1 = spline["v_n"](s_node)
+    band = np.abs(height) < 0.05
+    return dict(vn_3d=flow.normal_velocity, vn_1d=vn1, s=s_node, equator_3d=float(flow.normal_velocity[band].mean()),
+                equator_1d=float(vn1[band].mean()),
+                relative_l2=float(np.linalg.norm(flow.normal_velocity - vn1) / np.linalg.norm(vn1)),
+                time=float(ds1d["frame_time"].values[frame]), furrow_radius=float(radius[band].mean()))

@@ -381,9 +381,38 @@ def test_furrow_shear_resumes_with_its_vector_diagnostics(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="measured +52.5 % at t = 0.5 (+8.6 % at t = 0.2) at 642 nodes for zeta_hat = 9, "
-                                       "eta_b/eta_s = 0.5 (+79 % at 162 nodes): target <= 7 %")
+                                       "eta_b/eta_s = 0.5 (+79 % at 162 nodes): target <= 7 %. Not an eta_b "
+                                       "effect: the 3D lag is a function of the furrow depth (+12.7 % at R_f = "
+                                       "0.6 here, +15.1 % for eta_b = eta_s), the flow solve's error on furrowed "
+                                       "shapes (test_3d_flow_on_the_1d_furrow_shape_converges_to_the_1d_flow)")
 def test_furrow_error_against_1d_at_low_bulk_viscosity():
     cmp = compare.furrow_vs_axisym(9.0, 0.5, n_nodes=642, dt=2e-3, t_end=0.5, dt_1d=1e-3)  # 2e-3: the 1D fails
     assert cmp.attrs["status_3d"] == cmp.attrs["status_1d"] == "completed"
     assert cmp.attrs["final_time"] == pytest.approx(0.5)
     assert abs(float(cmp.relative_difference.sel(time=0.5, method="nearest"))) <= 0.07
+
+
+@pytest.fixture(scope="module")
+def furrowed_1d():
+    """The 1D furrow (ζ̂ = 9, η_b = η_s) at t = 0.3, R_f = 0.765, its meridian saved."""
+    import cortex
+
+    return cortex.simulate({"scene": "furrow", "model": "axisymmetric", "time": {
+        "integrator": "rosenbrock2", "dt": 2.5e-3, "t_end": 0.3, "furrow_stop": 0, "save_every": 10 ** 6}})
+
+
+@pytest.mark.slow
+def test_3d_flow_on_the_1d_furrow_shape_converges_to_the_1d_flow(furrowed_1d):
+    """The 3D solve on the 1D shape and tension at t = 0.3 (where the ingression speed, 0.39 R/t_a,
+    is a small residual of the ring tension's ~20 η_s/t_a normal force against the pressure): the
+    equator speed is 70 % too slow at 642 nodes with the quadratic 1-ring fit (34 % at 2562, 10 % at 10242; (measured +0.273,
+    +0.132, +0.040 R/t_a) and 3 % with the quartic 2-ring fit at
+    2562 (+0.0125).  This, not the time stepping, is the 3D furrow's lag behind the 1D one."""
+    quad = [compare.flow_on_axisym_shape(furrowed_1d, n) for n in (642, 2562)]
+    quartic = compare.flow_on_axisym_shape(furrowed_1d, 2562, fit_degree=4, fit_rings=2)
+    ref = quad[1]["equator_1d"]
+    assert ref == pytest.approx(-0.386, abs=2e-3)
+    errors = [abs(q["equator_3d"] - q["equator_1d"]) for q in quad]
+    assert 0.2 < errors[0] < 0.35 and errors[1] < 0.55 * errors[0]
+    assert abs(quartic["equator_3d"] - ref) < 0.05 * abs(ref)
+    assert quartic["relative_l2"] < 0.5 * quad[1]["relative_l2"]
