@@ -404,10 +404,10 @@ def furrowed_1d():
 @pytest.mark.slow
 def test_3d_flow_on_the_1d_furrow_shape_converges_to_the_1d_flow(furrowed_1d):
     """The 3D solve on the 1D shape and tension at t = 0.3 (where the ingression speed, 0.39 R/t_a,
-    is a small residual of the ring tension's ~20 η_s/t_a normal force against the pressure): the
-    equator speed is 70 % too slow at 642 nodes with the quadratic 1-ring fit (34 % at 2562, 10 % at 10242; (measured +0.273,
-    +0.132, +0.040 R/t_a) and 3 % with the quartic 2-ring fit at
-    2562 (+0.0125).  This, not the time stepping, is the 3D furrow's lag behind the 1D one."""
+    is a small residual of the ring tension's ~20 η_s/t_a normal force against the pressure).
+    Equator v^n error, quadratic 1-ring fit: +0.273, +0.132, +0.040 R/t_a at 642 / 2562 / 10242
+    nodes (70 %, 34 %, 10 % too slow); quartic 2-ring fit at 2562: +0.0125 (3 %).  This, not the
+    time stepping, is the 3D furrow's lag behind the 1D one."""
     quad = [compare.flow_on_axisym_shape(furrowed_1d, n) for n in (642, 2562)]
     quartic = compare.flow_on_axisym_shape(furrowed_1d, 2562, fit_degree=4, fit_rings=2)
     ref = quad[1]["equator_1d"]
