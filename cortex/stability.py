@@ -7,6 +7,15 @@ unstable Δt are within ``rtol``.  A trial is *unstable* when the run ends ``uns
 ``failed`` (a blown-up step can surface as a failed solve), *stable* otherwise.  Every trial is
 kept: one Dataset per (model, N, η_cb, integrator) — one pipeline job.
 
+The linear estimate (:func:`linear_spectrum`, :func:`linear_estimate`): the eigenvalues λ of
+largest modulus of A = ∂v^n/∂w, the response of the normal velocity to normal displacements w
+of the nodes (X = X_0 + w n_0, ζ attached to the nodes), by Arnoldi iterations (ARPACK) whose
+products A·w are one-sided finite differences of the flow solve.  One step of an integrator
+multiplies a mode of A by its amplification factor R(Δt λ) (:data:`AMPLIFICATION`); explicit
+Euler is stable while |1 + Δt λ| ≤ 1, i.e. Δt ≤ −2 Re λ / |λ|² (:func:`explicit_limit`).
+``max_stable_dt(..., linear=True)`` evaluates it on the initial shape and on the last shape of
+the largest stable trial and stores both with their ratios to the bisection's Δt_max.
+
 >>> ds = max_stable_dt({"mesh": {"n_nodes": 42}, "time": {"integrator": "explicit-euler", "dt": 0.01}},
 ...                    t_end=0.05, rtol=0.5)   # doctest: +SKIP
 """
@@ -19,7 +28,163 @@ import numpy as np
 
 from cortex import checks
 
-__all__ = ["max_stable_dt"]
+__all__ = ["max_stable_dt", "linear_spectrum", "linear_estimate", "explicit_limit", "amplification",
+           "AMPLIFICATION"]
+
+
+def _bdf2_root(z):
+    """The larger root modulus of (3/2 − z) ρ² − 2ρ + 1/2 = 0 (BDF2 on y' = λy, z = Δt λ)."""
+    z = np.asarray(z, dtype=complex)
+    root = np.sqrt(1.0 + 2.0 * z)
+    return np.maximum(np.abs((2.0 + root) / (3.0 - 2.0 * z)), np.abs((2.0 - root) / (3.0 - 2.0 * z)))
+
+
+#: Amplification factor |R(z)| of one step on y' = λy, z = Δt λ, per 3D integrator (the ideal
+#: scheme with the exact Jacobian; the linearly implicit steps of cortex.integrators use the
+#: lagged-tension linearisation of cortex.implicit instead).
+AMPLIFICATION = {
+    "explicit-euler": lambda z: np.abs(1.0 + z),
+    "linearly-implicit": lambda z: np.abs(1.0 / (1.0 - z)),
+    "implicit-midpoint": lambda z: np.abs((1.0 + 0.5 * z) / (1.0 - 0.5 * z)),
+    "bdf2": _bdf2_root,
+}
+
+
+def amplification(eigenvalues, dt: float, integrator: str) -> float:
+    """The largest amplification factor max |R(Δt λ)| of one step over ``eigenvalues`` [1/t_a].
+
+    >>> round(amplification([-100.0], 0.02, "explicit-euler"), 6), round(amplification([-100.0], 0.02, "bdf2"), 4)
+    (1.0, 0.4343)
+    """
+    if integrator not in AMPLIFICATION:
+        raise ValueError(f"integrator must be one of {', '.join(AMPLIFICATION)}, got {integrator!r}")
+    dt = checks.positive("dt", dt)
+    lam = np.asarray(eigenvalues, dtype=complex)
+    return float(np.max(AMPLIFICATION[integrator](dt * lam))) if lam.size else math.nan
+
+
+def explicit_limit(eigenvalues) -> float:
+    """The largest Δt [t_a] with |1 + Δt λ| ≤ 1 for every λ with Re λ < 0: min −2 Re λ/|λ|²
+    (NaN without such λ; a λ with Re λ ≥ 0 grows physically at any Δt and is not counted).
+
+    >>> explicit_limit([-400.0, -100.0 + 0j, 2.0])
+    0.005
+    """
+    lam = np.asarray(eigenvalues, dtype=complex)
+    lam = lam[lam.real < 0]
+    return float(np.min(-2.0 * lam.real / np.abs(lam) ** 2)) if lam.size else math.nan
+
+
+def linear_spectrum(config, points=None, *, k: int = 4, tol: float = 1e-2, ncv: int | None = None,
+                    eps: float = 1e-5, max_products: int = 2000):
+    """The ``k`` eigenvalues of largest modulus of A = ∂v^n/∂w on a shape of a 3D config [1/t_a].
+
+    A·w = (n_0·(v^n n)(X_0 + ε w n_0) − n_0·(v^n n)(X_0)) / ε with ε = ``eps`` · h̄ / max|w|
+    (h̄ the mean edge length), each product one flow solve (fresh factorisation) at fixed ζ.
+
+    Parameters
+    ----------
+    config : dict or YAML path of a ``model: 3d`` run (resolved with :func:`cortex.config.resolve`).
+    points : (N, 3) node positions of the shape [R] (default: the initial shape); the active
+        tension is the initial one (ζ stays attached to the nodes).
+    k, tol, ncv : ARPACK's number of eigenvalues, relative tolerance and Krylov dimension
+        (default max(2k + 1, 20)).
+    eps : finite-difference step in units of the mean edge length.
+    max_products : at most this many products (ARPACK's partial result is returned then).
+
+    Returns
+    -------
+    (eigenvalues, info): complex array sorted by increasing Re λ; info dict with ``products``
+    (flow solves), ``wall_time`` [s] and ``converged`` (bool).
+    """
+    import time
+
+    import scipy.sparse.linalg as sla
+
+    from cortex import config as config_mod
+    from cortex.dynamics import SurfaceModel
+
+    k = checks.integer("k", k, 1)
+    tol = checks.positive("tol", tol)
+    eps = checks.positive("eps", eps)
+    resolved = config_mod.resolve(config)
+    if resolved["model"] != "3d":
+        raise ValueError(f"model: the linear estimate needs the 3d model, got {resolved['model']!r}")
+    if resolved["physics"].get("fixed_shape"):
+        raise ValueError("physics.fixed_shape: a fixed shape does not move; no time-step limit to estimate")
+    t0 = time.perf_counter()
+    model = SurfaceModel(resolved)
+    model.solver_reuse["krylov"] = False  # fresh factorisations: differences of exact solves
+    start = model.initial_state()
+    n = start.mesh.n_nodes
+    if k > n - 2:
+        raise ValueError(f"k must be <= n_nodes - 2 = {n - 2}, got {k}")
+    if points is not None:
+        points = np.asarray(points, dtype=float)
+        if points.shape != start.mesh.points.shape or not np.all(np.isfinite(points)):
+            raise ValueError(f"points must be a finite ({n}, 3) array, got shape {points.shape}")
+        start = model.moved_to(start, points, 0.0)
+        start.t, start.step = 0.0, 0
+    x0 = start.mesh.points
+    flow0 = model.solve(start, model.build(start))
+    n0 = flow0.geometry.normal
+    rate0 = flow0.normal_velocity * np.einsum("ni,ni->n", flow0.geometry.normal, n0)
+    step = eps * start.mesh.mean_edge_length
+    count = [0]
+
+    def product(w):
+        w = np.real(np.asarray(w)).ravel()
+        scale = float(np.max(np.abs(w)))
+        if scale == 0.0:
+            return np.zeros(n)
+        if count[0] >= max_products:
+            raise _Budget()
+        count[0] += 1
+        state = model.moved_to(start, x0 + (step / scale) * w[:, None] * n0, 0.0)
+        flow = model.solve(state, model.build(state))
+        rate = flow.normal_velocity * np.einsum("ni,ni->n", flow.geometry.normal, n0)
+        return (rate - rate0) * (scale / step)
+
+    op = sla.LinearOperator((n, n), matvec=product, dtype=float)
+    converged = True
+    try:
+        values = sla.eigs(op, k=k, which="LM", tol=tol, ncv=min(n - 1, ncv or max(2 * k + 1, 20)),
+                          return_eigenvectors=False, v0=np.cos(np.arange(n) * 2.399963))
+    except sla.ArpackNoConvergence as exc:
+        values, converged = exc.eigenvalues, False
+    except _Budget:
+        values, converged = np.array([], dtype=complex), False
+    values = np.asarray(values, dtype=complex)
+    values = values[np.argsort(values.real)]
+    return values, dict(products=count[0], wall_time=time.perf_counter() - t0, converged=converged)
+
+
+class _Budget(Exception):
+    """max_products reached."""
+
+
+def linear_estimate(config, points=None, dt=None, **kwargs) -> dict:
+    """The linear estimate of a 3D config's time-step limit on a shape (default: the initial one).
+
+    Returns a dict: ``eigenvalues`` (:func:`linear_spectrum`), ``lambda_max`` (the one of largest
+    modulus), ``dt_linear`` (:func:`explicit_limit`, the predicted Δt_max of explicit Euler),
+    ``amplification`` (of the config's ``time.integrator`` at ``dt``, default its ``time.dt``),
+    ``products`` and ``wall_time``.
+
+    >>> est = linear_estimate({"mesh": {"n_nodes": 162}, "physics": {"eta_cb": 0.0}})  # doctest: +SKIP
+    >>> round(est["dt_linear"], 4)  # doctest: +SKIP
+    0.02
+    """
+    from cortex import config as config_mod
+
+    resolved = config_mod.resolve(config)
+    values, info = linear_spectrum(resolved, points, **kwargs)
+    integrator = resolved["time"]["integrator"]
+    dt = float(resolved["time"]["dt"]) if dt is None else checks.positive("dt", dt)
+    lam = values[np.argmax(np.abs(values))] if values.size else complex(math.nan)
+    amp = amplification(values, dt, integrator) if integrator in AMPLIFICATION and values.size else math.nan
+    return dict(eigenvalues=values, lambda_max=complex(lam), dt_linear=explicit_limit(values), amplification=amp,
+                integrator=integrator, dt=dt, **info)
 
 
 def _trial(resolved: dict, dt: float) -> dict:
@@ -29,14 +194,15 @@ def _trial(resolved: dict, dt: float) -> dict:
     ds = run(cfg)
     status = ds.attrs["status"]
     unstable = status in ("unstable", "failed")
-    return dict(dt=float(dt), outcome="unstable" if unstable else "stable", status=status,
+    last = np.array(ds["position"].isel(frame=-1).values) if "position" in ds and ds.sizes.get("frame") else None
+    return last, dict(dt=float(dt), outcome="unstable" if unstable else "stable", status=status,
                 reason=str(ds.attrs["status_reason"]),
                 failure_time=float(ds.attrs["status_time"]) if unstable else math.nan,
                 steps=int(ds.sizes["time"]), wall_time=float(ds.attrs["wall_time"]))
 
 
 def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: float = 4.0, max_trials: int = 12,
-                  progress=None):
+                  progress=None, linear: bool = False, linear_options: dict | None = None):
     """The largest stable Δt of a config's trajectory to ``t_end``, with every trial (Dataset).
 
     Parameters
@@ -47,6 +213,10 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
     rtol : stop when (smallest unstable Δt) / (largest stable Δt) − 1 ≤ rtol.
     growth : factor by which the bracket is widened until a stable and an unstable Δt are found.
     max_trials : at most this many runs; a bracket not closed by then is reported as it is.
+    progress : callable receiving each trial's row (dict) when it ends.
+    linear : also compute the linear estimate (3D model; :func:`linear_estimate`) on the initial
+        shape and on the last shape of the largest stable trial; ``linear_options``: keyword
+        arguments of :func:`linear_spectrum`.
 
     Returns
     -------
@@ -54,7 +224,12 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
     ``failure_time``, ``steps``, ``wall_time``) with attributes ``dt_max`` (largest stable Δt
     tried, NaN if none), ``dt_unstable`` (smallest unstable Δt tried, NaN if none), ``bracketed``
     (1 when both exist and are within ``rtol``), the integrator, the model, ``n_nodes`` and the
-    config hash.
+    config hash.  With ``linear``: variables ``eigenvalue_real``, ``eigenvalue_imag`` on
+    (``shape``, ``eigenvalue``) (shape "initial", "last stable") and attributes ``lambda_max``
+    (real part, most negative), ``dt_linear``, ``dt_linear_last`` (the explicit-Euler limit of each
+    shape), ``dt_ratio`` and ``dt_ratio_last`` (dt_max / them), ``amplification_dt_max`` and
+    ``amplification_dt_unstable`` (of this integrator's ideal scheme on the initial shape),
+    ``linear_products`` and ``linear_wall_time``.
     """
     import xarray as xr
 
@@ -67,10 +242,15 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
         raise ValueError(f"growth must be > 1, got {growth!r}")
     max_trials = checks.integer("max_trials", max_trials, 2)
     resolved = config_mod.resolve(config, [f"time.t_end={t_end!r}"])
+    if linear and resolved["model"] != "3d":
+        raise ValueError(f"model: the linear estimate needs the 3d model, got {resolved['model']!r}")
     trials = []
+    shapes = {}
 
     def attempt(dt):
-        row = _trial(resolved, dt)
+        last, row = _trial(resolved, dt)
+        if row["outcome"] == "stable" and dt >= shapes.get("dt", 0.0) and last is not None:
+            shapes.update(dt=dt, points=last)
         trials.append(row)
         if progress is not None:
             progress(row)
@@ -109,5 +289,47 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
         rtol=float(rtol), t_end=float(t_end), integrator=resolved["time"]["integrator"], model=resolved["model"],
         n_nodes=np.int64(resolved["mesh"]["n_nodes"] or -1), eta_cb=float(resolved["physics"]["eta_cb"]),
         config_hash=config_mod.config_hash(resolved), Conventions="CF-1.11",
+    )
+    if linear:
+        ds = _add_linear(ds, resolved, shapes.get("points"), dict(linear_options or {}))
+    return ds
+
+
+def _add_linear(ds, resolved, last_points, options):
+    """The linear estimates of :func:`max_stable_dt` (``linear=True``) added to ``ds``."""
+    import xarray as xr
+
+    spectra, products, wall = [], 0, 0.0
+    for points in (None, last_points):
+        if points is None and spectra:
+            values = np.array([], dtype=complex)
+        else:
+            values, info = linear_spectrum(resolved, points, **options)
+            products, wall = products + info["products"], wall + info["wall_time"]
+        spectra.append(values)
+    size = max(len(v) for v in spectra)
+    table = np.full((2, size), complex(math.nan, math.nan))
+    for i, values in enumerate(spectra):
+        table[i, :len(values)] = values
+    dims = ("shape", "eigenvalue")
+    ds["eigenvalue_real"] = xr.Variable(dims, table.real, attrs=dict(
+        long_name="real part of an eigenvalue of largest modulus of dv^n/dw (normal displacements)", units="1/t_a"))
+    ds["eigenvalue_imag"] = xr.Variable(dims, table.imag, attrs=dict(
+        long_name="imaginary part of an eigenvalue of largest modulus of dv^n/dw", units="1/t_a"))
+    ds = ds.assign_coords(shape=["initial", "last stable"])
+    dt_max, dt_bad = ds.attrs["dt_max"], ds.attrs["dt_unstable"]
+    lin = [explicit_limit(v) for v in spectra]
+    integrator = ds.attrs["integrator"]
+
+    def amp(dt):
+        return amplification(spectra[0], dt, integrator) if math.isfinite(dt) and spectra[0].size else math.nan
+
+    ds.attrs.update(
+        lambda_max=float(np.min(spectra[0].real)) if spectra[0].size else math.nan,
+        dt_linear=lin[0], dt_linear_last=lin[1],
+        dt_ratio=dt_max / lin[0] if lin[0] > 0 else math.nan,
+        dt_ratio_last=dt_max / lin[1] if lin[1] > 0 else math.nan,
+        amplification_dt_max=amp(dt_max), amplification_dt_unstable=amp(dt_bad),
+        linear_products=np.int64(products), linear_wall_time=float(wall),
     )
     return ds
