@@ -51,6 +51,7 @@ localrules:
     run_config,
     aggregate_validation,
     aggregate_reference_neighbour,
+    aggregate_viscosity_ratio,
     accuracy_table,
     stability_table,
     export,
@@ -60,6 +61,7 @@ localrules:
     plot_furrow_radius,
     plot_meridians,
     plot_stability_map,
+    plot_viscosity_ratio,
     render_shapes,
     animate,
 
@@ -68,6 +70,7 @@ rule all:
     input:
         rules.aggregate_validation.output,
         rules.aggregate_reference_neighbour.output,
+        rules.aggregate_viscosity_ratio.output,
         rules.accuracy_table.output,
         rules.stability_table.output,
         rules.export.output,

@@ -47,10 +47,20 @@ accuracy:
     - {model: axisymmetric, resolution: [40], dt: [5.0e-3], integrator: [explicit-euler]}
 
 stability:
-  run: {time: {t_end: 0.2}}
+  run: {time: {t_end: 0.1}}
+  bisection: {rtol: 0.5, growth: 4.0, max_trials: 4, linear: true}
   grid:
-    - {model: 3d, resolution: [162], eta_cb: [1.0e-6], dt: [5.0e-3, 2.0e-2],
-       integrator: [explicit-euler]}
+    - {model: 3d, resolution: [162], eta_cb: [1.0e-6], dt: [5.0e-3], integrator: [explicit-euler]}
+
+viscosity_ratio:
+  sizes: [42]
+  methods: [collocation]
+  modes: [fixed, deformable]
+  eta_b_ratios: [1.0, 1000.0]
+  fits: [{degree: 2, rings: 1}]
+  reference_neighbours: [0]
+  seed: 1
+  eta_cb: 0.0
 
 figures:
   meridians: {eta_b_ratio: 1.0, zeta_hat: 9.0, times: [0.0, 0.04]}

@@ -67,15 +67,30 @@ accuracy:
     - {model: axisymmetric, resolution: [100, 200], dt: [4.0e-3, 2.0e-3, 1.0e-3], integrator: [explicit-euler]}
     - {model: axisymmetric, resolution: [200], dt: [1.0e-2, 4.0e-3], integrator: [linearly-implicit, rosenbrock2]}
 
-# Stability map: short furrow runs over dt x N x eta_cb per integrator; the run's status
-# (unstable, its reason and time) is the result.
+# Stability map (issue 11): one bisection job per (N, eta_cb, integrator) of the grid
+# (`cortex stability`): the largest stable dt of the furrow to run.time.t_end, the grid's dt the
+# first trial, widened by `growth` until bracketed, bisected to `rtol`; `linear`: also the linear
+# estimate (eigenvalues of dv^n/dw on the initial and the last stable shape, ~100 flow solves).
 stability:
   run: {time: {t_end: 0.3}}
+  bisection: {rtol: 0.15, growth: 4.0, max_trials: 10, linear: true}
   grid:
-    - {model: 3d, resolution: [162, 642], eta_cb: [0.0, 1.0e-6, 1.0e-3],
-       dt: [1.5e-3, 3.0e-3, 6.0e-3], integrator: [explicit-euler]}
-    - {model: 3d, resolution: [642, 2562], eta_cb: [1.0e-6], dt: [1.2e-2, 2.4e-2],
-       integrator: [linearly-implicit, bdf2]}
+    - {model: 3d, resolution: [162, 642], eta_cb: [0.0, 1.0e-6, 1.0e-3], dt: [2.0e-3],
+       integrator: [explicit-euler]}
+    - {model: 3d, resolution: [642], eta_cb: [1.0e-6], dt: [1.2e-2], integrator: [linearly-implicit, bdf2]}
+
+# E2 of the sphere validation against eta_b/eta_s (issue 11, large viscosity ratios): cases of
+# rule validate_sphere (shared with the validation grid), one figure. Measured usable range:
+# cortex.flow.USABLE_RATIO_MIN .. USABLE_RATIO.
+viscosity_ratio:
+  sizes: [162, 642]
+  methods: [collocation]
+  modes: [fixed, deformable]
+  eta_b_ratios: [0.01, 1.0, 30.0, 1000.0]
+  fits: [{degree: 2, rings: 1}]
+  reference_neighbours: [0]
+  seed: 1
+  eta_cb: 0.0
 
 figures:
   meridians: {eta_b_ratio: 1.0, zeta_hat: 9.0, times: [0.0, 0.25, 0.5]}

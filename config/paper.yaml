@@ -63,15 +63,30 @@ accuracy:
     - {model: axisymmetric, resolution: [200, 400], dt: [2.0e-2, 1.0e-2, 4.0e-3],
        integrator: [linearly-implicit, rosenbrock2]}
 
+# One bisection job per cell: 3 N x 4 eta_cb x 4 integrators = 48 jobs (the grid's dt is the
+# first trial: explicit Euler below its limit at each N, the implicit steps at 1e-2).
 stability:
   run: {time: {t_end: 0.3}}
+  bisection: {rtol: 0.1, growth: 4.0, max_trials: 12, linear: true}
   grid:
-    - {model: 3d, resolution: [642], eta_cb: [0.0, 1.0e-6, 1.0e-4, 1.0e-2],
-       dt: [1.0e-3, 2.0e-3, 2.5e-3, 3.0e-3, 4.0e-3, 8.0e-3], integrator: [explicit-euler]}
-    - {model: 3d, resolution: [2562], eta_cb: [0.0, 1.0e-6, 1.0e-4, 1.0e-2],
-       dt: [2.5e-4, 5.0e-4, 7.5e-4, 1.0e-3, 2.0e-3], integrator: [explicit-euler]}
-    - {model: 3d, resolution: [642, 2562, 10242], eta_cb: [0.0, 1.0e-6, 1.0e-4],
-       dt: [5.0e-3, 1.0e-2, 2.0e-2, 4.0e-2], integrator: [linearly-implicit, implicit-midpoint, bdf2]}
+    - {model: 3d, resolution: [642], eta_cb: [0.0, 1.0e-6, 1.0e-4, 1.0e-2], dt: [2.0e-3],
+       integrator: [explicit-euler]}
+    - {model: 3d, resolution: [2562], eta_cb: [0.0, 1.0e-6, 1.0e-4, 1.0e-2], dt: [5.0e-4],
+       integrator: [explicit-euler]}
+    - {model: 3d, resolution: [10242], eta_cb: [0.0, 1.0e-6, 1.0e-4, 1.0e-2], dt: [1.25e-4],
+       integrator: [explicit-euler]}
+    - {model: 3d, resolution: [642, 2562, 10242], eta_cb: [0.0, 1.0e-6, 1.0e-4, 1.0e-2], dt: [1.0e-2],
+       integrator: [linearly-implicit, implicit-midpoint, bdf2]}
+
+viscosity_ratio:
+  sizes: [642, 2562, 10242]
+  methods: [collocation]
+  modes: [fixed, deformable]
+  eta_b_ratios: [0.01, 0.1, 1.0, 10.0, 30.0, 100.0, 300.0, 1000.0]
+  fits: [{degree: 2, rings: 1}]
+  reference_neighbours: [0]
+  seed: 1
+  eta_cb: 0.0
 
 figures:
   meridians: {eta_b_ratio: 1.0, zeta_hat: 9.0, times: [0.0, 0.5, 1.0, 2.0]}

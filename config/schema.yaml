@@ -9,7 +9,8 @@ description: >-
   Units: lengths in R, viscosities in eta_s, times in t_a = eta_s/zeta0.
 type: object
 additionalProperties: false
-required: [validation, reference_neighbour, run, furrow, accuracy, stability, figures, renders, resources]
+required: [validation, reference_neighbour, run, furrow, accuracy, stability, viscosity_ratio, figures, renders,
+  resources]
 $defs:
   run:
     description: A (partial) run config of cortex.simulate; missing keys take the package defaults.
@@ -178,17 +179,29 @@ properties:
         items: {$ref: "#/$defs/accuracy_entry"}
   stability:
     description: >-
-      stable / unstable over (dt, N, eta_cb) per integrator: short furrow runs whose status
-      (unstable, reason, time) is the result
+      the largest stable dt per (model, N, eta_cb, integrator) of the grid: one bisection job
+      each (cortex stability; the grid's dt is the first trial), every trial's outcome and reason
     type: object
     additionalProperties: false
-    required: [grid]
+    required: [grid, bisection]
     properties:
       run: {$ref: "#/$defs/run", default: {}}
+      bisection:
+        type: object
+        additionalProperties: false
+        required: [rtol, growth, max_trials, linear]
+        properties:
+          rtol: {description: "stop when dt_unstable / dt_max - 1 <= rtol", type: number, exclusiveMinimum: 0}
+          growth: {description: bracket widening factor, type: number, exclusiveMinimum: 1}
+          max_trials: {description: at most this many runs per cell, type: integer, minimum: 2}
+          linear: {description: "also the linear estimate (3d cells only)", type: boolean}
       grid:
         type: array
         minItems: 1
         items: {$ref: "#/$defs/grid_entry"}
+  viscosity_ratio:
+    description: E_2 of the sphere validation against eta_b/eta_s (a validation grid; one figure)
+    $ref: "#/$defs/validation_grid"
   figures:
     type: object
     additionalProperties: false

@@ -7,6 +7,8 @@
     cortex bench scaling [--sizes 162 ... 40962] [--steps 10] [--solvers] [--csv FILE]
     cortex simulate CONFIG.yaml -o run.nc [--set section.key=value ...] [--quiet | --progress] [--dry-run] [--resume]
     cortex export-vtk RUN.nc OUT/ [--n-phi 64]
+    cortex stability CONFIG.yaml -o cell.nc [--set section.key=value ...] [--t-end 0.3] [--rtol 0.15]
+                     [--growth 4] [--max-trials 12] [--no-linear] [--quiet]
 
 Bad arguments give an argparse usage message (exit 2); an invalid value rejected by the library
 (ValueError) gives ``error: <message>`` on stderr (exit 1).
@@ -130,6 +132,27 @@ def build_parser() -> argparse.ArgumentParser:
                      help="continue from RUN.nc.ckpt.nc (written every output.checkpoint_every steps) when it "
                           "belongs to this config; otherwise start afresh (one line says why)")
     sim.set_defaults(func=_cmd_simulate)
+    stab = commands.add_parser(
+        "stability", help="the largest stable time step of a run config, by bisection, with its linear estimate",
+        description="Bracket and bisect the time step of CONFIG.yaml's trajectory to --t-end "
+                    "(cortex.stability.max_stable_dt; time.dt is the first trial) and write every trial, "
+                    "dt_max, the bracket and the failure reasons to a NetCDF file. For the 3d model the "
+                    "linear estimate (eigenvalues of dv^n/dw on the initial shape and at t_end) is "
+                    "added unless --no-linear. A refused config or argument exits with status 2.",
+        epilog="example: cortex stability furrow.yaml -o cell.nc --set mesh.n_nodes=642 physics.eta_cb=0 "
+               "time.integrator=explicit-euler time.dt=2e-3")
+    stab.add_argument("config", metavar="CONFIG.yaml", help="the run config (YAML)")
+    stab.add_argument("-o", "--output", metavar="CELL.nc", required=True, help="the NetCDF file to write")
+    stab.add_argument("--set", dest="overrides", action="extend", nargs="+", default=[],
+                      metavar="SECTION.KEY=VALUE", help="override config values, as for cortex simulate")
+    stab.add_argument("--t-end", type=float, default=0.3, help="simulated time of every trial [t_a] (default 0.3)")
+    stab.add_argument("--rtol", type=float, default=0.15,
+                      help="stop when dt_unstable/dt_max - 1 <= RTOL (default 0.15)")
+    stab.add_argument("--growth", type=float, default=4.0, help="bracket widening factor (> 1; default 4)")
+    stab.add_argument("--max-trials", type=int, default=12, help="at most this many runs (>= 2; default 12)")
+    stab.add_argument("--no-linear", dest="linear", action="store_false", help="skip the linear estimate")
+    stab.add_argument("--quiet", action="store_true", help="no line per trial")
+    stab.set_defaults(func=_cmd_stability)
     vtk = commands.add_parser(
         "export-vtk", help="write a trajectory as a ParaView time series (.pvd + one .vtp per frame)",
         description="Write OUT/<run>.pvd and OUT/<run>_<frame>.vtp (point data zeta, velocity, normal_velocity) "
@@ -393,6 +416,59 @@ def _cmd_simulate(args) -> int:
         prefix = "error: " if code == 1 else ""
         print(f"{prefix}{status}{reason}{when}{message}; wrote {args.output}", file=sys.stderr)
     return code
+
+# --------------------------------------------------------------------------- stability
+
+
+def _cmd_stability(args) -> int:
+    from cortex import checks
+    from cortex.config import ConfigError, resolve
+
+    try:
+        resolved = resolve(args.config, overrides=args.overrides)
+        checks.positive("--t-end", args.t_end)
+        checks.positive("--rtol", args.rtol)
+        if checks.positive("--growth", args.growth) <= 1:
+            raise ValueError(f"--growth must be > 1, got {args.growth!r}")
+        checks.integer("--max-trials", args.max_trials, 2)
+        if args.linear and resolved["model"] != "3d":
+            raise ValueError(f"model: the linear estimate needs the 3d model, got {resolved['model']!r} "
+                             "(use --no-linear)")
+        if args.linear and resolved["physics"].get("fixed_shape"):
+            raise ValueError("physics.fixed_shape: a fixed shape has no time-step limit")
+    except (ConfigError, ValueError) as exc:
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    problem = _check_output(args.output, args.config)
+    if problem is not None:
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
+    from cortex.io import save_dataset
+    from cortex.stability import max_stable_dt
+
+    def show(row):
+        if not args.quiet:
+            when = f" at t = {row['failure_time']:.4g}" if row["outcome"] == "unstable" else ""
+            print(f"dt = {row['dt']:.6g}: {row['outcome']} ({row['status']}, {row['reason']}{when}; "
+                  f"{row['steps']} steps, {row['wall_time']:.3g} s)", file=sys.stderr, flush=True)
+
+    try:
+        ds = max_stable_dt(resolved, t_end=args.t_end, rtol=args.rtol, growth=args.growth,
+                           max_trials=args.max_trials, progress=show, linear=args.linear)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    save_dataset(ds, args.output)
+    a = ds.attrs
+    line = (f"dt_max = {a['dt_max']:.4g}, dt_unstable = {a['dt_unstable']:.4g} "
+            f"({'bracketed' if a['bracketed'] else 'not bracketed'}; {a['integrator']}, N = {a['n_nodes']}, "
+            f"eta_cb = {a['eta_cb']:g})")
+    if "dt_linear" in a:
+        line += (f"; linear estimate (explicit Euler) {a['dt_linear']:.4g} on the initial shape, "
+                 f"{a['dt_linear_end']:.4g} at t_end (smallest stable dt)")
+    print(f"{line}; wrote {args.output}", file=sys.stderr)
+    return 0
+
 
 # --------------------------------------------------------------------------- export
 

@@ -13,16 +13,7 @@ import numpy as np
 from cortex.io import atomic_output
 
 __all__ = ["plot_convergence", "plot_reference_neighbour", "plot_accuracy_speed",
-           "plot_furrow_radius", "plot_meridians", "plot_stability_map"]
-
-#: How each run status is drawn in the stability map: marker, colour, label.
-STATUS_STYLE = {
-    "completed": ("o", "tab:green", "stable (completed)"),
-    "stopped": ("o", "tab:green", "stable (stopped)"),
-    "unstable": ("X", "tab:red", "unstable"),
-    "failed": ("s", "0.4", "failed"),
-    "interrupted": ("d", "tab:orange", "interrupted"),
-}
+           "plot_furrow_radius", "plot_meridians", "plot_stability_map", "plot_viscosity_ratio"]
 
 
 def _figure(**kwargs):
@@ -369,54 +360,137 @@ def plot_meridians(runs, times, path, dpi: int = 150):
     return _save(fig, path, dpi)
 
 
-def plot_stability_map(table, path, dpi: int = 150):
-    """Stable / unstable over (Δt, N) per (integrator, η_cb), with the time and reason of each
-    failure.
+def plot_stability_map(cells, path, dpi: int = 150):
+    """The stability map: every trial of every (integrator, η_cb, N) cell over Δt × N, with
+    Δt_max, the reason of the failure above it and the linear estimate.
 
     Parameters
     ----------
-    table : :func:`cortex.summary.summary_table` of the stability runs (a DataFrame or the
-        path of its CSV): columns n_nodes, dt, eta_cb, integrator, status, status_reason,
-        status_time.
+    cells : :func:`cortex.stability.gather` Dataset (or the path of its NetCDF file): one panel
+        per (η_cb row, integrator column); per N the stable trials (green dots), the unstable ones
+        (red crosses; a failed solve: grey squares), Δt_max (green bar) and the reason of the
+        failure at Δt_unstable (text); the linear estimate of the explicit-Euler limit on the
+        initial shape (black diamond) and on the shape at t_end (open diamond); implicit panels
+        show it for reference with the ideal scheme's amplification factor at Δt_unstable.
     path : output image file.
 
     Returns ``path``.
     """
-    import pandas as pd
+    if not hasattr(cells, "data_vars"):
+        from cortex.io import load_dataset
 
-    if not hasattr(table, "columns"):
-        table = pd.read_csv(table)
-    cells = list(table.groupby(["integrator", "eta_cb"], sort=True))
-    ncols = min(3, len(cells))
-    nrows = int(math.ceil(len(cells) / ncols))
-    fig, axes = _figure(nrows=nrows, ncols=ncols, figsize=(max(4.4 * ncols, 6.4), 3.4 * nrows + 0.8),
+        cells = load_dataset(cells)
+    integrators = sorted(set(cells["integrator"].values.tolist()),
+                         key=lambda name: (name != "explicit-euler", name))
+    etas = sorted(set(cells["eta_cb"].values.tolist()))
+    sizes = sorted({int(n) for n in cells["n_nodes"].values})
+    nrows, ncols = len(etas), len(integrators)
+    fig, axes = _figure(nrows=nrows, ncols=ncols, figsize=(max(3.6 * ncols, 6.4), 2.9 * nrows + 1.2),
                         layout="constrained", squeeze=False, sharex=True, sharey=True)
-    sizes = sorted(table["n_nodes"].unique())
     seen = set()
-    for ax, ((integrator, eta_cb), part) in zip(axes.flat, cells):
-        for _, row in part.iterrows():
-            marker, colour, label = STATUS_STYLE.get(row["status"], ("?", "k", str(row["status"])))
-            y = sizes.index(row["n_nodes"])
-            ax.scatter(row["dt"], y, marker=marker, color=colour, s=70,
-                       label=None if label in seen else label)
-            seen.add(label)
-            if row["status"] in ("unstable", "failed"):
-                ax.annotate(f"{row['status_reason']}\nt={row['status_time']:.3g}", (row["dt"], y),
-                            fontsize=6, xytext=(4, -10), textcoords="offset points")
+
+    def mark(ax, x, y, label, **style):
+        if len(y) == 0:
+            return
+        ax.scatter(x, y, label=None if label in seen else label, **style)
+        seen.add(label)
+
+    for k in range(cells.sizes["cell"]):
+        cell = cells.isel(cell=k)
+        ax = axes[etas.index(float(cell["eta_cb"])), integrators.index(str(cell["integrator"].values))]
+        x = sizes.index(int(cell["n_nodes"]))
+        dt, outcome, status = cell["trial_dt"].values, cell["trial_outcome"].values, cell["trial_status"].values
+        ok = np.isfinite(dt)
+        good, bad = ok & (outcome == "stable"), ok & (outcome == "unstable")
+        failed = bad & (status == "failed")
+        mark(ax, np.full(good.sum(), x - 0.08), dt[good], "stable trial", marker="o", color="tab:green", s=22)
+        mark(ax, np.full((bad & ~failed).sum(), x - 0.08), dt[bad & ~failed], "unstable trial", marker="X",
+             color="tab:red", s=30)
+        mark(ax, np.full(failed.sum(), x - 0.08), dt[failed], "failed solve", marker="s", color="0.4", s=22)
+        dt_max, dt_bad = float(cell["dt_max"]), float(cell["dt_unstable"])
+        if math.isfinite(dt_max):
+            ax.hlines(dt_max, x - 0.3, x + 0.14, color="tab:green", lw=2.2,
+                      label=None if "dt_max" in seen else "$\\Delta t_{max}$ (largest stable)")
+            seen.add("dt_max")
+        for name, style, label in (("dt_linear", dict(marker="D", color="k", s=26), "linear estimate (initial shape)"),
+                                   ("dt_linear_end", dict(marker="D", facecolor="none", edgecolor="k", s=26),
+                                    "linear estimate (shape at $t_{end}$)")):
+            value = float(cell[name]) if name in cell else math.nan
+            if math.isfinite(value):
+                mark(ax, [x + 0.14], [value], label, **style)
+        reason = str(cell["cell_reason"].values)
+        if math.isfinite(dt_bad):
+            reason = reason.replace(" at t = ", "\nt=")
+            amp = float(cell["amplification_dt_unstable"]) if "amplification_dt_unstable" in cell else math.nan
+            if str(cell["integrator"].values) != "explicit-euler" and math.isfinite(amp):
+                reason += f"\n|R|={amp:.2g}"
+            ax.annotate(reason, (x + 0.24, dt_bad), fontsize=6, va="center")
+        else:
+            ax.annotate("stable at\nevery trial", (x + 0.24, np.nanmax(dt)), fontsize=6, va="center")
+    for (i, eta), (j, name) in ((a, b) for a in enumerate(etas) for b in enumerate(integrators)):
+        ax = axes[i, j]
+        ax.set_yscale("log")
+        ax.set_xticks(range(len(sizes)), [f"N={n}" for n in sizes])
+        ax.set_xlim(-0.6, len(sizes) - 0.1)
+        ax.grid(True, which="both", alpha=0.25)
+        ax.set_title(f"{name}, $\\eta_{{cb}}$ = {eta:g} $\\eta_s R^2$", fontsize="small")
+        if j == 0:
+            ax.set_ylabel("time step Δt  [$t_a$]")
+    _figure_legend(fig, axes, max_columns=3)
+    t_end = ", ".join(f"{t:g}" for t in sorted(set(cells["t_end"].values.tolist())))
+    fig.suptitle(f"stability map of the furrow to t = {t_end} $t_a$: largest stable Δt per cell (bisection)\n"
+                 "text: why the first unstable trial failed (reason, time in $t_a$)", fontsize="medium")
+    return _save(fig, path, dpi)
+
+
+def plot_viscosity_ratio(ds, path, dpi: int = 150):
+    """E_2 of the sphere validation against η_b/η_s, one panel per mode, a line per N, with the
+    measured usable range (:data:`cortex.flow.USABLE_RATIO_MIN` – :data:`cortex.flow.USABLE_RATIO`,
+    shaded) and the switch to the mixed bulk formulation (:data:`cortex.assembly.MIXED_BULK_RATIO`).
+
+    Parameters
+    ----------
+    ds : :func:`cortex.validation.aggregate_validation` Dataset (or its NetCDF path); the first
+        method, fit and reference neighbour are drawn.
+    path : output image file.
+
+    Returns ``path``.
+    """
+    from cortex.assembly import MIXED_BULK_RATIO
+    from cortex.flow import USABLE_RATIO, USABLE_RATIO_MIN
+
+    if not hasattr(ds, "data_vars"):
+        from cortex.io import load_dataset
+
+        ds = load_dataset(ds)
+    sel = {d: ds[d].values[0] for d in ("method", "fit", "reference_neighbour") if d in ds.dims}
+    e2 = ds["E2"].isel({d: 0 for d in sel})
+    from cortex.validation import MODES
+
+    modes = sorted((str(m) for m in ds["mode"].values), key=lambda m: MODES.index(m) if m in MODES else len(MODES))
+    fig, axes = _figure(ncols=len(modes), figsize=(4.6 * len(modes), 4.2), layout="constrained", squeeze=False,
+                        sharey=True)
+    ratios = ds["eta_b_ratio"].values
+    for ax, mode in zip(axes[0], modes):
+        lo = USABLE_RATIO_MIN if mode == "fixed" else ratios.min() / 2
+        ax.axvspan(lo, USABLE_RATIO, color="tab:green", alpha=0.12,
+                   label=f"usable range ($E_2 \\leq$ 1e-2 at ~2500 nodes)")
+        ax.axvline(MIXED_BULK_RATIO, color="0.5", ls=":", label="mixed bulk formulation above")
+        ax.axhline(1e-2, color="0.3", lw=0.8, ls="--")
+        for n in e2["n_nodes"].values:
+            values = e2.sel(n_nodes=n, mode=mode).values
+            ok = np.isfinite(values)
+            ax.plot(ratios[ok], values[ok], "o-", label=f"N = {int(n)}")
         ax.set_xscale("log")
-        dts = sorted(table["dt"].unique())
-        ax.set_xticks(dts, [f"{dt:g}" for dt in dts], rotation=30)
-        ax.xaxis.set_minor_formatter(_null_formatter())
-        ax.set_xlim(dts[0] / 1.6, dts[-1] * 1.6)
-        ax.set_ylim(-0.6, len(sizes) - 0.4)
-        ax.set_yticks(range(len(sizes)), [f"N={n}" for n in sizes])
-        ax.set_title(f"{integrator}, $\\eta_{{cb}}$ = {eta_cb:g} $\\eta_s R^2$", fontsize="small")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.set_xlabel("time step Δt  [$t_a$]")
-    for ax in list(axes.flat)[len(cells):]:
-        ax.set_visible(False)
-    _figure_legend(fig, axes)
-    fig.suptitle("stability map of the furrow runs\n(a failure: its reason and time in $t_a$)", fontsize="medium")
+        ax.set_yscale("log")
+        ax.set_xlim(ratios.min() / 2, ratios.max() * 2)
+        ax.set_xlabel("$\\eta_b/\\eta_s$")
+        ax.set_title(f"{mode} sphere", fontsize="small")
+        ax.grid(True, which="both", alpha=0.25)
+    axes[0, 0].set_ylabel("$E_2$ (relative L2 error of the velocity)")
+    _figure_legend(fig, axes, max_columns=3)
+    label = ", ".join(f"{k} {v}" for k, v in sel.items())
+    fig.suptitle(f"sphere validation against the viscosity ratio ({label})", fontsize="medium")
     return _save(fig, path, dpi)
 
 

@@ -14,7 +14,7 @@ products A·w are one-sided finite differences of the flow solve.  One step of a
 multiplies a mode of A by its amplification factor R(Δt λ) (:data:`AMPLIFICATION`); explicit
 Euler is stable while |1 + Δt λ| ≤ 1, i.e. Δt ≤ −2 Re λ / |λ|² (:func:`explicit_limit`).
 ``max_stable_dt(..., linear=True)`` evaluates it on the initial shape and on the last shape of
-the largest stable trial and stores both with their ratios to the bisection's Δt_max.
+the stable trial of smallest Δt (the furrow at ``t_end``) and stores both with their ratios to the bisection's Δt_max.
 
 >>> ds = max_stable_dt({"mesh": {"n_nodes": 42}, "time": {"integrator": "explicit-euler", "dt": 0.01}},
 ...                    t_end=0.05, rtol=0.5)   # doctest: +SKIP
@@ -215,8 +215,9 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
     max_trials : at most this many runs; a bracket not closed by then is reported as it is.
     progress : callable receiving each trial's row (dict) when it ends.
     linear : also compute the linear estimate (3D model; :func:`linear_estimate`) on the initial
-        shape and on the last shape of the largest stable trial; ``linear_options``: keyword
-        arguments of :func:`linear_spectrum`.
+        shape and on the last shape of the stable trial of smallest Δt (the furrow at ``t_end``,
+        free of the grid-scale growth a trial just below Δt_max carries); ``linear_options``:
+        keyword arguments of :func:`linear_spectrum`.
 
     Returns
     -------
@@ -225,9 +226,9 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
     tried, NaN if none), ``dt_unstable`` (smallest unstable Δt tried, NaN if none), ``bracketed``
     (1 when both exist and are within ``rtol``), the integrator, the model, ``n_nodes`` and the
     config hash.  With ``linear``: variables ``eigenvalue_real``, ``eigenvalue_imag`` on
-    (``shape``, ``eigenvalue``) (shape "initial", "last stable") and attributes ``lambda_max``
-    (real part, most negative), ``dt_linear``, ``dt_linear_last`` (the explicit-Euler limit of each
-    shape), ``dt_ratio`` and ``dt_ratio_last`` (dt_max / them), ``amplification_dt_max`` and
+    (``shape``, ``eigenvalue``) (shape "initial", "end": the last shape of the smallest stable Δt) and attributes ``lambda_max``
+    (real part, most negative), ``dt_linear``, ``dt_linear_end`` (the explicit-Euler limit of each
+    shape), ``dt_ratio`` and ``dt_ratio_end`` (dt_max / them), ``amplification_dt_max`` and
     ``amplification_dt_unstable`` (of this integrator's ideal scheme on the initial shape),
     ``linear_products`` and ``linear_wall_time``.
     """
@@ -249,7 +250,7 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
 
     def attempt(dt):
         last, row = _trial(resolved, dt)
-        if row["outcome"] == "stable" and dt >= shapes.get("dt", 0.0) and last is not None:
+        if row["outcome"] == "stable" and dt <= shapes.get("dt", math.inf) and last is not None:
             shapes.update(dt=dt, points=last)
         trials.append(row)
         if progress is not None:
@@ -316,7 +317,7 @@ def _add_linear(ds, resolved, last_points, options):
         long_name="real part of an eigenvalue of largest modulus of dv^n/dw (normal displacements)", units="1/t_a"))
     ds["eigenvalue_imag"] = xr.Variable(dims, table.imag, attrs=dict(
         long_name="imaginary part of an eigenvalue of largest modulus of dv^n/dw", units="1/t_a"))
-    ds = ds.assign_coords(shape=["initial", "last stable"])
+    ds = ds.assign_coords(shape=["initial", "end"])
     dt_max, dt_bad = ds.attrs["dt_max"], ds.attrs["dt_unstable"]
     lin = [explicit_limit(v) for v in spectra]
     integrator = ds.attrs["integrator"]
@@ -326,10 +327,116 @@ def _add_linear(ds, resolved, last_points, options):
 
     ds.attrs.update(
         lambda_max=float(np.min(spectra[0].real)) if spectra[0].size else math.nan,
-        dt_linear=lin[0], dt_linear_last=lin[1],
+        dt_linear=lin[0], dt_linear_end=lin[1],
         dt_ratio=dt_max / lin[0] if lin[0] > 0 else math.nan,
-        dt_ratio_last=dt_max / lin[1] if lin[1] > 0 else math.nan,
+        dt_ratio_end=dt_max / lin[1] if lin[1] > 0 else math.nan,
         amplification_dt_max=amp(dt_max), amplification_dt_unstable=amp(dt_bad),
         linear_products=np.int64(products), linear_wall_time=float(wall),
     )
     return ds
+
+
+# --------------------------------------------------------------------------- the map of many cells
+
+#: Per-cell scalars of :func:`gather` (from each cell's attributes): name -> (long_name, units).
+CELL_ATTRS = {
+    "dt_max": ("largest stable time step tried", "t_a"),
+    "dt_unstable": ("smallest unstable time step tried", "t_a"),
+    "bracketed": ("1 when dt_max and dt_unstable are within rtol", "1"),
+    "dt_linear": ("linear estimate of the explicit-Euler limit on the initial shape", "t_a"),
+    "dt_linear_end": ("linear estimate of the explicit-Euler limit on the shape at t_end (smallest stable dt)", "t_a"),
+    "dt_ratio": ("dt_max / dt_linear", "1"),
+    "dt_ratio_end": ("dt_max / dt_linear_end", "1"),
+    "lambda_max": ("most negative real part of the eigenvalues of dv^n/dw on the initial shape", "1/t_a"),
+    "amplification_dt_max": ("amplification factor of the integrator's ideal scheme at dt_max (initial shape)", "1"),
+    "amplification_dt_unstable": ("the same at dt_unstable", "1"),
+    "eta_cb": ("bending viscosity", "eta_s R^2"),
+    "n_nodes": ("mesh nodes", "1"),
+    "t_end": ("simulated time of every trial", "t_a"),
+}
+
+
+def cell_reason(ds) -> str:
+    """Why a cell's Δt_max is where it is, in words: the reason and time of the failure at
+    ``dt_unstable``, or why there is no bracket."""
+    a = ds.attrs
+    outcome, dt = ds["outcome"].values, ds["dt"].values
+    bad = np.flatnonzero(outcome == "unstable")
+    if bad.size == 0:
+        largest = float(np.max(dt))
+        steps = int(ds["steps"].values[np.argmax(dt)])
+        return f"stable at every trial (largest dt {largest:.3g}, {steps} steps to t_end)"
+    k = bad[np.argmin(dt[bad])]
+    text = f"{ds['reason'].values[k]} at t = {float(ds['failure_time'].values[k]):.3g}"
+    if not np.any(outcome == "stable"):
+        text += " (no stable trial)"
+    elif not int(a.get("bracketed", 0)):
+        text += " (bracket not closed)"
+    return text
+
+
+def gather(paths):
+    """The cells of a stability study (files of :func:`max_stable_dt`) in one Dataset on
+    dimension ``cell`` (integrator, model, n_nodes, eta_cb, dt_max, ..., ``reason``: the
+    failure's reason in words, :func:`cell_reason`) with every trial on (``cell``, ``trial``)
+    (padded with NaN / "") and the eigenvalues on (``cell``, ``shape``, ``eigenvalue``)."""
+    import xarray as xr
+
+    from cortex.io import load_dataset
+
+    cells = [load_dataset(p) for p in paths]
+    if not cells:
+        raise ValueError("paths: no stability cells given")
+    cells.sort(key=lambda d: (str(d.attrs["integrator"]), int(d.attrs["n_nodes"]), float(d.attrs["eta_cb"])))
+    n_trial = max(d.sizes["trial"] for d in cells)
+    data = {}
+    for name in ("dt", "outcome", "status", "reason", "failure_time", "steps", "wall_time"):
+        text = cells[0][name].dtype.kind in "US"
+        table = np.full((len(cells), n_trial), "" if text else np.nan, dtype=object if text else float)
+        for i, d in enumerate(cells):
+            table[i, :d.sizes["trial"]] = d[name].values
+        data[f"trial_{name}"] = xr.Variable(("cell", "trial"), table.astype(str) if text else table,
+                                            attrs=dict(cells[0][name].attrs))
+    for name, (long_name, units) in CELL_ATTRS.items():
+        values = np.array([float(d.attrs.get(name, np.nan)) for d in cells])
+        data[name] = xr.Variable(("cell",), values, attrs=dict(long_name=long_name, units=units))
+    for name in ("integrator", "model"):
+        data[name] = xr.Variable(("cell",), np.array([str(d.attrs[name]) for d in cells]))
+    data["cell_reason"] = xr.Variable(("cell",), np.array([cell_reason(d) for d in cells]),
+                                      attrs=dict(long_name="why dt_max is where it is"))
+    data["n_trials"] = xr.Variable(("cell",), np.array([d.sizes["trial"] for d in cells]))
+    data["wall_time"] = xr.Variable(("cell",), np.array([float(np.sum(d["wall_time"].values)) for d in cells]),
+                                    attrs=dict(long_name="wall time of the trials", units="s"))
+    if any("eigenvalue_real" in d for d in cells):
+        n_eig = max(d.sizes.get("eigenvalue", 0) for d in cells)
+        for part in ("real", "imag"):
+            table = np.full((len(cells), 2, n_eig), np.nan)
+            for i, d in enumerate(cells):
+                if f"eigenvalue_{part}" in d:
+                    values = d[f"eigenvalue_{part}"].values
+                    table[i, :, :values.shape[1]] = values
+            data[f"eigenvalue_{part}"] = xr.Variable(("cell", "shape", "eigenvalue"), table,
+                                                     attrs=dict(cells[0].get(f"eigenvalue_{part}",
+                                                                             xr.Variable((), 0)).attrs))
+    ds = xr.Dataset(data, coords={"cell": np.arange(len(cells)), "trial": np.arange(n_trial)})
+    if "eigenvalue_real" in ds:
+        ds = ds.assign_coords(shape=["initial", "end"])
+    ds.attrs.update(title="cortex stability map: largest stable time step per (integrator, N, eta_cb)",
+                    Conventions="CF-1.11", rtol=float(cells[0].attrs["rtol"]))
+    return ds
+
+
+#: Columns of :func:`cell_table` (one row per cell).
+TABLE_COLUMNS = ("model", "integrator", "n_nodes", "eta_cb", "dt_max", "dt_unstable", "bracketed", "cell_reason",
+                 "dt_linear", "dt_ratio", "dt_linear_end", "dt_ratio_end", "lambda_max",
+                 "amplification_dt_max", "amplification_dt_unstable", "n_trials", "wall_time")
+
+
+def cell_table(ds):
+    """One row per cell of :func:`gather` (pandas DataFrame, columns :data:`TABLE_COLUMNS`)."""
+    import pandas as pd
+
+    table = pd.DataFrame({name: ds[name].values for name in TABLE_COLUMNS})
+    table["n_nodes"] = table["n_nodes"].astype(int)
+    table["bracketed"] = table["bracketed"].astype(int)
+    return table

@@ -254,7 +254,8 @@ def render_run():
 # --------------------------------------------------------------------------- figures
 def figure_files():
     files = [f"results/figures/{name}.png" for name in
-             ("convergence", "reference_neighbour", "accuracy_speed", "furrow_radius", "stability_map")]
+             ("convergence", "reference_neighbour", "accuracy_speed", "furrow_radius", "stability_map",
+              "viscosity_ratio")]
     if meridian_runs():
         files.append("results/figures/meridians.png")
     return files

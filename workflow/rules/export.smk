@@ -5,7 +5,6 @@ rule export:
     input:
         furrow=lambda w: study_paths("furrow"),
         accuracy=lambda w: study_paths("accuracy") + [accuracy_reference()],
-        stability=lambda w: study_paths("stability"),
     output:
         dataset="results/export/cortex_dataset.nc",
         csv=report("results/export/summary.csv", caption="../report/summary.rst",

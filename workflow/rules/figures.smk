@@ -102,7 +102,7 @@ rule plot_meridians:
 
 rule plot_stability_map:
     input:
-        "results/stability/stability.csv",
+        "results/stability/stability.nc",
     output:
         report("results/figures/stability_map.png", caption="../report/stability_map.rst",
                category="Stability"),

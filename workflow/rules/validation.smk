@@ -48,3 +48,41 @@ rule aggregate_reference_neighbour:
         **resources_of("light"),
     script:
         "../scripts/aggregate_validation.py"
+
+
+# E2 against eta_b/eta_s (issue 11): the cases of the viscosity_ratio grid (rule validate_sphere,
+# shared with the other grids), aggregated, and its figure.
+rule aggregate_viscosity_ratio:
+    input:
+        lambda w: validation_cases("viscosity_ratio"),
+    output:
+        nc="results/validation/viscosity_ratio.nc",
+        csv="results/validation/viscosity_ratio.csv",
+    log:
+        "results/logs/validation/aggregate_viscosity_ratio.log",
+    benchmark:
+        "results/benchmarks/validation/aggregate_viscosity_ratio.tsv"
+    threads: 1
+    resources:
+        **resources_of("light"),
+    script:
+        "../scripts/aggregate_validation.py"
+
+
+rule plot_viscosity_ratio:
+    input:
+        "results/validation/viscosity_ratio.nc",
+    output:
+        report("results/figures/viscosity_ratio.png", caption="../report/viscosity_ratio.rst",
+               category="Validation"),
+    params:
+        dpi=config["figures"]["dpi"],
+    log:
+        "results/logs/figures/viscosity_ratio.log",
+    benchmark:
+        "results/benchmarks/figures/viscosity_ratio.tsv"
+    threads: 1
+    resources:
+        **resources_of("light"),
+    script:
+        "../scripts/plot_viscosity_ratio.py"
