@@ -69,11 +69,13 @@ accuracy:
 
 # Stability map (issue 11): one bisection job per (N, eta_cb, integrator) of the grid
 # (`cortex stability`): the largest stable dt of the furrow to run.time.t_end, the grid's dt the
-# first trial, widened by `growth` until bracketed, bisected to `rtol`; `linear`: also the linear
-# estimate (eigenvalues of dv^n/dw on the initial and the last stable shape, ~100 flow solves).
+# first trial, widened by `growth` (at most to t_end/min_steps) until bracketed, bisected to `rtol`;
+# `linear`: also the linear estimate (eigenvalues of dv^n/dw on the initial shape and at t_end,
+# ~100 flow solves each). Measured: explicit dt_max = 0.67-0.72 x the initial-shape estimate.
+# With min_steps 8 at t_end 0.3 no trial exceeds 0.0375: the implicit cells are stable to it.
 stability:
   run: {time: {t_end: 0.3}}
-  bisection: {rtol: 0.15, growth: 4.0, max_trials: 10, linear: true}
+  bisection: {rtol: 0.15, growth: 4.0, max_trials: 10, min_steps: 8, linear: true}
   grid:
     - {model: 3d, resolution: [162, 642], eta_cb: [0.0, 1.0e-6, 1.0e-3], dt: [2.0e-3],
        integrator: [explicit-euler]}

@@ -474,7 +474,7 @@ def plot_viscosity_ratio(ds, path, dpi: int = 150):
     for ax, mode in zip(axes[0], modes):
         lo = USABLE_RATIO_MIN if mode == "fixed" else ratios.min() / 2
         ax.axvspan(lo, USABLE_RATIO, color="tab:green", alpha=0.12,
-                   label=f"usable range ($E_2 \\leq$ 1e-2 at ~2500 nodes)")
+                   label="usable range ($E_2 \\leq$ 1e-2 at ~2500 nodes)")
         ax.axvline(MIXED_BULK_RATIO, color="0.5", ls=":", label="mixed bulk formulation above")
         ax.axhline(1e-2, color="0.3", lw=0.8, ls="--")
         for n in e2["n_nodes"].values:

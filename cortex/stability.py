@@ -202,7 +202,7 @@ def _trial(resolved: dict, dt: float) -> dict:
 
 
 def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: float = 4.0, max_trials: int = 12,
-                  progress=None, linear: bool = False, linear_options: dict | None = None):
+                  min_steps: int = 8, progress=None, linear: bool = False, linear_options: dict | None = None):
     """The largest stable Δt of a config's trajectory to ``t_end``, with every trial (Dataset).
 
     Parameters
@@ -213,6 +213,9 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
     rtol : stop when (smallest unstable Δt) / (largest stable Δt) − 1 ≤ rtol.
     growth : factor by which the bracket is widened until a stable and an unstable Δt are found.
     max_trials : at most this many runs; a bracket not closed by then is reported as it is.
+    min_steps : no trial Δt above ``t_end / min_steps`` (the cap, attribute ``dt_cap``): a run of
+        a few steps cannot show a growing grid mode (two growing steps are needed), so a "stable"
+        run of 2 steps would say nothing.
     progress : callable receiving each trial's row (dict) when it ends.
     linear : also compute the linear estimate (3D model; :func:`linear_estimate`) on the initial
         shape and on the last shape of the stable trial of smallest Δt (the furrow at ``t_end``,
@@ -226,7 +229,8 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
     tried, NaN if none), ``dt_unstable`` (smallest unstable Δt tried, NaN if none), ``bracketed``
     (1 when both exist and are within ``rtol``), the integrator, the model, ``n_nodes`` and the
     config hash.  With ``linear``: variables ``eigenvalue_real``, ``eigenvalue_imag`` on
-    (``shape``, ``eigenvalue``) (shape "initial", "end": the last shape of the smallest stable Δt) and attributes ``lambda_max``
+    (``shape``, ``eigenvalue``) (shape "initial", "end": the last shape of the smallest stable Δt)
+    and attributes ``lambda_max``
     (real part, most negative), ``dt_linear``, ``dt_linear_end`` (the explicit-Euler limit of each
     shape), ``dt_ratio`` and ``dt_ratio_end`` (dt_max / them), ``amplification_dt_max`` and
     ``amplification_dt_unstable`` (of this integrator's ideal scheme on the initial shape),
@@ -242,6 +246,7 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
     if growth <= 1:
         raise ValueError(f"growth must be > 1, got {growth!r}")
     max_trials = checks.integer("max_trials", max_trials, 2)
+    min_steps = checks.integer("min_steps", min_steps, 1)
     resolved = config_mod.resolve(config, [f"time.t_end={t_end!r}"])
     if linear and resolved["model"] != "3d":
         raise ValueError(f"model: the linear estimate needs the 3d model, got {resolved['model']!r}")
@@ -257,12 +262,13 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
             progress(row)
         return row["outcome"] == "stable"
 
-    dt = float(resolved["time"]["dt"])
+    cap = t_end / min_steps  # a trial of fewer steps cannot show a growing mode (GRID_MODE_STEPS, its growth)
+    dt = min(float(resolved["time"]["dt"]), cap)
     stable, unstable = (dt, math.inf) if attempt(dt) else (0.0, dt)
     while len(trials) < max_trials and (stable == 0.0 or math.isinf(unstable)):
-        dt = stable * growth if math.isinf(unstable) else unstable / growth
-        if min(dt, t_end) == t_end and math.isinf(unstable):  # a single step is stable: nothing to find
+        if math.isinf(unstable) and stable >= cap:  # stable at the largest meaningful step: nothing to find
             break
+        dt = min(stable * growth, cap) if math.isinf(unstable) else unstable / growth
         if attempt(dt):
             stable = dt
         else:
@@ -279,7 +285,8 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
     meta = {"dt": ("trial time step in units of t_a", "1"), "outcome": ("stable or unstable", "1"),
             "status": ("status of the trial run", "1"), "reason": ("status_reason of the trial run", "1"),
             "failure_time": ("time at which an unstable trial ended, in units of t_a", "1"),
-            "steps": ("steps computed", "1"), "wall_time": ("wall time of the trial", "s"),
+            "steps": ("time points recorded (steps + 1 when t_end is reached)", "1"),
+            "wall_time": ("wall time of the trial", "s"),
             "trial": ("trial index", "1")}
     for name, (long_name, units) in meta.items():
         ds[name].attrs.update(long_name=long_name, units=units)
@@ -287,7 +294,8 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
     ds.attrs.update(
         title="cortex stability: largest stable time step", dt_max=float(stable) if stable > 0 else math.nan,
         dt_unstable=float(unstable) if not math.isinf(unstable) else math.nan, bracketed=np.int64(bracketed),
-        rtol=float(rtol), t_end=float(t_end), integrator=resolved["time"]["integrator"], model=resolved["model"],
+        rtol=float(rtol), t_end=float(t_end), dt_cap=float(cap), min_steps=np.int64(min_steps),
+        integrator=resolved["time"]["integrator"], model=resolved["model"],
         n_nodes=np.int64(resolved["mesh"]["n_nodes"] or -1), eta_cb=float(resolved["physics"]["eta_cb"]),
         config_hash=config_mod.config_hash(resolved), Conventions="CF-1.11",
     )
@@ -353,6 +361,7 @@ CELL_ATTRS = {
     "eta_cb": ("bending viscosity", "eta_s R^2"),
     "n_nodes": ("mesh nodes", "1"),
     "t_end": ("simulated time of every trial", "t_a"),
+    "dt_cap": ("largest trial time step, t_end / min_steps", "t_a"),
 }
 
 
@@ -364,8 +373,8 @@ def cell_reason(ds) -> str:
     bad = np.flatnonzero(outcome == "unstable")
     if bad.size == 0:
         largest = float(np.max(dt))
-        steps = int(ds["steps"].values[np.argmax(dt)])
-        return f"stable at every trial (largest dt {largest:.3g}, {steps} steps to t_end)"
+        capped = " = the cap t_end/min_steps" if largest >= float(a.get("dt_cap", math.inf)) * (1 - 1e-12) else ""
+        return f"stable at every trial (largest dt {largest:.3g}{capped})"
     k = bad[np.argmin(dt[bad])]
     text = f"{ds['reason'].values[k]} at t = {float(ds['failure_time'].values[k]):.3g}"
     if not np.any(outcome == "stable"):

@@ -3,6 +3,7 @@ answers, the figures, the DAG of every config (snakemake -n) and the config refu
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 import shutil
@@ -152,8 +153,6 @@ def test_trajectory_figures(tmp_path):
     out = [plotting.plot_furrow_radius(runs, tmp_path / "radius.png"),
            plotting.plot_meridians(runs[2:4], [0.0, 0.5, 2.0], tmp_path / "meridians.png")]
     paths = [save_dataset(ds, tmp_path / f"r{i}.nc") for i, ds in enumerate(runs)]
-    table = summary.summary_table(paths, "stability")
-    out.append(plotting.plot_stability_map(table, tmp_path / "stability.png"))
     acc = summary.accuracy_table(paths[1:], paths[0], 0.1)
     assert np.count_nonzero(acc["error"] > 0) >= 4
     out.append(plotting.plot_accuracy_speed(None, acc, tmp_path / "acc.png", time=0.1))
@@ -193,25 +192,23 @@ def test_dry_run_builds_the_dag(tmp_path, configfile):
     config = yaml.safe_load((REPO / "config/config.yaml").read_text())
     if configfile:
         config.update(yaml.safe_load((REPO / configfile).read_text()))
-    # the reference-neighbour grid shares the cases of the validation grid it repeats
-    shared = 0
-    v, r = config["validation"], config["reference_neighbour"]
-    for n in r["sizes"]:
-        for m in r["methods"]:
-            for mode in r["modes"]:
-                for q in r["eta_b_ratios"]:
-                    for f in r["fits"]:
-                        for k in r["reference_neighbours"]:
-                            shared += (n in v["sizes"] and m in v["methods"] and mode in v["modes"]
-                                       and q in v["eta_b_ratios"] and f in v["fits"]
-                                       and k in v["reference_neighbours"] and v["seed"] == r["seed"]
-                                       and v["eta_cb"] == r["eta_cb"])
-    assert counts["validate_sphere"] == validation_cases(v) + validation_cases(r) - shared
+    # the grids share the cases they repeat (one file per parameter set)
+    cases = set()
+    for name in ("validation", "reference_neighbour", "viscosity_ratio"):
+        g = config[name]
+        cases |= set(itertools.product(g["sizes"], g["methods"], g["modes"], g["eta_b_ratios"],
+                                       [(f["degree"], f["rings"]) for f in g["fits"]],
+                                       g.get("reference_neighbours", [0]), [g.get("seed", 1)], [g.get("eta_cb", 0.0)]))
+    assert counts["validate_sphere"] == len(cases)
     furrow = sum(len(g["resolution"]) * len(g.get("eta_b_ratio", [1])) * len(g.get("zeta_hat", [1]))
                  * len(g["dt"]) * len(g.get("integrator", [1])) for g in config["furrow"]["grid"])
     assert counts["simulate"] >= furrow
+    cells = sum(len(g["resolution"]) * len(g.get("eta_cb", [1])) * len(g["dt"]) * len(g.get("integrator", [1]))
+                for g in config["stability"]["grid"])
+    assert counts["stability_cell"] == cells  # one bisection job per (N, eta_cb, integrator)
     for rule in ("aggregate_validation", "accuracy_table", "stability_table", "export", "plot_convergence",
-                 "plot_accuracy_speed", "plot_furrow_radius", "plot_stability_map", "all"):
+                 "plot_accuracy_speed", "plot_furrow_radius", "plot_stability_map", "aggregate_viscosity_ratio",
+                 "plot_viscosity_ratio", "all"):
         assert counts[rule] == 1, rule
     assert not (tmp_path / "results").exists()
 

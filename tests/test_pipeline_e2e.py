@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parents[1]
 TEST_CONFIG = REPO / ".test" / "config.yaml"
 PNG = b"\x89PNG\r\n\x1a\n"
 FIGURES = ("convergence", "reference_neighbour", "accuracy_speed", "furrow_radius", "meridians", "stability_map",
-           "shapes")
+           "viscosity_ratio", "shapes")
 
 
 def _snakemake(workdir, *args, timeout=600):
@@ -62,11 +62,13 @@ def test_every_expected_file(pipeline):
     config = yaml.safe_load(TEST_CONFIG.read_text())
     runs = sorted((out / "runs").glob("base-*/*/*/*.nc"))
     # furrow 3D x 2 zeta_hat + 1D x 2; accuracy adds its reference (its grid repeats furrow runs);
-    # the stability base (its own t_end) adds 2
-    assert len(runs) == counts["simulate"] == 7
+    # the stability base (its own t_end) has its run.yaml, its cells bisect without trajectory files
+    assert len(runs) == counts["simulate"] == 5
     assert len(list((out / "runs").glob("base-*/run.yaml"))) == counts["run_config"] == 2
     cases = sorted((out / "validation" / "cases").glob("*.nc"))
-    assert len(cases) == counts["validate_sphere"] == 4 + 1
+    assert len(cases) == counts["validate_sphere"] == 4 + 1 + 2  # + the viscosity-ratio grid's 1e3 at 42
+    cells = sorted((out / "stability" / "cells").rglob("*.nc"))
+    assert len(cells) == counts["stability_cell"] == 1
     for name in FIGURES:
         data = (out / "figures" / f"{name}.png").read_bytes()
         assert data[:8] == PNG and len(data) > 10_000, name
@@ -74,6 +76,7 @@ def test_every_expected_file(pipeline):
     assert gif[:6] == b"GIF89a" and len(gif) > 10_000
     for path in ("validation/validation.nc", "validation/convergence.csv", "validation/reference_neighbour.nc",
                  "accuracy/accuracy.csv", "stability/stability.csv", "stability/stability.nc",
+                 "validation/viscosity_ratio.nc", "validation/viscosity_ratio.csv",
                  "export/summary.csv", "export/summary.nc", "export/cortex_dataset.nc"):
         assert (out / path).stat().st_size > 0, path
     jobs = sum(n for rule, n in counts.items() if rule not in ("all", "total"))
@@ -89,16 +92,12 @@ def test_every_expected_file(pipeline):
 def test_export_has_the_swept_coordinates(pipeline):
     work, _, _ = pipeline
     ds = load_dataset(work / "results/export/cortex_dataset.nc")
-    assert ds.sizes["run"] == 7
+    assert ds.sizes["run"] == 5
     for name in SWEPT:
         assert ds[name].dims == ("run",), name
     assert sorted(set(ds["model"].values)) == ["3d", "axisymmetric"]
     assert sorted(set(ds["zeta_hat"].values)) == [3.0, 9.0]
-    assert sorted(set(ds["dt"].values)) == [2.5e-3, 5e-3, 2e-2]
-    # explicit Euler far above its limit at 162 nodes: the stability run ends unstable, data kept
-    bad = ds.where(ds["dt"] == 2e-2, drop=True)
-    assert bad["status"].values.tolist() == ["unstable"] and bad["status_reason"].values.tolist() == ["grid_mode"]
-    assert 0 < bad["status_time"].item() < 0.2 and bad["n_times"].item() >= 2
+    assert sorted(set(ds["dt"].values)) == [2.5e-3, 5e-3]
     for k in range(ds.sizes["run"]):  # each run's series are those of its own file
         run = load_dataset(work / str(ds["path"].values[k]))
         n = int(ds["n_times"].values[k])
@@ -112,6 +111,24 @@ def test_export_has_the_swept_coordinates(pipeline):
     # 3D at 162 nodes and 1D at 40 intervals agree to a few per cent at t = 0.04 (measured: 1.6 %)
     assert three["final_furrow_radius"].item() == pytest.approx(one["final_furrow_radius"].item(), rel=0.03)
     assert ds.attrs["Conventions"] == "CF-1.11" and "data_dictionary" in ds.attrs
+
+
+@pytest.mark.slow
+def test_stability_cell_is_bracketed(pipeline):
+    """The one cell (explicit Euler, 162 nodes, to t = 0.1): 5e-3 stable, 2e-2 unstable (grid_mode),
+    bisected to rtol 0.5 in 4 trials, the linear estimate beside it (measured 0.0200: dt_max/it 0.71)."""
+    import pandas as pd
+
+    work, _, _ = pipeline
+    table = pd.read_csv(work / "results/stability/stability.csv")
+    assert len(table) == 1
+    row = table.iloc[0]
+    assert row["bracketed"] == 1 and row["dt_unstable"] / row["dt_max"] - 1 <= 0.5
+    assert 5e-3 <= row["dt_max"] < row["dt_unstable"] <= 2e-2
+    assert row["cell_reason"].startswith("grid_mode at t = ")
+    assert 0.5 < row["dt_ratio"] < 1.0  # the initial-shape estimate overestimates (see tests/test_stability.py)
+    ds = load_dataset(work / "results/stability/stability.nc")
+    assert ds.sizes["cell"] == 1 and set(ds["trial_outcome"].values[0]) == {"stable", "unstable"}
 
 
 @pytest.mark.slow

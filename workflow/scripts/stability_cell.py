@@ -9,7 +9,7 @@ p = snakemake.params  # noqa: F821
 b = p.bisection
 args = ["stability", snakemake.input.config, "-o", snakemake.output[0], "--set", *p.overrides,  # noqa: F821
         "--t-end", repr(float(p.t_end)), "--rtol", repr(float(b["rtol"])), "--growth", repr(float(b["growth"])),
-        "--max-trials", str(int(b["max_trials"]))]
+        "--max-trials", str(int(b["max_trials"])), "--min-steps", str(int(b["min_steps"]))]
 if not b["linear"]:
     args.append("--no-linear")
 print("cortex", " ".join(args))
