@@ -387,7 +387,7 @@ def plot_stability_map(cells, path, dpi: int = 150):
     nrows, ncols = len(etas), len(integrators)
     fig, axes = _figure(nrows=nrows, ncols=ncols, figsize=(max(3.6 * ncols, 6.4), 2.9 * nrows + 1.2),
                         layout="constrained", squeeze=False, sharex=True, sharey=True)
-    seen = set()
+    seen, used = set(), set()
 
     def mark(ax, x, y, label, **style):
         if len(y) == 0:
@@ -397,8 +397,15 @@ def plot_stability_map(cells, path, dpi: int = 150):
 
     for k in range(cells.sizes["cell"]):
         cell = cells.isel(cell=k)
-        ax = axes[etas.index(float(cell["eta_cb"])), integrators.index(str(cell["integrator"].values))]
+        where = (etas.index(float(cell["eta_cb"])), integrators.index(str(cell["integrator"].values)))
+        used.add(where)
+        ax = axes[where]
         x = sizes.index(int(cell["n_nodes"]))
+        cap = float(cell["dt_cap"]) if "dt_cap" in cell else math.nan
+        if math.isfinite(cap):
+            ax.hlines(cap, x - 0.3, x + 0.14, color="0.5", lw=1.0, ls="--",
+                      label=None if "cap" in seen else "largest trial Δt ($t_{end}$/min_steps)")
+            seen.add("cap")
         dt, outcome, status = cell["trial_dt"].values, cell["trial_outcome"].values, cell["trial_status"].values
         ok = np.isfinite(dt)
         good, bad = ok & (outcome == "stable"), ok & (outcome == "unstable")
@@ -429,6 +436,8 @@ def plot_stability_map(cells, path, dpi: int = 150):
             ax.annotate("stable at\nevery trial", (x + 0.24, np.nanmax(dt)), fontsize=6, va="center")
     for (i, eta), (j, name) in ((a, b) for a in enumerate(etas) for b in enumerate(integrators)):
         ax = axes[i, j]
+        if (i, j) not in used:
+            ax.text(0.5, 0.5, "no cell", transform=ax.transAxes, ha="center", va="center", color="0.5")
         ax.set_yscale("log")
         ax.set_xticks(range(len(sizes)), [f"N={n}" for n in sizes])
         ax.set_xlim(-0.6, len(sizes) - 0.1)
