@@ -459,8 +459,9 @@ def plot_viscosity_ratio(ds, path, dpi: int = 150):
 
     Parameters
     ----------
-    ds : :func:`cortex.validation.aggregate_validation` Dataset (or its NetCDF path); the first
-        method, fit and reference neighbour are drawn.
+    ds : :func:`cortex.validation.aggregate_validation` or :func:`cortex.validation.viscosity_ratio_map`
+        Dataset (or its NetCDF path); the first method, fit and reference neighbour (the "auto"
+        bulk formulation) are drawn.
     path : output image file.
 
     Returns ``path``.
@@ -472,8 +473,11 @@ def plot_viscosity_ratio(ds, path, dpi: int = 150):
         from cortex.io import load_dataset
 
         ds = load_dataset(ds)
-    sel = {d: ds[d].values[0] for d in ("method", "fit", "reference_neighbour") if d in ds.dims}
-    e2 = ds["E2"].isel({d: 0 for d in sel})
+    sel = {d: ds[d].values[0] for d in ("method", "fit", "reference_neighbour", "bulk") if d in ds.dims}
+    if "bulk" in ds.dims and "auto" in ds["bulk"].values:
+        sel["bulk"] = "auto"
+    e2 = ds["E2"].sel(sel)
+    sel.update({k: ds.attrs[k] for k in ("method",) if k not in sel and k in ds.attrs})
     from cortex.validation import MODES
 
     modes = sorted((str(m) for m in ds["mode"].values), key=lambda m: MODES.index(m) if m in MODES else len(MODES))
