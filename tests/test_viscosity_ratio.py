@@ -134,6 +134,19 @@ def test_deformable_above_usable_range_warns():
 
 
 @pytest.mark.filterwarnings("ignore::UserWarning")
+def test_deformable_error_above_the_range_grows_with_the_ratio_and_falls_with_h():
+    """Above the usable range the deformable shell's error is ∝ η_b/η_s (a spurious flow
+    ∝ ζ̄/η_s against a true flow ∝ 1/η_b) and second-order-ish in h: the usable limit moves
+    with N.  Measured E2 (icosphere, mixed): 642: 0.0974 (300), 0.322 (1e3); 2562: 0.131 (1e3);
+    10242: 0.0403 (1e3); E2 <= 1e-2 up to η_b/η_s ≈ 22 (642), 73 (2562), 247 (10242)."""
+    e300 = _solve("ico", 642, False, 300.0)[1]
+    e1000 = _solve("ico", 642, False, 1e3)[1]
+    assert 3.0 < e1000 / e300 < 10 / 3 + 0.05  # linear in the ratio (3.30 measured for 3.33)
+    fine = _solve("ico", 2562, False, 1e3)[1]
+    assert 2.2 < e1000 / fine < 2.8  # measured 2.46 (h^1.3 between 642 and 2562)
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
 def test_least_squares_agrees_with_collocation_mixed():
     a, _, _ = _solve("ico", 642, True, 1e3)
     b, _, _ = _solve("ico", 642, True, 1e3, method="least-squares")
