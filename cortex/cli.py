@@ -465,7 +465,8 @@ def _cmd_stability(args) -> int:
     save_dataset(ds, args.output)
     a = ds.attrs
     line = (f"dt_max = {a['dt_max']:.4g}, dt_unstable = {a['dt_unstable']:.4g} "
-            f"({'bracketed' if a['bracketed'] else 'not bracketed'}; {a['integrator']}, N = {a['n_nodes']}, "
+            f"({'bracketed' if a['bracketed'] else 'not bracketed'}; {a['model']} {a['integrator']}, "
+            f"{'N' if a['model'] == '3d' else 'intervals'} = {a['resolution']}, "
             f"eta_cb = {a['eta_cb']:g})")
     if "dt_linear" in a:
         line += (f"; linear estimate (explicit Euler) {a['dt_linear']:.4g} on the initial shape, "

@@ -383,9 +383,10 @@ def plot_stability_map(cells, path, dpi: int = 150):
     integrators = sorted(set(cells["integrator"].values.tolist()),
                          key=lambda name: (name != "explicit-euler", name))
     etas = sorted(set(cells["eta_cb"].values.tolist()))
-    sizes = sorted({int(n) for n in cells["n_nodes"].values})
+    sizes = sorted({(str(m), int(n)) for m, n in zip(cells["model"].values, cells["resolution"].values)},
+                   key=lambda key: (key[0] != "3d", key))
     nrows, ncols = len(etas), len(integrators)
-    fig, axes = _figure(nrows=nrows, ncols=ncols, figsize=(max(3.6 * ncols, 6.4), 2.9 * nrows + 1.2),
+    fig, axes = _figure(nrows=nrows, ncols=ncols, figsize=(max(3.6 * ncols, 7.0), 2.9 * nrows + 1.4),
                         layout="constrained", squeeze=False, sharex=True, sharey=True)
     seen, used = set(), set()
 
@@ -400,7 +401,7 @@ def plot_stability_map(cells, path, dpi: int = 150):
         where = (etas.index(float(cell["eta_cb"])), integrators.index(str(cell["integrator"].values)))
         used.add(where)
         ax = axes[where]
-        x = sizes.index(int(cell["n_nodes"]))
+        x = sizes.index((str(cell["model"].values), int(cell["resolution"])))
         cap = float(cell["dt_cap"]) if "dt_cap" in cell else math.nan
         if math.isfinite(cap):
             ax.hlines(cap, x - 0.3, x + 0.14, color="0.5", lw=1.0, ls="--",
@@ -439,13 +440,13 @@ def plot_stability_map(cells, path, dpi: int = 150):
         if (i, j) not in used:
             ax.text(0.5, 0.5, "no cell", transform=ax.transAxes, ha="center", va="center", color="0.5")
         ax.set_yscale("log")
-        ax.set_xticks(range(len(sizes)), [f"N={n}" for n in sizes])
+        ax.set_xticks(range(len(sizes)), [f"N={n}" if m == "3d" else f"1D, {n} int." for m, n in sizes])
         ax.set_xlim(-0.6, len(sizes) - 0.1)
         ax.grid(True, which="both", alpha=0.25)
         ax.set_title(f"{name}, $\\eta_{{cb}}$ = {eta:g} $\\eta_s R^2$", fontsize="small")
         if j == 0:
             ax.set_ylabel("time step Δt  [$t_a$]")
-    _figure_legend(fig, axes, max_columns=3)
+    _figure_legend(fig, axes, max_columns=2 if ncols == 1 else 3)
     t_end = ", ".join(f"{t:g}" for t in sorted(set(cells["t_end"].values.tolist())))
     fig.suptitle(f"stability map of the furrow to t = {t_end} $t_a$: largest stable Δt per cell (bisection)\n"
                  "text: why the first unstable trial failed (reason, time in $t_a$)", fontsize="medium")

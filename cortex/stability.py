@@ -227,7 +227,8 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
     xarray.Dataset on dimension ``trial`` (``dt``, ``outcome``, ``status``, ``reason``,
     ``failure_time``, ``steps``, ``wall_time``) with attributes ``dt_max`` (largest stable Δt
     tried, NaN if none), ``dt_unstable`` (smallest unstable Δt tried, NaN if none), ``bracketed``
-    (1 when both exist and are within ``rtol``), the integrator, the model, ``n_nodes`` and the
+    (1 when both exist and are within ``rtol``), the integrator, the model, ``n_nodes``,
+    ``resolution`` (3d: mesh.n_nodes, axisymmetric: mesh.n_intervals) and the
     config hash.  With ``linear``: variables ``eigenvalue_real``, ``eigenvalue_imag`` on
     (``shape``, ``eigenvalue``) (shape "initial", "end": the last shape of the smallest stable Δt)
     and attributes ``lambda_max``
@@ -296,7 +297,9 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
         dt_unstable=float(unstable) if not math.isinf(unstable) else math.nan, bracketed=np.int64(bracketed),
         rtol=float(rtol), t_end=float(t_end), dt_cap=float(cap), min_steps=np.int64(min_steps),
         integrator=resolved["time"]["integrator"], model=resolved["model"],
-        n_nodes=np.int64(resolved["mesh"]["n_nodes"] or -1), eta_cb=float(resolved["physics"]["eta_cb"]),
+        n_nodes=np.int64((resolved["mesh"]["n_nodes"] if resolved["model"] == "3d" else None) or -1),
+        resolution=np.int64((resolved["mesh"]["n_nodes"] if resolved["model"] == "3d" else
+                             resolved["mesh"].get("n_intervals")) or -1), eta_cb=float(resolved["physics"]["eta_cb"]),
         config_hash=config_mod.config_hash(resolved), Conventions="CF-1.11",
     )
     if linear:
@@ -359,7 +362,8 @@ CELL_ATTRS = {
     "amplification_dt_max": ("amplification factor of the integrator's ideal scheme at dt_max (initial shape)", "1"),
     "amplification_dt_unstable": ("the same at dt_unstable", "1"),
     "eta_cb": ("bending viscosity", "eta_s R^2"),
-    "n_nodes": ("mesh nodes", "1"),
+    "n_nodes": ("mesh nodes (3d; -1 otherwise)", "1"),
+    "resolution": ("mesh.n_nodes (3d) or mesh.n_intervals (axisymmetric)", "1"),
     "t_end": ("simulated time of every trial", "t_a"),
     "dt_cap": ("largest trial time step, t_end / min_steps", "t_a"),
 }
@@ -396,7 +400,8 @@ def gather(paths):
     cells = [load_dataset(p) for p in paths]
     if not cells:
         raise ValueError("paths: no stability cells given")
-    cells.sort(key=lambda d: (str(d.attrs["integrator"]), int(d.attrs["n_nodes"]), float(d.attrs["eta_cb"])))
+    cells.sort(key=lambda d: (str(d.attrs["model"]), str(d.attrs["integrator"]),
+                              int(d.attrs.get("resolution", d.attrs.get("n_nodes", -1))), float(d.attrs["eta_cb"])))
     n_trial = max(d.sizes["trial"] for d in cells)
     data = {}
     for name in ("dt", "outcome", "status", "reason", "failure_time", "steps", "wall_time"):
@@ -406,6 +411,8 @@ def gather(paths):
             table[i, :d.sizes["trial"]] = d[name].values
         data[f"trial_{name}"] = xr.Variable(("cell", "trial"), table.astype(str) if text else table,
                                             attrs=dict(cells[0][name].attrs))
+    for d in cells:  # cells written before the attribute existed: 3d, the node count
+        d.attrs.setdefault("resolution", d.attrs.get("n_nodes", -1))
     for name, (long_name, units) in CELL_ATTRS.items():
         values = np.array([float(d.attrs.get(name, np.nan)) for d in cells])
         data[name] = xr.Variable(("cell",), values, attrs=dict(long_name=long_name, units=units))
@@ -436,7 +443,7 @@ def gather(paths):
 
 
 #: Columns of :func:`cell_table` (one row per cell).
-TABLE_COLUMNS = ("model", "integrator", "n_nodes", "eta_cb", "dt_max", "dt_unstable", "bracketed", "cell_reason",
+TABLE_COLUMNS = ("model", "integrator", "resolution", "n_nodes", "eta_cb", "dt_max", "dt_unstable", "bracketed", "cell_reason",
                  "dt_linear", "dt_ratio", "dt_linear_end", "dt_ratio_end", "lambda_max",
                  "amplification_dt_max", "amplification_dt_unstable", "n_trials", "wall_time")
 
@@ -447,5 +454,6 @@ def cell_table(ds):
 
     table = pd.DataFrame({name: ds[name].values for name in TABLE_COLUMNS})
     table["n_nodes"] = table["n_nodes"].astype(int)
+    table["resolution"] = table["resolution"].astype(int)
     table["bracketed"] = table["bracketed"].astype(int)
     return table

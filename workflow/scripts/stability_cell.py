@@ -10,7 +10,7 @@ b = p.bisection
 args = ["stability", snakemake.input.config, "-o", snakemake.output[0], "--set", *p.overrides,  # noqa: F821
         "--t-end", repr(float(p.t_end)), "--rtol", repr(float(b["rtol"])), "--growth", repr(float(b["growth"])),
         "--max-trials", str(int(b["max_trials"])), "--min-steps", str(int(b["min_steps"]))]
-if not b["linear"]:
+if not b["linear"] or snakemake.wildcards.model != "3d":  # noqa: F821 (the estimate is of the 3D model)
     args.append("--no-linear")
 print("cortex", " ".join(args))
 code = main(args)
