@@ -434,7 +434,8 @@ def plot_stability_map(cells, path, dpi: int = 150):
                 reason += f"\n|R|={amp:.2g}"
             ax.annotate(reason, (x + 0.24, dt_bad), fontsize=6, va="center")
         else:
-            ax.annotate("stable at\nevery trial", (x + 0.24, np.nanmax(dt)), fontsize=6, va="center")
+            text = "stable at\nevery trial" + ("\n(to the cap)" if "cap" in reason else "")
+            ax.annotate(text, (x + 0.24, np.nanmax(dt)), fontsize=6, va="center")
     for (i, eta), (j, name) in ((a, b) for a in enumerate(etas) for b in enumerate(integrators)):
         ax = axes[i, j]
         if (i, j) not in used:
