@@ -48,7 +48,8 @@ accuracy:
 
 stability:
   run: {time: {t_end: 0.1}}
-  bisection: {rtol: 0.5, growth: 4.0, max_trials: 4, min_steps: 4, linear: true}
+  bisection: {rtol: 0.5, growth: 4.0, max_trials: 4, min_steps: 4, divergence: 2.0,
+              linear: true}
   grid:
     - {model: 3d, resolution: [162], eta_cb: [1.0e-6], dt: [5.0e-3], integrator: [explicit-euler]}
 

@@ -75,7 +75,8 @@ accuracy:
 # With min_steps 8 at t_end 0.3 no trial exceeds 0.0375: the implicit cells are stable to it.
 stability:
   run: {time: {t_end: 0.3}}
-  bisection: {rtol: 0.15, growth: 4.0, max_trials: 10, min_steps: 8, linear: true}
+  bisection: {rtol: 0.15, growth: 4.0, max_trials: 10, min_steps: 8, divergence: 2.0,
+              linear: true}
   grid:
     - {model: 3d, resolution: [162, 642], eta_cb: [0.0, 1.0e-6, 1.0e-3], dt: [2.0e-3],
        integrator: [explicit-euler]}

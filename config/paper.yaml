@@ -67,7 +67,8 @@ accuracy:
 # first trial: explicit Euler below its limit at each N, the implicit steps at 1e-2).
 stability:
   run: {time: {t_end: 0.3}}
-  bisection: {rtol: 0.1, growth: 4.0, max_trials: 12, min_steps: 8, linear: true}
+  bisection: {rtol: 0.1, growth: 4.0, max_trials: 12, min_steps: 8, divergence: 2.0,
+              linear: true}
   grid:
     - {model: 3d, resolution: [642], eta_cb: [0.0, 1.0e-6, 1.0e-4, 1.0e-2], dt: [2.0e-3],
        integrator: [explicit-euler]}

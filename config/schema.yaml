@@ -189,12 +189,19 @@ properties:
       bisection:
         type: object
         additionalProperties: false
-        required: [rtol, growth, max_trials, min_steps, linear]
+        required: [rtol, growth, max_trials, min_steps, divergence, linear]
         properties:
           rtol: {description: "stop when dt_unstable / dt_max - 1 <= rtol", type: number, exclusiveMinimum: 0}
           growth: {description: bracket widening factor, type: number, exclusiveMinimum: 1}
           max_trials: {description: at most this many runs per cell, type: integer, minimum: 2}
           min_steps: {description: "no trial dt above t_end / min_steps", type: integer, minimum: 1}
+          divergence:
+            description: >-
+              a completed trial whose max|v^n| exceeds divergence x that of the smallest stable dt
+              is unstable (reason diverged); 0: off
+            type: number
+            minimum: 0
+            not: {exclusiveMinimum: 0, maximum: 1}
           linear: {description: "also the linear estimate (3d cells only)", type: boolean}
       grid:
         type: array

@@ -8,7 +8,8 @@
     cortex simulate CONFIG.yaml -o run.nc [--set section.key=value ...] [--quiet | --progress] [--dry-run] [--resume]
     cortex export-vtk RUN.nc OUT/ [--n-phi 64]
     cortex stability CONFIG.yaml -o cell.nc [--set section.key=value ...] [--t-end 0.3] [--rtol 0.15]
-                     [--growth 4] [--max-trials 12] [--min-steps 8] [--no-linear] [--quiet]
+                     [--growth 4] [--max-trials 12] [--min-steps 8] [--divergence 2]
+                     [--no-linear] [--quiet]
 
 Bad arguments give an argparse usage message (exit 2); an invalid value rejected by the library
 (ValueError) gives ``error: <message>`` on stderr (exit 1).
@@ -152,6 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
     stab.add_argument("--max-trials", type=int, default=12, help="at most this many runs (>= 2; default 12)")
     stab.add_argument("--min-steps", type=int, default=8,
                       help="no trial dt above t_end / MIN_STEPS (>= 1; default 8)")
+    stab.add_argument("--divergence", type=float, default=2.0,
+                      help="a completed trial whose max|v^n| exceeds DIVERGENCE x that of the smallest stable dt "
+                           "is unstable (> 1; 0: off; default 2)")
     stab.add_argument("--no-linear", dest="linear", action="store_false", help="skip the linear estimate")
     stab.add_argument("--quiet", action="store_true", help="no line per trial")
     stab.set_defaults(func=_cmd_stability)
@@ -434,6 +438,8 @@ def _cmd_stability(args) -> int:
             raise ValueError(f"--growth must be > 1, got {args.growth!r}")
         checks.integer("--max-trials", args.max_trials, 2)
         checks.integer("--min-steps", args.min_steps, 1)
+        if checks.nonnegative("--divergence", args.divergence) and args.divergence <= 1:
+            raise ValueError(f"--divergence must be > 1 (or 0: off), got {args.divergence!r}")
         if args.linear and resolved["model"] != "3d":
             raise ValueError(f"model: the linear estimate needs the 3d model, got {resolved['model']!r} "
                              "(use --no-linear)")
@@ -457,7 +463,8 @@ def _cmd_stability(args) -> int:
 
     try:
         ds = max_stable_dt(resolved, t_end=args.t_end, rtol=args.rtol, growth=args.growth,
-                           max_trials=args.max_trials, min_steps=args.min_steps, progress=show,
+                           max_trials=args.max_trials, min_steps=args.min_steps,
+                           divergence=args.divergence or None, progress=show,
                            linear=args.linear)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

@@ -4,7 +4,9 @@
 furrow's early phase) at trial steps Δt: first widening a bracket by factors of ``growth`` from
 the config's Δt, then bisecting it geometrically until the largest stable and the smallest
 unstable Δt are within ``rtol``.  A trial is *unstable* when the run ends ``unstable`` or
-``failed`` (a blown-up step can surface as a failed solve), *stable* otherwise.  Every trial is
+``failed`` (a blown-up step can surface as a failed solve), or when it completed but diverged
+from the stable trial of smallest Δt (max|v^n| more than :data:`DIVERGENCE` × its; the run's
+limits see grid-scale modes only), *stable* otherwise.  Every trial is
 kept: one Dataset per (model, N, η_cb, integrator) — one pipeline job.
 
 The linear estimate (:func:`linear_spectrum`, :func:`linear_estimate`): the eigenvalues λ of
@@ -194,22 +196,43 @@ def linear_estimate(config, points=None, dt=None, **kwargs) -> dict:
                 integrator=integrator, dt=dt, **info)
 
 
-def _trial(resolved: dict, dt: float) -> dict:
+#: Default ``divergence`` of :func:`max_stable_dt`: a completed trial whose max|v^n| exceeds that of
+#: the stable trial of smallest Δt (interpolated to the same times) by this factor is unstable
+#: ("diverged").  The run's own limits see grid-scale modes only (``grid_mode``); with a bending
+#: viscosity the fastest-growing mode is longer (642 nodes, η_cb = 1e-3, Δt = 0.0375: max|v^n|
+#: 2.54 at t = 0.3 against 0.29 at Δt = 2e-3, grid-mode indicator 0.24 < 0.5; at Δt = 0.02: 0.28).
+DIVERGENCE = 2.0
+
+
+def _trial(resolved: dict, dt: float, reference=None, divergence=None):
+    """(last positions, row, (time, max|v^n|)) of one trial run; ``reference``: the (time, max|v^n|)
+    of the stable trial of smallest Δt, against which a completed run is checked (``divergence``)."""
     from cortex.simulation import run
 
     cfg = {**resolved, "time": {**resolved["time"], "dt": float(dt)}}
     ds = run(cfg)
     status = ds.attrs["status"]
+    reason = str(ds.attrs["status_reason"])
     unstable = status in ("unstable", "failed")
+    failure_time = float(ds.attrs["status_time"]) if unstable else math.nan
+    series = None
+    if "max_normal_speed" in ds and ds.sizes.get("time"):
+        series = (np.asarray(ds["time"].values, dtype=float), np.asarray(ds["max_normal_speed"].values, dtype=float))
+    if not unstable and divergence and reference is not None and series is not None:
+        t, speed = series
+        ratio = speed / np.interp(t, *reference)
+        over = np.flatnonzero(ratio > divergence)
+        if over.size:
+            unstable, reason, failure_time = True, "diverged", float(t[over[0]])
     last = np.array(ds["position"].isel(frame=-1).values) if "position" in ds and ds.sizes.get("frame") else None
-    return last, dict(dt=float(dt), outcome="unstable" if unstable else "stable", status=status,
-                reason=str(ds.attrs["status_reason"]),
-                failure_time=float(ds.attrs["status_time"]) if unstable else math.nan,
-                steps=int(ds.sizes["time"]), wall_time=float(ds.attrs["wall_time"]))
+    row = dict(dt=float(dt), outcome="unstable" if unstable else "stable", status=status, reason=reason,
+               failure_time=failure_time, steps=int(ds.sizes["time"]), wall_time=float(ds.attrs["wall_time"]))
+    return last, row, series
 
 
 def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: float = 4.0, max_trials: int = 12,
-                  min_steps: int = 8, progress=None, linear: bool = False, linear_options: dict | None = None):
+                  min_steps: int = 8, divergence: float | None = DIVERGENCE, progress=None, linear: bool = False,
+                  linear_options: dict | None = None):
     """The largest stable Δt of a config's trajectory to ``t_end``, with every trial (Dataset).
 
     Parameters
@@ -223,6 +246,10 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
     min_steps : no trial Δt above ``t_end / min_steps`` (the cap, attribute ``dt_cap``): a run of
         a few steps cannot show a growing grid mode (two growing steps are needed), so a "stable"
         run of 2 steps would say nothing.
+    divergence : a trial whose run completed is still *unstable* (reason ``diverged``, failure time
+        the first time it happens) when its max|v^n| exceeds ``divergence`` × that of the stable
+        trial of smallest Δt so far, interpolated to its times (:data:`DIVERGENCE`; None: off).
+        The run's own limits flag grid-scale modes only.
     progress : callable receiving each trial's row (dict) when it ends.
     linear : also compute the linear estimate (3D model; :func:`linear_estimate`) on the initial
         shape and on the last shape of the stable trial of smallest Δt (the furrow at ``t_end``,
@@ -232,7 +259,8 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
     Returns
     -------
     xarray.Dataset on dimension ``trial`` (``dt``, ``outcome``, ``status``, ``reason``,
-    ``failure_time``, ``steps``, ``wall_time``) with attributes ``dt_max`` (largest stable Δt
+    ``failure_time``, ``steps``, ``wall_time``; ``status``/``reason`` of the run except ``reason`` "diverged", see
+    ``divergence``) with attributes ``dt_max`` (largest stable Δt
     tried, NaN if none), ``dt_unstable`` (smallest unstable Δt tried, NaN if none), ``bracketed``
     (1 when both exist and are within ``rtol``), the integrator, the model, ``n_nodes``,
     ``resolution`` (3d: mesh.n_nodes, axisymmetric: mesh.n_intervals) and the
@@ -261,10 +289,15 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
     trials = []
     shapes = {}
 
+    if divergence is not None:
+        divergence = checks.positive("divergence", divergence)
+        if divergence <= 1:
+            raise ValueError(f"divergence must be > 1, got {divergence!r}")
+
     def attempt(dt):
-        last, row = _trial(resolved, dt)
-        if row["outcome"] == "stable" and dt <= shapes.get("dt", math.inf) and last is not None:
-            shapes.update(dt=dt, points=last)
+        last, row, series = _trial(resolved, dt, shapes.get("series"), divergence)
+        if row["outcome"] == "stable" and dt <= shapes.get("dt", math.inf):
+            shapes.update(dt=dt, points=last, series=series)
         trials.append(row)
         if progress is not None:
             progress(row)
@@ -291,7 +324,7 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
     data = {key: ("trial", np.asarray([row[key] for row in trials])) for key in trials[0]}
     ds = xr.Dataset(data, coords={"trial": np.arange(len(trials))})
     meta = {"dt": ("trial time step in units of t_a", "1"), "outcome": ("stable or unstable", "1"),
-            "status": ("status of the trial run", "1"), "reason": ("status_reason of the trial run", "1"),
+            "status": ("status of the trial run", "1"), "reason": ("status_reason of the trial run, or diverged", "1"),
             "failure_time": ("time at which an unstable trial ended, in units of t_a", "1"),
             "steps": ("time points recorded (steps + 1 when t_end is reached)", "1"),
             "wall_time": ("wall time of the trial", "s"),
@@ -303,6 +336,7 @@ def max_stable_dt(config, *, t_end: float = 0.3, rtol: float = 0.15, growth: flo
         title="cortex stability: largest stable time step", dt_max=float(stable) if stable > 0 else math.nan,
         dt_unstable=float(unstable) if not math.isinf(unstable) else math.nan, bracketed=np.int64(bracketed),
         rtol=float(rtol), t_end=float(t_end), dt_cap=float(cap), min_steps=np.int64(min_steps),
+        divergence=float(divergence) if divergence else math.nan,
         integrator=resolved["time"]["integrator"], model=resolved["model"],
         n_nodes=np.int64((resolved["mesh"]["n_nodes"] if resolved["model"] == "3d" else None) or -1),
         resolution=np.int64((resolved["mesh"]["n_nodes"] if resolved["model"] == "3d" else

@@ -49,6 +49,21 @@ def test_trials_stop_at_the_cap():
     assert stability.cell_reason(ds) == "stable at every trial (largest dt 0.02 = the cap t_end/min_steps)"
 
 
+def test_a_completed_run_that_diverged_is_unstable():
+    """With a bending viscosity the fastest-growing explicit mode is not grid-scale: the run's
+    grid_mode limit misses it and the run completes (642 nodes, η_cb = 1e-3, Δt = 0.032: max|v^n|
+    more than twice the Δt = 4e-3 run's from t = 0.192, its furrow turning back); the bisection
+    calls it unstable ("diverged").  Without the check it would count as stable."""
+    cfg = {"mesh": {"n_nodes": 642}, "physics": {"eta_cb": 1e-3}, "time": {"integrator": "explicit-euler", "dt": 4e-3}}
+    on = max_stable_dt(cfg, t_end=0.2, growth=8, max_trials=2, min_steps=4)
+    assert on.dt.values.tolist() == [4e-3, 0.032]
+    assert on.outcome.values.tolist() == ["stable", "unstable"] and on.status.values.tolist() == ["completed"] * 2
+    assert on.reason.values[1] == "diverged" and on.failure_time.values[1] == pytest.approx(0.192)
+    assert stability.cell_reason(on) == "diverged at t = 0.192 (bracket not closed)"
+    off = max_stable_dt(cfg, t_end=0.2, growth=8, max_trials=2, min_steps=4, divergence=None)
+    assert off.outcome.values.tolist() == ["stable", "stable"]
+
+
 def test_bad_arguments():
     with pytest.raises(ValueError, match="growth"):
         max_stable_dt({}, growth=1.0)
@@ -56,6 +71,8 @@ def test_bad_arguments():
         max_stable_dt({}, max_trials=1)
     with pytest.raises(ValueError, match="min_steps"):
         max_stable_dt({}, min_steps=0)
+    with pytest.raises(ValueError, match="divergence"):
+        max_stable_dt({}, divergence=1.0)
     with pytest.raises(ValueError, match="time.dt"):
         max_stable_dt({"time": {"dt": -1}})
 
@@ -151,6 +168,7 @@ def test_cli_stability_writes_the_cell(tmp_path, capsys):
     (["--growth", "1"], "error: --growth must be > 1, got 1.0"),
     (["--max-trials", "1"], "error: --max-trials must be >= 2, got 1"),
     (["--min-steps", "0"], "error: --min-steps must be >= 1, got 0"),
+    (["--divergence", "0.5"], "error: --divergence must be > 1 (or 0: off), got 0.5"),
     (["--t-end", "-1"], "error: --t-end must be > 0, got -1.0"),
     (["--set", "time.dt=-3"], "error: time.dt: must be > 0, got -3"),
     (["--set", "model=axisymmetric"], "error: model: the linear estimate needs the 3d model, got 'axisymmetric'"),

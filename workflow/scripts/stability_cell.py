@@ -9,7 +9,8 @@ p = snakemake.params  # noqa: F821
 b = p.bisection
 args = ["stability", snakemake.input.config, "-o", snakemake.output[0], "--set", *p.overrides,  # noqa: F821
         "--t-end", repr(float(p.t_end)), "--rtol", repr(float(b["rtol"])), "--growth", repr(float(b["growth"])),
-        "--max-trials", str(int(b["max_trials"])), "--min-steps", str(int(b["min_steps"]))]
+        "--max-trials", str(int(b["max_trials"])), "--min-steps", str(int(b["min_steps"])),
+        "--divergence", repr(float(b["divergence"]))]
 if not b["linear"] or snakemake.wildcards.model != "3d":  # noqa: F821 (the estimate is of the 3D model)
     args.append("--no-linear")
 print("cortex", " ".join(args))
