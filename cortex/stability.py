@@ -6,7 +6,8 @@ the config's Δt, then bisecting it geometrically until the largest stable and t
 unstable Δt are within ``rtol``.  A trial is *unstable* when the run ends ``unstable`` or
 ``failed`` (a blown-up step can surface as a failed solve), or when it completed but diverged
 from the stable trial of smallest Δt (max|v^n| more than :data:`DIVERGENCE` × its; the run's
-limits see grid-scale modes only), *stable* otherwise.  Every trial is
+limits see grid-scale modes only), *stable* otherwise.  Every trial runs at a fixed step
+(``time.adaptive`` off).  Every trial is
 kept: one Dataset per (model, N, η_cb, integrator) — one pipeline job.
 
 The linear estimate (:func:`linear_spectrum`, :func:`linear_estimate`): the eigenvalues λ of
@@ -209,7 +210,7 @@ def _trial(resolved: dict, dt: float, reference=None, divergence=None):
     of the stable trial of smallest Δt, against which a completed run is checked (``divergence``)."""
     from cortex.simulation import run
 
-    cfg = {**resolved, "time": {**resolved["time"], "dt": float(dt)}}
+    cfg = {**resolved, "time": {**resolved["time"], "dt": float(dt), "adaptive": False}}  # a fixed step
     ds = run(cfg)
     status = ds.attrs["status"]
     reason = str(ds.attrs["status_reason"])
