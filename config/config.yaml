@@ -71,7 +71,7 @@ accuracy:
 # (`cortex stability`): the largest stable dt of the furrow to run.time.t_end, the grid's dt the
 # first trial, widened by `growth` (at most to t_end/min_steps) until bracketed, bisected to `rtol`;
 # `linear`: also the linear estimate (eigenvalues of dv^n/dw on the initial shape and at t_end,
-# ~100 flow solves each). Measured: explicit dt_max = 0.67-0.72 x the initial-shape estimate.
+# ~100 flow solves each). Measured: explicit dt_max = 0.56-0.67 x the initial-shape estimate.
 # With min_steps 8 at t_end 0.3 no trial exceeds 0.0375: the implicit cells are stable to it.
 stability:
   run: {time: {t_end: 0.3}}

@@ -19,12 +19,14 @@ Euler is stable while |1 + Δt λ| ≤ 1, i.e. Δt ≤ −2 Re λ / |λ|² (:fun
 ``max_stable_dt(..., linear=True)`` evaluates it on the initial shape and on the last shape of
 the stable trial of smallest Δt (the furrow at ``t_end``) and stores both with their ratios to the bisection's Δt_max.
 
-Measured (furrow ζ̂ = 9, t_end = 0.3, rtol 0.15; ``config/config.yaml``'s stability grid): explicit
-Euler Δt_max = 0.0135 (162 nodes), 3.4e-3 (642), 7.7e-4 (2562) at η_cb = 0, each 0.64–0.72 × the
-initial-shape estimate (λ_max = −100, −400, −1665, −7113 at 162 … 10242 nodes: ∝ 1/h²) and
-0.85–1.0 × the estimate on the shape at t_end: the spectrum stiffens as the furrow forms.  A
-bending viscosity lowers |λ_max| (η_cb = 1e-3: −46 at 162, −41 at 642 nodes): the grid modes'
-response is limited by the bending resistance, so the limit stops falling with h.
+Measured (furrow ζ̂ = 9, t_end = 0.3, rtol 0.15, divergence 2; ``config/config.yaml``'s stability
+grid and 2562 nodes): explicit Euler Δt_max = 0.0113 (162 nodes), 3.4e-3 (642), 7.7e-4 (2562) at
+η_cb = 0, i.e. 0.56, 0.66, 0.64 × the initial-shape estimate (λ_max = −100, −400, −1665, −7113 at
+162 … 10242 nodes: ∝ 1/h²; 10242: estimate 2.8e-4) and 0.82, 0.85, 0.91 × the estimate on the
+shape at t_end: the spectrum stiffens as the furrow forms.  A bending viscosity lowers |λ_max|
+(η_cb = 1e-3: −46 at 162, −41 at 642 nodes; 1e-4: −129, 1e-2: −15 at 2562), so the limit stops
+falling with h (642, 1e-3: 0.025; 2562, 1e-4: 4.0e-3), but its fastest mode is not grid-scale:
+the run's ``grid_mode`` limit misses it and only the ``divergence`` check flags it.
 
 >>> ds = max_stable_dt({"mesh": {"n_nodes": 42}, "time": {"integrator": "explicit-euler", "dt": 0.01}},
 ...                    t_end=0.05, rtol=0.5)   # doctest: +SKIP

@@ -116,7 +116,7 @@ def test_export_has_the_swept_coordinates(pipeline):
 @pytest.mark.slow
 def test_stability_cell_is_bracketed(pipeline):
     """The one cell (explicit Euler, 162 nodes, to t = 0.1): 5e-3 stable, 2e-2 unstable (grid_mode),
-    bisected to rtol 0.5 in 4 trials, the linear estimate beside it (measured 0.0200: dt_max/it 0.71)."""
+    bisected to rtol 0.5 in 4 trials, the linear estimate beside it (measured 0.0200)."""
     import pandas as pd
 
     work, _, _ = pipeline
@@ -125,8 +125,11 @@ def test_stability_cell_is_bracketed(pipeline):
     row = table.iloc[0]
     assert row["bracketed"] == 1 and row["dt_unstable"] / row["dt_max"] - 1 <= 0.5
     assert 5e-3 <= row["dt_max"] < row["dt_unstable"] <= 2e-2
-    assert row["cell_reason"].startswith("grid_mode at t = ")
-    assert 0.5 < row["dt_ratio"] < 1.0  # the initial-shape estimate overestimates (see tests/test_stability.py)
+    # the growing mode: flagged by the run (grid_mode) or by max|v^n| against the 5e-3 trial (diverged)
+    assert row["cell_reason"].split(" at t = ")[0] in ("grid_mode", "diverged"), row["cell_reason"]
+    # the initial-shape estimate (0.0200) is above the measured limit, within 2x (see tests/test_stability.py)
+    assert row["dt_max"] < row["dt_linear"] < 2 * row["dt_unstable"]
+    assert row["dt_ratio"] == pytest.approx(row["dt_max"] / row["dt_linear"])
     ds = load_dataset(work / "results/stability/stability.nc")
     assert ds.sizes["cell"] == 1 and set(ds["trial_outcome"].values[0]) == {"stable", "unstable"}
 

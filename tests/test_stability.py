@@ -82,7 +82,7 @@ def test_linear_estimate_against_the_bisection():
     spectrum stiffens as it forms (λ_max −100 at t = 0 on 162 nodes, −130…−145 later); on the
     shape at t_end it is near the bracket.  Measured (162 nodes, t_end 0.1, rtol 0.2):
     dt_linear = 0.0200, bracket [0.01345, 0.016] (ratio dt_max/dt_linear 0.67), on the shape at
-    t_end 0.0113 (ratio 1.19); at t_end 0.3 (rtol 0.15): 0.67 at 162 and at 642 nodes."""
+    t_end 0.0113 (ratio 1.19); at t_end 0.3 (rtol 0.15): 0.56, 0.66, 0.64 at 162, 642, 2562 nodes."""
     ds = explicit_162()
     lo, hi, lin, lin_end = (ds.attrs[k] for k in ("dt_max", "dt_unstable", "dt_linear", "dt_linear_end"))
     assert lin == pytest.approx(0.0200, rel=0.02)  # λ_max ≈ −100: −2/λ
