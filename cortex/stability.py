@@ -66,7 +66,7 @@ def amplification(eigenvalues, dt: float, integrator: str) -> float:
     """The largest amplification factor max |R(Δt λ)| of one step over ``eigenvalues`` [1/t_a].
 
     >>> round(amplification([-100.0], 0.02, "explicit-euler"), 6), round(amplification([-100.0], 0.02, "bdf2"), 4)
-    (1.0, 0.4343)
+    (1.0, 0.378)
     """
     if integrator not in AMPLIFICATION:
         raise ValueError(f"integrator must be one of {', '.join(AMPLIFICATION)}, got {integrator!r}")
