@@ -95,6 +95,21 @@ def test_linear_estimate_against_the_bisection():
     assert ds["eigenvalue_real"].dims == ("shape", "eigenvalue") and ds.sizes["eigenvalue"] == 4
 
 
+@pytest.mark.slow
+def test_linear_estimate_predicts_the_early_limit():
+    """Over a short horizon (t_end = 0.05, before the furrow stiffens the spectrum) the linear
+    estimate on the initial shape is the explicit limit within 12 %: measured at 642 nodes,
+    η_cb = 0, dt_linear = 5.00e-3 (λ_max = −400) against the bracket [4.50e-3, 4.89e-3]
+    (ratios 0.90, 0.98); to t_end = 0.3 the same mesh gives [3.36e-3, 3.67e-3] (ratio 0.67)."""
+    ds = max_stable_dt({"mesh": {"n_nodes": 642}, "physics": {"eta_cb": 0.0},
+                        "time": {"integrator": "explicit-euler", "dt": 2e-3}},
+                       t_end=0.05, growth=1.5, rtol=0.1, min_steps=4, linear=True)
+    lo, hi, lin = ds.attrs["dt_max"], ds.attrs["dt_unstable"], ds.attrs["dt_linear"]
+    assert ds.attrs["bracketed"] == 1 and lin == pytest.approx(5.0e-3, rel=0.02)
+    assert 0.85 < lo / lin < hi / lin < 1.0  # the estimate is just above the measured limit
+    assert set(ds.reason.values[ds.outcome.values == "unstable"]) == {"grid_mode"}
+
+
 def test_linear_spectrum_matches_the_dense_jacobian():
     """Arnoldi on the finite-difference products against the eigenvalues of the whole Jacobian
     (one finite-difference column per node, 42 nodes, numpy.linalg.eigvals)."""
