@@ -487,8 +487,8 @@ def gather(paths):
 
 
 #: Columns of :func:`cell_table` (one row per cell).
-TABLE_COLUMNS = ("model", "integrator", "resolution", "n_nodes", "eta_cb", "dt_max", "dt_unstable", "bracketed", "cell_reason",
-                 "dt_linear", "dt_ratio", "dt_linear_end", "dt_ratio_end", "lambda_max",
+TABLE_COLUMNS = ("model", "integrator", "resolution", "n_nodes", "eta_cb", "dt_max", "dt_unstable", "bracketed",
+                 "cell_reason", "dt_linear", "dt_ratio", "dt_linear_end", "dt_ratio_end", "lambda_max",
                  "amplification_dt_max", "amplification_dt_unstable", "n_trials", "wall_time")
 
 
