@@ -112,7 +112,7 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
     Returns
     -------
     weights : (N, 6, K+1) derivative weights (see module docstring).
-    condition : (N,) condition number of the (scaled) normal matrix α of S1.7 (None with
+    condition : (N,) condition number of the normal matrix α of S1.7 with unit diagonal (None with
         ``check=False``: the eigenvalues are then skipped unless the solve fails, a fit whose
         weights are only an intermediate, e.g. the first pass of :func:`fit_surface`).
     """
@@ -126,7 +126,11 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
     condition = None
     coeff = None
     if check:  # the condition numbers, a clear error for a singular fit
-        eig = np.linalg.eigvalsh(alpha)
+        # equilibrated (unit diagonal): the monomials' own scales (u⁴/24 against 1) are no part of
+        # how well the stencil determines the fit, and the number is the same for every degree's
+        # basis scaling (quartic 2-ring on the 2562 icosphere: 3.5e5 raw, 5.8e2 equilibrated)
+        d = np.sqrt(np.maximum(np.einsum("nii->ni", alpha), np.finfo(float).tiny))
+        eig = np.linalg.eigvalsh(alpha / (d[:, :, None] * d[:, None, :]))
         condition = eig[:, -1] / np.maximum(eig[:, 0], np.finfo(float).tiny)
         if np.any(eig[:, 0] <= 1e-12 * eig[:, -1]):
             bad = np.flatnonzero(eig[:, 0] <= 1e-12 * eig[:, -1])
