@@ -7,7 +7,10 @@ Pieces (:class:`cortex.simulation.Model`):
   the system before it is solved;
 * :meth:`SurfaceModel.solve` — the constrained sparse solve (:func:`cortex.flow.solve_assembled`);
 * :meth:`SurfaceModel.advance` — nodes move along their fitted normals,
-  X_ν ← X_ν + Δt v^n_ν n_ν, and the active tension stays attached to the node (MODEL.md §4).
+  X_ν ← X_ν + Δt v^n_ν n_ν, and the active tension stays attached to the node (MODEL.md §4);
+* :meth:`SurfaceModel.regularise` — with ``mesh.regularisation.method`` other than ``none``, the
+  integrators call it after a step: the nodes slide within the surface (:mod:`cortex.regularise`)
+  and ζ (and the integrator's history) is carried to the new points by the local fits.
 
 Work that depends only on the connectivity (fit stencils, nested-dissection ordering, the
 sparsity pattern) is computed on the first step and shared by every moved mesh
@@ -56,6 +59,9 @@ class SurfaceState:
     t: float = 0.0
     step: int = 0
     extra: dict = field(default_factory=dict)
+    #: with mesh regularisation: the initial position (material label) of the point at each node,
+    #: (N, 3); ζ is the initial tension of these labels.  None: the nodes are the material points.
+    labels: np.ndarray | None = None
 
 
 @dataclass
@@ -264,6 +270,8 @@ class SurfaceModel(Model):
 
     name = "3d"
     title = "Active viscous cortex trajectory (3D, triangulated surface)"
+    #: regularisation carries the material labels (True) or ζ itself (False, for comparison only)
+    carry_labels = True
 
     def __init__(self, config: dict):
         super().__init__(config)
@@ -285,17 +293,30 @@ class SurfaceModel(Model):
         self.mesh0, self.mesh_info = load_mesh(config)
         self.solver_reuse: dict = {}  # factorisations/preconditioners kept across the steps (cortex.solve)
         self._last_geometry: Geometry | None = None
+        reg = (config["mesh"].get("regularisation") or {})
+        self.regularise_every = int(reg.get("every", 1))
+        self.regulariser = None
+        if reg.get("method", "none") != "none" and not self.fixed_shape:
+            from cortex.regularise import Regulariser
+
+            self.regulariser = Regulariser(self.mesh0, reg["method"], float(reg.get("strength", 0.5)),
+                                           geometry_of=self.geometry)
         # the fill-reducing ordering from the initial shape, whatever step a run starts (or resumes) at
         node_order(self.mesh0, 1 if self.method == "collocation" else 2)
 
     # -- pieces -------------------------------------------------------------------------
     def initial_state(self) -> SurfaceState:
         mesh = self.mesh0
-        c = mesh.centroid
-        theta = scenes.polar_angle(mesh.points, self.axis, c)
-        unit_points = (mesh.points - c) / np.linalg.norm(mesh.points - c, axis=1, keepdims=True)
-        zeta = scenes.initial_tension(self.config["active"], theta, unit_points)
-        return SurfaceState(mesh, zeta)
+        labels = np.array(mesh.points) if self.regulariser is not None else None
+        return SurfaceState(mesh, self.tension_of(mesh.points), labels=labels)
+
+    def tension_of(self, labels) -> np.ndarray:
+        """The active tension ζ (N,) of the material points whose initial positions are ``labels``
+        (N, 3) [R] (the scene's ring/mode pattern about the initial centroid)."""
+        c = self.mesh0.centroid
+        theta = scenes.polar_angle(labels, self.axis, c)
+        unit_points = (labels - c) / np.linalg.norm(labels - c, axis=1, keepdims=True)
+        return scenes.initial_tension(self.config["active"], theta, unit_points)
 
     def external_flow(self, state):
         """The outer fluid's velocity at the nodes, (N, 3) [R/t_a]: the simple shear
@@ -331,7 +352,8 @@ class SurfaceModel(Model):
 
     def advance(self, state: SurfaceState, solution: Flow, dt: float) -> SurfaceState:
         if self.fixed_shape:  # physics.fixed_shape: the shape does not move (v^n ≡ 0 is imposed)
-            return SurfaceState(state.mesh, state.zeta, state.t + dt, state.step + 1, {"update_time": 0.0})
+            return SurfaceState(state.mesh, state.zeta, state.t + dt, state.step + 1, {"update_time": 0.0},
+                                state.labels)
         return self.moved(state, solution.normal_velocity, solution.geometry.normal, dt)
 
     def moved(self, state, vn, normal, dt) -> SurfaceState:
@@ -341,18 +363,49 @@ class SurfaceModel(Model):
     def moved_to(self, state, points, dt) -> SurfaceState:
         """The state at t + dt with the nodes at ``points`` (same connectivity, ζ attached)."""
         t0 = time.perf_counter()
-        new = SurfaceState(state.mesh.moved(points), state.zeta, state.t + dt, state.step + 1)
+        new = SurfaceState(state.mesh.moved(points), state.zeta, state.t + dt, state.step + 1, labels=state.labels)
         new.extra["update_time"] = time.perf_counter() - t0
         return new
 
+    def regularise(self, state: SurfaceState):
+        """(state, W): the state after one tangential regularisation sweep (same t and step) and the
+        sparse remap W of the nodal fields (``W @ f``: the field at the new points), or
+        (state, None) when no sweep is due (method none, or ``state.step`` not a multiple of
+        ``mesh.regularisation.every``).
+
+        ζ stays attached to the material points moving normally: the material labels (initial
+        positions) are carried to the new points, ``W @ labels``, and ζ is the initial tension of
+        those labels (:meth:`tension_of`).  (Carrying ζ itself, ``W @ ζ``, is the same to the fit
+        accuracy, but the fit of the steep ring on the stretched furrow stencils is biased, and the
+        bias accumulates over the sweeps: 2562-node furrow, bdf2, the ring's flanks 2–3 % low
+        and the furrow 6 % slower by t = 1.7; the labels are a smooth field.)"""
+        if self.regulariser is None or state.step % self.regularise_every:
+            return state, None
+        t0 = time.perf_counter()
+        points, remap = self.regulariser.step(state.mesh, self.geometry(state.mesh))
+        if self.carry_labels:
+            labels = remap @ (state.labels if state.labels is not None else state.mesh.points)
+            zeta = self.tension_of(labels)
+        else:
+            labels, zeta = state.labels, remap @ state.zeta
+        new = SurfaceState(state.mesh.moved(points), zeta, state.t, state.step, dict(state.extra), labels)
+        new.extra["update_time"] = float(state.extra.get("update_time", 0.0)) + time.perf_counter() - t0
+        return new, remap
+
     def checkpoint(self, state: SurfaceState, history: dict) -> dict:
-        return {"points": (("node", "xyz"), np.array(state.mesh.points)), "zeta": (("node",), np.array(state.zeta)),
-                "t": np.float64(state.t), "step": np.int64(state.step)}
+        out = {"points": (("node", "xyz"), np.array(state.mesh.points)), "zeta": (("node",), np.array(state.zeta)),
+               "t": np.float64(state.t), "step": np.int64(state.step)}
+        if state.labels is not None:
+            out["labels"] = (("node", "xyz"), np.array(state.labels))
+        return out
 
     def restore(self, variables: dict, history: dict) -> SurfaceState:
         mesh = self.mesh0.moved(variables["points"])
+        labels = np.array(variables["labels"], dtype=float) if "labels" in variables else None
+        if labels is None and self.regulariser is not None:
+            raise ValueError("the checkpoint has no material labels (written without mesh.regularisation)")
         return SurfaceState(mesh, np.array(variables["zeta"], dtype=float), float(variables["t"]),
-                            int(variables["step"]))
+                            int(variables["step"]), labels=labels)
 
     def reset_reuse(self) -> None:
         self.solver_reuse.clear()

@@ -79,6 +79,42 @@ class Integrator:
         """Refill ``history`` from :meth:`checkpoint`'s variables."""
 
 
+def remap_history(history: dict, remap) -> None:
+    """Carry the nodal fields an integrator keeps (``last`` positions, the ``previous`` flow's
+    velocity, bending moment and normals) to the regularised nodes: ``remap @ f`` is the field at
+    each node's new point (:meth:`cortex.dynamics.SurfaceModel.regularise`), so that the history
+    follows the same material points as the state.  The previous flow becomes the same light
+    record a resumed run restores (velocity, moment, geometry.normal, normal_velocity)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    last = history.get("last")
+    if last is not None:
+        history["last"] = {**last, "points": remap @ last["points"]}
+    prev = history.get("previous")
+    if prev is not None and getattr(prev, "velocity", None) is not None and getattr(prev, "geometry", None) is not None:
+        velocity = remap @ np.asarray(prev.velocity)
+        normal = remap @ np.asarray(prev.geometry.normal)
+        normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+        moment = getattr(prev, "moment", None)
+        history["previous"] = SimpleNamespace(
+            velocity=velocity, moment=None if moment is None else remap @ np.asarray(moment),
+            geometry=SimpleNamespace(normal=normal), normal_velocity=np.einsum("ni,ni->n", velocity, normal))
+
+
+def regularised(model, state, history: dict):
+    """The state after the model's tangential mesh regularisation (``mesh.regularisation``, 3D;
+    a model without ``regularise`` is returned unchanged), with ``history`` remapped."""
+    regularise = getattr(model, "regularise", None)
+    if regularise is None:
+        return state
+    state, remap = regularise(state)
+    if remap is not None:
+        remap_history(history, remap)
+    return state
+
+
 @register("explicit-euler")
 class ExplicitEuler(Integrator):
     """The paper's rule (MODEL.md §4; S4.9–S4.10), first order, stable only for Δt ∝ h².
@@ -95,7 +131,7 @@ class ExplicitEuler(Integrator):
         return solution
 
     def advance(self, model, state, solution, dt, history):
-        return model.advance(state, solution, dt)
+        return regularised(model, model.advance(state, solution, dt), history)
 
 
 # ---------------------------------------------------------------------------- linearly implicit (3D)
@@ -271,7 +307,7 @@ class _LinearlyImplicit(Integrator):
 
         points = self._moved_points(state, history["plan"], solution, dt)
         history["last"] = {"points": np.array(state.mesh.points), "step": state.step, "dt": dt}
-        return _move_to(model, state, points, dt)
+        return regularised(model, _move_to(model, state, points, dt), history)
 
 
 def _check_linear_bvp(integrator, config: dict) -> None:

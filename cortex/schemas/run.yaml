@@ -58,6 +58,36 @@ properties:
         type: integer
         minimum: 8
         default: 200
+      regularisation:
+        description: >-
+          Tangential mesh regularisation of the 3d model (cortex.regularise): after every
+          `every`-th step each node slides within the surface a fraction `strength` of the way to
+          the weighted mean of its 1-ring and lands on its local surface fit; the active tension
+          (and an integrator's history) is carried to the new points by the same fit, so it stays
+          attached to the material points moving normally. Keeps the triangles of a deep furrow
+          well shaped. The axisymmetric model re-parametrises its meridian every step and ignores it.
+        type: object
+        additionalProperties: false
+        properties:
+          method:
+            description: >-
+              none: nodes move along their normals only (MODEL.md section 4); laplacian: toward
+              the 1-ring mean with weights that reproduce the initial mesh (the initial mesh is the
+              equilibrium: nothing moves at t = 0); umbrella: toward the plain 1-ring mean.
+            type: string
+            enum: [none, laplacian, umbrella]
+            default: none
+          strength:
+            description: Fraction of the way to the weighted 1-ring mean per sweep, in (0, 1].
+            type: number
+            exclusiveMinimum: 0
+            maximum: 1
+            default: 0.5
+          every:
+            description: One sweep after every this many steps, >= 1.
+            type: integer
+            minimum: 1
+            default: 1
   physics:
     description: Material parameters of the shell (units eta_s, R, t_a).
     type: object

@@ -1,0 +1,181 @@
+"""Tangential mesh regularisation: nodes slide within the surface to keep the triangles well shaped.
+
+Why.  The 3D model moves every node along its fitted normal (MODEL.md §4), so the mesh follows
+the material points of a purely normal motion.  In a deepening cleavage furrow that motion
+stretches the triangles along the meridian and squeezes them around the ring (at 2562 nodes,
+bdf2: edges 0.034–0.22 R at furrow radius 0.5, triangle quality 0.38); the local fits of the
+stretched 1-rings become ill conditioned (fit condition 15 → 9e3) and a grid-scale normal mode
+grows (status ``unstable``/``grid_mode`` at t ≈ 1.73).
+
+What.  After a step, every node ν moves within the surface toward the weighted mean of its
+1-ring, by a fraction ω (``strength``) of the way:
+
+    d_ν = ω P_ν ( Σ_a w_νa X_a − X_ν )          (P_ν: projection on the fitted tangent plane)
+
+``method``:
+
+* ``laplacian`` — the weights w_νa ≥ … reproduce the *initial* mesh: on the reference mesh
+  (the run's initial surface) they are the weights closest to uniform (1/valence) whose
+  weighted mean of the projected 1-ring is the node itself (Σ_a w_νa = 1, Σ_a w_νa ξ_a =
+  Σ_a w_νa η_a = 0 in the node's tangent chart).  The initial mesh is an equilibrium (d = 0
+  at t = 0: a regularised run starts exactly as the unregularised one), and the relaxation
+  restores its local shape — the uniform (umbrella) Laplacian's isotropic triangles — where
+  the flow distorts it.
+* ``umbrella`` — uniform weights 1/valence (the classical umbrella operator; moves the nodes
+  of an icosphere already at t = 0, by up to ≈ 0.05 h).
+
+The node then lands on the surface through its own local parabolic fit (:class:`cortex.fit.Geometry`):
+in the node's frame (ξ̂, η̂, n̂₀) with d = ξ ξ̂ + η η̂ the new point is the fitted graph at
+(ξ, η).  Every nodal field f (the active tension ζ, a previous step's positions or velocity)
+is carried to the new point by the same fit, f(ξ, η) = f + f_ξ ξ + f_η η + ½ f_ξξ ξ² +
+½ f_ηη η² + f_ξη ξη: one sparse (N, N) matrix W (:func:`interpolation_matrix`) with
+W X = the new positions (the fit reproduces the linear in-plane coordinates exactly and gives
+the fitted height) and W ζ = the tension at the new points — ζ stays attached to the material
+points moving normally.  Error of one remap: O(|d| h²) for a smooth field (quadratic fit).
+
+Units: lengths in R (like the mesh); weights and ``strength`` dimensionless.
+
+>>> import numpy as np
+>>> from cortex.mesh import icosphere, Mesh
+>>> m = icosphere(642)
+>>> r = Regulariser(m, "laplacian", strength=0.5)
+>>> points, W = r.step(m)            # the reference mesh is an equilibrium: nothing moves
+>>> float(np.abs(points - m.points).max()) < 1e-12
+True
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from cortex.fit import D_ETA, D_ETAETA, D_XI, D_XIETA, D_XIXI, VALUE, Geometry
+
+__all__ = ["METHODS", "Regulariser", "reference_weights", "uniform_weights", "interpolation_matrix",
+           "tangential_shift", "triangle_qualities"]
+
+#: The methods this module implements (the enum of ``mesh.regularisation.method`` in
+#: cortex/schemas/run.yaml, its single source, must match: a test checks it).
+METHODS = ("none", "laplacian", "umbrella")
+
+
+def triangle_qualities(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Quality 4√3 A / (l₁² + l₂² + l₃²) of every triangle (1 equilateral, 0 degenerate), (F,)."""
+    p = np.asarray(points, dtype=float)[faces]
+    edges = p[:, [1, 2, 0]] - p
+    area2 = np.linalg.norm(np.cross(edges[:, 0], -edges[:, 2]), axis=1)  # 2 A
+    return 2.0 * np.sqrt(3.0) * area2 / (edges**2).sum(axis=(1, 2))
+
+
+def _local_ring(mesh, frame: np.ndarray):
+    """The padded 1-ring (N, K), its mask and the in-plane coordinates (N, K, 2) of the ring
+    nodes in each node's frame (rows ξ̂, η̂, n̂)."""
+    ring, mask = mesh.padded_rings(order=1)
+    safe = np.where(mask, ring, np.arange(mesh.n_nodes)[:, None])
+    offsets = mesh.points[safe] - mesh.points[:, None, :]
+    local = np.einsum("nki,nai->nka", offsets, frame[:, :2])
+    return safe, mask, local * mask[..., None]
+
+
+def uniform_weights(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """(ring, weights): the padded 1-ring (N, K) and the umbrella weights 1/valence (0 on padding)."""
+    ring, mask = mesh.padded_rings(order=1)
+    safe = np.where(mask, ring, np.arange(mesh.n_nodes)[:, None])
+    return safe, mask / mesh.valence[:, None].astype(float)
+
+
+def reference_weights(mesh, geometry: Geometry | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(ring, weights) whose weighted 1-ring mean reproduces every node of ``mesh`` in its tangent plane.
+
+    Per node: the weights w (Σ w = 1) closest to uniform in the least-squares sense with
+    Σ_a w_a (ξ_a, η_a) = 0 (ξ, η: the ring nodes' coordinates in the fitted tangent frame):
+    w = u + Cᵀ (C Cᵀ)⁻¹ (c − C u), C = [ξ; η; 1], c = (0, 0, 1), u = 1/valence.
+
+    >>> from cortex.mesh import icosphere
+    >>> m = icosphere(162)
+    >>> ring, w = reference_weights(m)
+    >>> bool(np.allclose(w.sum(axis=1), 1.0)), bool(w.min() > 0)
+    (True, True)
+    """
+    geometry = geometry if geometry is not None else Geometry(mesh)
+    ring, mask, local = _local_ring(mesh, geometry.fit.frame)
+    n, k = ring.shape
+    u = mask / mesh.valence[:, None].astype(float)
+    c_mat = np.concatenate([np.swapaxes(local, 1, 2), mask[:, None, :].astype(float)], axis=1)  # (N, 3, K)
+    target = np.zeros((n, 3))
+    target[:, 2] = 1.0
+    residual = target - np.einsum("nck,nk->nc", c_mat, u)
+    gram = np.matmul(c_mat, np.swapaxes(c_mat, 1, 2))  # (N, 3, 3)
+    lam = np.linalg.solve(gram, residual[..., None])[..., 0]
+    w = u + np.einsum("nck,nc->nk", c_mat, lam)
+    return ring, w * mask
+
+
+def tangential_shift(geometry: Geometry, ring: np.ndarray, weights: np.ndarray, strength: float) -> np.ndarray:
+    """In-plane coordinates (N, 2) [R] of each node's move in its fit frame (ξ̂, η̂):
+    ``strength`` × the tangential part of Σ_a w_a X_a − X_ν."""
+    points = geometry.mesh.points
+    pull = np.einsum("nk,nki->ni", weights, points[ring]) - points
+    return strength * np.einsum("ni,nai->na", pull, geometry.fit.frame[:, :2])
+
+
+def interpolation_matrix(geometry: Geometry, local: np.ndarray) -> sp.csr_matrix:
+    """The sparse (N, N) matrix W that evaluates every node's local quadratic fit at the in-plane
+    point ``local`` (N, 2) [R] of its chart: (W f)_ν = f(ξ_ν, η_ν) for any nodal field f (N, …).
+
+    Applied to the node positions it gives the points of the fitted surface over those
+    in-plane points (the fit reproduces the linear coordinates exactly).
+
+    >>> from cortex.mesh import icosphere
+    >>> m = icosphere(162)
+    >>> g = Geometry(m)
+    >>> W = interpolation_matrix(g, np.zeros((m.n_nodes, 2)))
+    >>> bool(np.allclose(W @ m.points, m.points))
+    True
+    """
+    xi, eta = local[:, 0], local[:, 1]
+    basis = np.zeros((len(xi), geometry.fit.weights.shape[1]))
+    basis[:, VALUE] = 1.0
+    basis[:, D_XI], basis[:, D_ETA] = xi, eta
+    basis[:, D_XIXI], basis[:, D_ETAETA], basis[:, D_XIETA] = 0.5 * xi * xi, 0.5 * eta * eta, xi * eta
+    row_weights = np.einsum("nk,nka->na", basis, geometry.fit.weights)  # (N, K+1)
+    stencil, mask = geometry.fit.stencil, geometry.fit.mask
+    n, width = stencil.shape
+    rows = np.repeat(np.arange(n), width)
+    return sp.csr_matrix(((row_weights * mask).ravel(), (rows, stencil.ravel())), shape=(n, n))
+
+
+class Regulariser:
+    """One tangential relaxation sweep of a mesh (see the module docstring).
+
+    Parameters
+    ----------
+    reference : the run's initial mesh (same connectivity as the meshes to regularise); the
+        ``laplacian`` weights are computed on it once.
+    method : ``laplacian`` or ``umbrella`` (``none``: :meth:`step` moves nothing).
+    strength : ω in (0, 1], the fraction of the way to the weighted 1-ring mean per sweep.
+    geometry_of : optional callable mesh -> Geometry (e.g. a model's cached fits).
+    """
+
+    def __init__(self, reference, method: str = "laplacian", strength: float = 0.5, geometry_of=None):
+        if method not in METHODS:
+            raise ValueError(f"mesh.regularisation.method: unknown method {method!r} (choose from {', '.join(METHODS)})")
+        strength = float(strength)
+        if not 0.0 < strength <= 1.0:
+            raise ValueError(f"mesh.regularisation.strength: must be in (0, 1], got {strength!r}")
+        self.method, self.strength = method, strength
+        self.geometry_of = geometry_of or Geometry
+        if method == "laplacian":
+            self.ring, self.weights = reference_weights(reference, self.geometry_of(reference))
+        else:
+            self.ring, self.weights = uniform_weights(reference)
+
+    def step(self, mesh, geometry: Geometry | None = None):
+        """(points, W): the regularised node positions (N, 3) and the remap matrix W of the nodal
+        fields (``W @ f``: the field at the new points); (mesh.points, None) for ``none``."""
+        if self.method == "none":
+            return np.array(mesh.points), None
+        geometry = geometry if geometry is not None else self.geometry_of(mesh)
+        local = tangential_shift(geometry, self.ring, self.weights, self.strength)
+        w = interpolation_matrix(geometry, local)
+        return w @ mesh.points, w

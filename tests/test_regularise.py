@@ -1,0 +1,140 @@
+"""Tangential mesh regularisation (issue 11, item 2): cortex.regularise and its use in the 3D model."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+import cortex
+from cortex import config, regularise
+from cortex.fit import Geometry
+from cortex.integrators import remap_history
+from cortex.mesh import Mesh, icosphere
+from cortex.simulation import run
+
+
+def jittered_sphere(n_nodes: int, amplitude: float = 0.15, seed: int = 0):
+    """(icosphere, the same nodes moved tangentially by N(0, amplitude·h) and put back on the unit sphere)."""
+    m = icosphere(n_nodes)
+    normal = Geometry(m).normal
+    jitter = np.random.default_rng(seed).normal(size=m.points.shape) * amplitude * m.mean_edge_length
+    jitter -= np.einsum("ni,ni->n", jitter, normal)[:, None] * normal
+    x = m.points + jitter
+    return m, Mesh(x / np.linalg.norm(x, axis=1, keepdims=True), m.faces)
+
+
+def smooth(p):
+    return np.exp(p[:, 2]) * np.cos(2.0 * p[:, 0])
+
+
+def test_schema_enum_is_the_implemented_methods():
+    node = config.schema()["properties"]["mesh"]["properties"]["regularisation"]["properties"]["method"]
+    assert tuple(node["enum"]) == regularise.METHODS
+    with pytest.raises(ValueError, match="mesh.regularisation.method"):
+        regularise.Regulariser(icosphere(42), "spring")
+    with pytest.raises(ValueError, match="mesh.regularisation.strength"):
+        regularise.Regulariser(icosphere(42), "umbrella", strength=1.5)
+    with pytest.raises(config.ConfigError, match="strength"):
+        config.resolve({"mesh": {"regularisation": {"method": "laplacian", "strength": 0}}})
+
+
+def test_reference_weights_reproduce_the_initial_mesh():
+    m = icosphere(642)
+    ring, w = regularise.reference_weights(m)
+    assert np.allclose(w.sum(axis=1), 1.0, atol=1e-12)
+    # the node is the weighted mean of its ring in its tangent plane: the icosphere does not move
+    points, remap = regularise.Regulariser(m, "laplacian").step(m)
+    assert np.abs(points - m.points).max() < 1e-12
+    # the plain umbrella moves the icosphere's nodes (its edges differ by ±9 %)
+    moved, _ = regularise.Regulariser(m, "umbrella").step(m)
+    assert np.abs(moved - m.points).max() > 0.01 * m.mean_edge_length
+
+
+def test_jittered_sphere_is_restored_on_the_sphere():
+    m, distorted = jittered_sphere(642)
+    reg = regularise.Regulariser(m, "laplacian", strength=0.5)
+    q0 = regularise.triangle_qualities(distorted.points, m.faces).min()
+    mesh, field = distorted, smooth(distorted.points)
+    for _ in range(5):
+        points, remap = reg.step(mesh)
+        field = remap @ field
+        mesh = mesh.moved(points)
+    q = regularise.triangle_qualities(mesh.points, m.faces).min()
+    assert q0 < 0.45 and q > 0.9  # measured 0.385 -> 0.95
+    # the nodes stay on the unit sphere to the accuracy of the local fits (measured 4.3e-5 at h = 0.15)
+    assert np.abs(np.linalg.norm(mesh.points, axis=1) - 1.0).max() < 2e-4
+    # the carried field is the smooth field at the new points (measured 6.0e-3, field size 2.7)
+    assert np.abs(field - smooth(mesh.points / np.linalg.norm(mesh.points, axis=1, keepdims=True))).max() < 1.5e-2
+
+
+def test_remap_of_a_smooth_field_converges_at_second_order_or_better():
+    errors, heights = [], []
+    for n in (642, 2562):
+        m, distorted = jittered_sphere(n)
+        points, remap = regularise.Regulariser(m, "laplacian", strength=1.0).step(distorted)
+        unit = points / np.linalg.norm(points, axis=1, keepdims=True)
+        errors.append(np.abs(remap @ smooth(distorted.points) - smooth(unit)).max())
+        heights.append(np.abs(np.linalg.norm(points, axis=1) - 1.0).max())
+    # h halves: an O(h²) remap error falls 4-fold (measured 6.9e-3 -> 1.2e-3: 5.9-fold), the
+    # height over the sphere O(h³) at least (measured 9.3e-5 -> 5.7e-6)
+    assert errors[0] / errors[1] > 3.5
+    assert heights[0] / heights[1] > 7.0
+
+
+def test_remap_history_carries_positions_and_the_previous_flow():
+    from types import SimpleNamespace
+
+    m = icosphere(162)
+    geo = Geometry(m)
+    remap = regularise.interpolation_matrix(geo, np.zeros((m.n_nodes, 2)))  # the identity move
+    velocity = np.random.default_rng(1).normal(size=m.points.shape)
+    history = {"last": {"points": 0.9 * m.points, "step": 3, "dt": 0.1},
+               "previous": SimpleNamespace(velocity=velocity, moment=np.ones(m.n_nodes), geometry=geo)}
+    remap_history(history, remap)
+    assert np.allclose(history["last"]["points"], 0.9 * m.points) and history["last"]["step"] == 3
+    prev = history["previous"]
+    assert np.allclose(prev.velocity, velocity) and np.allclose(prev.geometry.normal, geo.normal)
+    assert np.allclose(prev.normal_velocity, np.einsum("ni,ni->n", velocity, geo.normal))
+
+
+@functools.lru_cache(maxsize=None)
+def furrow(method: str, integrator: str = "bdf2", n_nodes: int = 642, dt: float = 0.05, t_end: float = 0.5):
+    return cortex.simulate({"scene": "furrow", "mesh": {"n_nodes": n_nodes, "regularisation": {"method": method}},
+                            "time": {"integrator": integrator, "dt": dt, "t_end": t_end, "save_every": 5}})
+
+
+@pytest.mark.parametrize("integrator, dt", [("bdf2", 0.05), ("linearly-implicit", 0.05), ("explicit-euler", 2e-3)])
+def test_regularised_furrow_matches_the_unregularised_one(integrator, dt):
+    t_end = 0.5 if integrator != "explicit-euler" else 0.2
+    plain, smoothed = furrow("none", integrator, dt=dt, t_end=t_end), furrow("laplacian", integrator, dt=dt, t_end=t_end)
+    assert plain.attrs["status"] == smoothed.attrs["status"] == "completed"
+    ratio = smoothed.furrow_radius.values / plain.furrow_radius.values
+    # measured at 642 nodes to t = 0.5 (bdf2): 0.4 % (the mesh's own discretisation error differs)
+    assert np.abs(ratio - 1.0).max() < 5e-3
+    assert np.abs(smoothed.volume_drift.values).max() < 1e-4 or integrator == "explicit-euler"
+    # the nodes did slide: the worst triangle is better shaped
+    assert smoothed.triangle_quality.values[-1] > plain.triangle_quality.values[-1]
+    # ζ stays the scene's pattern of the material points: its range is kept
+    zeta = smoothed.zeta.values[-1]
+    assert zeta.max() <= 10.0 + 1e-12 and zeta.min() >= 1.0 - 1e-12
+
+
+def test_resumed_regularised_bdf2_run_repeats_the_uninterrupted_one(tmp_path):
+    from test_robustness import deterministic
+
+    resolved = config.resolve({"mesh": {"n_nodes": 162, "regularisation": {"method": "laplacian", "every": 2}},
+                               "time": {"integrator": "bdf2", "dt": 0.02, "t_end": 0.3, "save_every": 4},
+                               "output": {"checkpoint_every": 5}})
+    full = run(resolved, output=tmp_path / "full.nc")
+
+    def interrupt(info):
+        if info["step"] == 12:
+            raise KeyboardInterrupt("test")
+
+    out = tmp_path / "part.nc"
+    assert run(resolved, output=out, progress=interrupt).attrs["status"] == "interrupted"
+    resumed = run(resolved, output=out, resume=True, log=lambda line: None)
+    assert resumed.attrs["resumed_from_step"] == 10
+    assert deterministic(resumed).drop_attrs().identical(deterministic(full).drop_attrs())
