@@ -42,6 +42,7 @@ include: "workflow/rules/validation.smk"
 include: "workflow/rules/furrow.smk"
 include: "workflow/rules/stability.smk"
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/depth.smk"
 include: "workflow/rules/export.smk"
 
 
@@ -53,6 +54,8 @@ localrules:
     aggregate_reference_neighbour,
     accuracy_table,
     stability_table,
+    depth_table,
+    plot_reachable_depth,
     export,
     plot_convergence,
     plot_reference_neighbour,
@@ -70,6 +73,8 @@ rule all:
         rules.aggregate_reference_neighbour.output,
         rules.accuracy_table.output,
         rules.stability_table.output,
+        rules.depth_table.output,
+        rules.plot_reachable_depth.output,
         rules.export.output,
         figure_files(),
         render_files(),

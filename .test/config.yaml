@@ -52,6 +52,12 @@ stability:
     - {model: 3d, resolution: [162], eta_cb: [1.0e-6], dt: [5.0e-3, 2.0e-2],
        integrator: [explicit-euler]}
 
+depth:
+  run: {time: {t_end: 0.04, furrow_stop: 0.1, save_every: 2}}
+  regularisations: [none, laplacian]
+  grid:
+    - {resolution: [162], dt: [1.0e-2], integrator: [bdf2]}
+
 figures:
   meridians: {eta_b_ratio: 1.0, zeta_hat: 9.0, times: [0.0, 0.04]}
   dpi: 80

@@ -77,6 +77,17 @@ stability:
     - {model: 3d, resolution: [642, 2562], eta_cb: [1.0e-6], dt: [1.2e-2, 2.4e-2],
        integrator: [linearly-implicit, bdf2]}
 
+# Reachable furrow depth (cortex.depth): 3D furrow runs until they fail, reach the furrow stop
+# (0.1 R) or t_end, without and with tangential mesh regularisation (mesh.regularisation); 642
+# nodes here (about a minute on 2 cores), 2562 in config/paper.yaml. Explicit Euler below its
+# step limit (2.7e-3 at 642 nodes), the implicit steps far beyond it.
+depth:
+  run: {time: {t_end: 4.0, furrow_stop: 0.1, save_every: 100}}
+  regularisations: [none, laplacian]
+  grid:
+    - {resolution: [642], dt: [2.0e-3], integrator: [explicit-euler]}
+    - {resolution: [642], dt: [2.5e-2], integrator: [bdf2, linearly-implicit]}
+
 figures:
   meridians: {eta_b_ratio: 1.0, zeta_hat: 9.0, times: [0.0, 0.25, 0.5]}
   dpi: 150

@@ -73,6 +73,15 @@ stability:
     - {model: 3d, resolution: [642, 2562, 10242], eta_cb: [0.0, 1.0e-6, 1.0e-4],
        dt: [5.0e-3, 1.0e-2, 2.0e-2, 4.0e-2], integrator: [linearly-implicit, implicit-midpoint, bdf2]}
 
+# reachable depth: 642 and 2562 nodes (explicit Euler below the step limit of each mesh)
+depth:
+  run: {time: {t_end: 10.0, furrow_stop: 0.1, save_every: 100}}
+  regularisations: [none, laplacian]
+  grid:
+    - {resolution: [642], dt: [2.0e-3], integrator: [explicit-euler]}
+    - {resolution: [2562], dt: [5.0e-4], integrator: [explicit-euler]}
+    - {resolution: [642, 2562], dt: [1.0e-2], integrator: [bdf2, linearly-implicit]}
+
 figures:
   meridians: {eta_b_ratio: 1.0, zeta_hat: 9.0, times: [0.0, 0.5, 1.0, 2.0]}
   dpi: 200

@@ -9,7 +9,7 @@ description: >-
   Units: lengths in R, viscosities in eta_s, times in t_a = eta_s/zeta0.
 type: object
 additionalProperties: false
-required: [validation, reference_neighbour, run, furrow, accuracy, stability, figures, renders, resources]
+required: [validation, reference_neighbour, run, furrow, accuracy, stability, depth, figures, renders, resources]
 $defs:
   run:
     description: A (partial) run config of cortex.simulate; missing keys take the package defaults.
@@ -189,6 +189,32 @@ properties:
         type: array
         minItems: 1
         items: {$ref: "#/$defs/grid_entry"}
+  depth:
+    description: >-
+      reachable furrow depth: one 3D furrow run per (resolution, dt, integrator) of each grid entry
+      and per mesh regularisation, until it fails, reaches time.furrow_stop or t_end (cortex.depth)
+    type: object
+    additionalProperties: false
+    required: [regularisations, grid]
+    properties:
+      run: {$ref: "#/$defs/run", default: {}}
+      regularisations:
+        description: mesh.regularisation.method of the runs (none is the reference of the others)
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {$ref: "../cortex/schemas/run.yaml#/properties/mesh/properties/regularisation/properties/method"}
+      grid:
+        type: array
+        minItems: 1
+        items:
+          type: object
+          additionalProperties: false
+          required: [resolution, dt, integrator]
+          properties:
+            resolution: {$ref: "#/$defs/resolutions"}
+            dt: {$ref: "#/$defs/positive_numbers"}
+            integrator: {$ref: "#/$defs/integrators"}
   figures:
     type: object
     additionalProperties: false

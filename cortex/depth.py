@@ -1,0 +1,137 @@
+"""Reachable furrow depth (issue 11, item 2): how deep each integrator takes the furrow, with and
+without tangential mesh regularisation (``mesh.regularisation``, :mod:`cortex.regularise`).
+
+A depth run is a furrow trajectory run until it fails, reaches ``time.furrow_stop`` (0.1 R in the
+study) or ``time.t_end``.  :func:`reachable_depth` makes one row per run (dimension ``run``):
+
+* ``n_nodes``, ``integrator``, ``dt``, ``regularisation`` — the run;
+* ``status``, ``reason``, ``end_time`` [t_a], ``furrow_radius`` [R] — where and why it ended
+  (the furrow radius of its last step: the reachable depth);
+* ``min_triangle_quality``, ``max_fit_condition``, ``max_volume_drift`` — the mesh at the end;
+* ``growth_time`` [t_a] — the first time the largest normal speed is GROWTH above its smallest
+  value so far (the onset of a growing mode: the furrow's own speed falls monotonically in
+  every stable run measured, e.g. 2.2 → 0.09 R/t_a over t = 0…4 at 2562 nodes); NaN if never;
+* ``curve_difference`` — for a regularised run, the largest relative difference of its furrow
+  radius from the unregularised run of the same (N, integrator, Δt) over the times both ran
+  and neither had a growing mode (t ≤ ``compared_until``); NaN for the unregularised runs.
+
+:func:`plot_reachable_depth` draws the furrow-radius curves (solid: none, dashed: regularised)
+and the reachable depth per run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["GROWTH", "growth_time", "reachable_depth", "plot_reachable_depth"]
+
+#: A normal speed this factor above its smallest value so far marks a growing mode.
+GROWTH = 1.25
+
+
+def growth_time(time: np.ndarray, speed: np.ndarray, factor: float = GROWTH) -> float:
+    """First time at which ``speed`` exceeds ``factor`` × its running minimum (NaN if never).
+
+    >>> growth_time(np.arange(5.0), np.array([3.0, 2.0, 1.0, 1.1, 2.0]))
+    4.0
+    """
+    speed = np.asarray(speed, dtype=float)
+    above = np.flatnonzero(speed > factor * np.minimum.accumulate(speed))
+    return float(np.asarray(time)[above[0]]) if above.size else float("nan")
+
+
+def _curve(ds, name="furrow_radius"):
+    """(time, values of ``name``) of a run's steps; a last step that lands on t_end within round-off
+    of the one before (a step of ~1e-9 t_a, whose flow is not representative) is dropped."""
+    t, r = np.asarray(ds["time"].values, dtype=float), np.asarray(ds[name].values, dtype=float)
+    keep = np.concatenate([np.diff(t) > 1e-6 * max(float(ds.attrs.get("time_dt", 1.0)), 1e-300), [True]])
+    if t.size > 1 and not keep[-2]:
+        keep[-2], keep[-1] = True, False
+    return t[keep], r[keep]
+
+
+def _regularisation(ds) -> str:
+    return str(ds.attrs.get("mesh_regularisation_method", "none"))
+
+
+def reachable_depth(runs) -> "xr.Dataset":
+    """One row per depth run (NetCDF paths or Datasets), see the module docstring."""
+    import xarray as xr
+
+    datasets = [xr.load_dataset(r) if not isinstance(r, xr.Dataset) else r for r in runs]
+    rows = []
+    for ds in datasets:
+        t, r = _curve(ds)
+        speed = _curve(ds, "max_normal_speed")[1]
+        rows.append(dict(
+            n_nodes=int(ds.attrs["n_nodes"]), integrator=str(ds.attrs["integrator"]), dt=float(ds.attrs["time_dt"]),
+            regularisation=_regularisation(ds), status=str(ds.attrs["status"]), reason=str(ds.attrs["status_reason"]),
+            end_time=float(t[-1]), furrow_radius=float(r[-1]),
+            min_triangle_quality=float(np.nanmin(ds["triangle_quality"].values)),
+            max_fit_condition=float(np.nanmax(ds["fit_condition"].values)),
+            max_volume_drift=float(np.nanmax(np.abs(ds["volume_drift"].values))),
+            growth_time=growth_time(t, speed), curve=(t, r)))
+    for row in rows:
+        row["curve_difference"] = row["compared_until"] = float("nan")
+        if row["regularisation"] == "none":
+            continue
+        partner = [p for p in rows if p["regularisation"] == "none" and
+                   (p["n_nodes"], p["integrator"], p["dt"]) == (row["n_nodes"], row["integrator"], row["dt"])]
+        if not partner:
+            continue
+        p = partner[0]
+        until = np.nanmin([row["end_time"], p["end_time"], row["growth_time"], p["growth_time"]])
+        (ta, ra), (tb, rb) = p["curve"], row["curve"]
+        s = ta <= until
+        row["compared_until"] = float(until)
+        row["curve_difference"] = float(np.max(np.abs(np.interp(ta[s], tb, rb) / ra[s] - 1.0)))
+    names = [k for k in rows[0] if k != "curve"] if rows else []
+    out = xr.Dataset({k: ("run", np.array([row[k] for row in rows])) for k in names})
+    units = dict(dt="t_a", end_time="t_a", furrow_radius="R", growth_time="t_a", compared_until="t_a")
+    for k, u in units.items():
+        if k in out:
+            out[k].attrs["units"] = u
+    out.attrs.update(title="Reachable furrow depth per integrator and mesh regularisation", growth_factor=GROWTH)
+    return out
+
+
+def plot_reachable_depth(runs, output, dpi: int = 150):
+    """Figure: furrow radius against time of every depth run (one panel per N; colour: integrator;
+    solid: no regularisation, dashed: regularised; a marker where each run ended, labelled by its
+    reason) — the reachable depth."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import xarray as xr
+
+    datasets = [xr.load_dataset(r) if not isinstance(r, xr.Dataset) else r for r in runs]
+    table = reachable_depth(datasets)
+    sizes = sorted(set(int(n) for n in table.n_nodes.values))
+    integrators = sorted(set(str(i) for i in table.integrator.values))
+    colours = dict(zip(integrators, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
+    fig, axes = plt.subplots(1, len(sizes), figsize=(5.2 * len(sizes), 4.2), squeeze=False, sharey=True)
+    for ax, n in zip(axes[0], sizes):
+        for i, ds in enumerate(datasets):
+            row = table.isel(run=i)
+            if int(row.n_nodes) != n:
+                continue
+            t, r = _curve(ds)
+            reg = str(row.regularisation.values)
+            style = "-" if reg == "none" else "--"
+            label = f"{row.integrator.values} dt={float(row.dt):g}, {reg}"
+            ax.plot(t, r, style, color=colours[str(row.integrator.values)], label=label)
+            ax.plot(t[-1], r[-1], "x" if str(row.status.values) in ("unstable", "failed") else "o",
+                    color=colours[str(row.integrator.values)])
+            ax.annotate(str(row.reason.values), (t[-1], r[-1]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        ax.axhline(0.1, color="0.6", lw=0.8, ls=":")
+        ax.set_title(f"N = {n}")
+        ax.set_xlabel("t [t_a]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0][0].set_ylabel("furrow radius [R]")
+    fig.suptitle("Reachable furrow depth (x: unstable/failed, o: completed or stopped)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(output, dpi=dpi)
+    plt.close(fig)
+    return table

@@ -1,0 +1,78 @@
+# Reachable furrow depth (issue 11, item 2): one furrow run per (N, integrator, dt) x mesh
+# regularisation (mesh.regularisation.method), run until it fails, reaches time.furrow_stop or
+# t_end; the table (cortex.depth.reachable_depth) holds where and why each run ended and how far
+# the regularised furrow-radius curve is from the unregularised one; the figure shows the curves.
+# The runs are their own rule (not `simulate`): the regularisation is one more swept key.
+
+DEPTH_RUN = "results/depth/{base}/N{res}_{integrator}_dt{dt}_{reg}.nc"
+
+
+def depth_runs():
+    """Every trajectory file of the depth study (config section `depth`)."""
+    section = config["depth"]
+    base = base_name(study_run("depth"))
+    paths = []
+    for entry in section["grid"]:
+        for res, dt, integrator in itertools.product(entry["resolution"], entry["dt"], entry["integrator"]):
+            for reg in section["regularisations"]:
+                paths.append(DEPTH_RUN.format(base=base, res=int(res), integrator=integrator, dt=num(dt), reg=reg))
+    return list(dict.fromkeys(paths))
+
+
+def depth_overrides(w):
+    return ["model=3d", f"mesh.n_nodes={int(w.res)}", f"time.dt={float(w.dt)!r}", f"time.integrator={w.integrator}",
+            f"mesh.regularisation.method={w.reg}"]
+
+
+rule depth_run:
+    output:
+        DEPTH_RUN,
+    wildcard_constraints:
+        reg=_enum("mesh", "regularisation", "method"),
+    params:
+        run=lambda w: BASES[w.base],
+        overrides=depth_overrides,
+    log:
+        log_of(DEPTH_RUN),
+    benchmark:
+        benchmark_of(DEPTH_RUN)
+    threads: 1
+    resources:
+        **resources_of("simulate"),
+    script:
+        "../scripts/depth_run.py"
+
+
+rule depth_table:
+    input:
+        lambda w: depth_runs(),
+    output:
+        csv="results/depth/depth.csv",
+        nc="results/depth/depth.nc",
+    log:
+        "results/logs/depth/depth_table.log",
+    benchmark:
+        "results/benchmarks/depth/depth_table.tsv"
+    threads: 1
+    resources:
+        **resources_of("light"),
+    script:
+        "../scripts/depth_table.py"
+
+
+rule plot_reachable_depth:
+    input:
+        lambda w: depth_runs(),
+    output:
+        report("results/figures/reachable_depth.png", caption="../report/reachable_depth.rst", category="Furrow"),
+    params:
+        dpi=DPI,
+    log:
+        "results/logs/figures/reachable_depth.log",
+    benchmark:
+        "results/benchmarks/figures/reachable_depth.tsv"
+    threads: 1
+    resources:
+        **resources_of("light"),
+    script:
+        "../scripts/plot_reachable_depth.py"
