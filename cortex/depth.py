@@ -13,7 +13,7 @@ study) or ``time.t_end``.  :func:`reachable_depth` makes one row per run (dimens
   every stable run measured, e.g. 2.2 → 0.09 R/t_a over t = 0…4 at 2562 nodes); NaN if never;
 * ``curve_difference`` — for a regularised run, the largest relative difference of its furrow
   radius from the unregularised run of the same (N, integrator, Δt) over the times both ran
-  and neither had a growing mode (t ≤ ``compared_until``); NaN for the unregularised runs.
+  and before either had a growing mode (t < ``compared_until``); NaN for the unregularised runs.
 
 :func:`plot_reachable_depth` draws the furrow-radius curves (solid: none, dashed: regularised)
 and the reachable depth per run.
@@ -82,7 +82,7 @@ def reachable_depth(runs) -> "xr.Dataset":
         p = partner[0]
         until = np.nanmin([row["end_time"], p["end_time"], row["growth_time"], p["growth_time"]])
         (ta, ra), (tb, rb) = p["curve"], row["curve"]
-        s = ta <= until
+        s = ta < until if until > ta[0] else ta <= until
         row["compared_until"] = float(until)
         row["curve_difference"] = float(np.max(np.abs(np.interp(ta[s], tb, rb) / ra[s] - 1.0)))
     names = [k for k in rows[0] if k != "curve"] if rows else []

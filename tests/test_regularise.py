@@ -138,3 +138,31 @@ def test_resumed_regularised_bdf2_run_repeats_the_uninterrupted_one(tmp_path):
     resumed = run(resolved, output=out, resume=True, log=lambda line: None)
     assert resumed.attrs["resumed_from_step"] == 10
     assert deterministic(resumed).drop_attrs().identical(deterministic(full).drop_attrs())
+
+
+def fake_run(reg, radius, speed, status="completed", reason="t_end", n_nodes=642):
+    import xarray as xr
+
+    t = np.arange(len(radius)) * 0.1
+    ones = np.ones(len(t))
+    return xr.Dataset({"furrow_radius": ("time", np.asarray(radius, float)), "max_normal_speed": ("time", np.asarray(speed, float)),
+                       "triangle_quality": ("time", 0.5 * ones), "fit_condition": ("time", 10 * ones),
+                       "volume_drift": ("time", 1e-6 * ones)}, coords={"time": t},
+                      attrs=dict(n_nodes=n_nodes, integrator="bdf2", time_dt=0.1, mesh_regularisation_method=reg,
+                                 status=status, status_reason=reason))
+
+
+def test_reachable_depth_table_compares_before_a_growing_mode():
+    from cortex.depth import reachable_depth
+
+    plain = fake_run("none", [1.0, 0.9, 0.8, 0.7, 0.5, 0.2], [3, 2, 1, 1.1, 2, 9], "unstable", "grid_mode")
+    smooth = fake_run("laplacian", [1.0, 0.9, 0.8 * 1.004, 0.7 * 1.002, 0.6, 0.5, 0.4, 0.3], [3, 2, 1, 0.9, 0.8, 0.7, 0.6, 0.5])
+    table = reachable_depth([plain, smooth])
+    assert list(table.reason.values) == ["grid_mode", "t_end"]
+    assert table.furrow_radius.values.tolist() == [0.2, 0.3]
+    assert table.end_time.values[1] == pytest.approx(0.7)
+    # the unregularised run's speed grows 25 % over its minimum at t = 0.4: compared up to there
+    assert table.growth_time.values[0] == pytest.approx(0.4) and np.isnan(table.growth_time.values[1])
+    assert table.compared_until.values[1] == pytest.approx(0.4)
+    assert table.curve_difference.values[1] == pytest.approx(0.004, rel=1e-9)  # before t = 0.4 (0.6 against 0.5 at 0.4)
+    assert np.isnan(table.curve_difference.values[0])
