@@ -13,6 +13,12 @@ step's time) and ``advance(model, state, solution, dt, history)`` (the next stat
 that the last step of a run is not advanced for nothing.  ``history`` is a dict the integrator
 may keep between steps (previous solutions, stage values).
 
+Mesh regularisation (``mesh.regularisation``, 3D): every 3D ``advance`` ends with
+:func:`regularised` — the model's tangential sweep of the new state — and the history an
+integrator keeps (the last positions of bdf2/implicit-midpoint, the lagged flow) is carried to
+the moved nodes by the same remap (:func:`remap_history`), so the multistep formulas see the same
+material points; checkpoints store the remapped history, a resumed run repeats the uninterrupted one.
+
 Register a new one with ``@register("name")``; its docstring states its equations.  The
 config schema's ``time.integrator`` enum must list the registered names (a test checks it).
 """
