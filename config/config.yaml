@@ -79,10 +79,10 @@ stability:
 
 # Reachable furrow depth (cortex.depth): 3D furrow runs until they fail, reach the furrow stop
 # (0.1 R) or t_end, without and with tangential mesh regularisation (mesh.regularisation); 642
-# nodes here (about a minute on 2 cores), 2562 in config/paper.yaml. Explicit Euler below its
+# nodes here (about 1.5 min on 2 cores), 2562 in config/paper.yaml. Explicit Euler below its
 # step limit (2.7e-3 at 642 nodes), the implicit steps far beyond it.
 depth:
-  run: {time: {t_end: 4.0, furrow_stop: 0.1, save_every: 100}}
+  run: {time: {t_end: 3.0, furrow_stop: 0.1, save_every: 100}}
   regularisations: [none, laplacian]
   grid:
     - {resolution: [642], dt: [2.0e-3], integrator: [explicit-euler]}

@@ -26,12 +26,15 @@ What.  After a step, every node ν moves within the surface toward the weighted 
 
 The node then lands on the surface through its own local parabolic fit (:class:`cortex.fit.Geometry`):
 in the node's frame (ξ̂, η̂, n̂₀) with d = ξ ξ̂ + η η̂ the new point is the fitted graph at
-(ξ, η).  Every nodal field f (the active tension ζ, a previous step's positions or velocity)
-is carried to the new point by the same fit, f(ξ, η) = f + f_ξ ξ + f_η η + ½ f_ξξ ξ² +
-½ f_ηη η² + f_ξη ξη: one sparse (N, N) matrix W (:func:`interpolation_matrix`) with
-W X = the new positions (the fit reproduces the linear in-plane coordinates exactly and gives
-the fitted height) and W ζ = the tension at the new points — ζ stays attached to the material
-points moving normally.  Error of one remap: O(|d| h²) for a smooth field (quadratic fit).
+(ξ, η).  Every nodal field f (a previous step's positions or velocity, the material labels) is
+carried to the new point by the same fit, f(ξ, η) = f + f_ξ ξ + f_η η + ½ f_ξξ ξ² + ½ f_ηη η² +
+f_ξη ξη: one sparse (N, N) matrix W (:func:`interpolation_matrix`) with W X = the new positions
+(the fit reproduces the linear in-plane coordinates exactly and gives the fitted height).
+Error of one remap: O(|d| h²) for a smooth field (quadratic fit; measured third order on a
+jittered sphere).  Finally one uniform normal offset restores the polyhedral volume
+(:func:`keep_volume`; |offset| ~ 1e-6 R per sweep).  The 3D model carries the material labels
+(initial positions) and takes ζ as the initial tension of the carried labels, so ζ stays attached
+to the material points moving normally (:meth:`cortex.dynamics.SurfaceModel.regularise`).
 
 Units: lengths in R (like the mesh); weights and ``strength`` dimensionless.
 
@@ -52,7 +55,7 @@ import scipy.sparse as sp
 from cortex.fit import D_ETA, D_ETAETA, D_XI, D_XIETA, D_XIXI, VALUE, Geometry
 
 __all__ = ["METHODS", "Regulariser", "reference_weights", "uniform_weights", "interpolation_matrix",
-           "tangential_shift", "triangle_qualities"]
+           "tangential_shift", "triangle_qualities", "keep_volume"]
 
 #: The methods this module implements (the enum of ``mesh.regularisation.method`` in
 #: cortex/schemas/run.yaml, its single source, must match: a test checks it).
@@ -94,7 +97,7 @@ def reference_weights(mesh, geometry: Geometry | None = None) -> tuple[np.ndarra
     >>> from cortex.mesh import icosphere
     >>> m = icosphere(162)
     >>> ring, w = reference_weights(m)
-    >>> bool(np.allclose(w.sum(axis=1), 1.0)), bool(w.min() > 0)
+    >>> bool(np.allclose(w.sum(axis=1), 1.0)), bool(w[w != 0].min() > 0)   # (0 on the padding)
     (True, True)
     """
     geometry = geometry if geometry is not None else Geometry(mesh)
@@ -145,6 +148,20 @@ def interpolation_matrix(geometry: Geometry, local: np.ndarray) -> sp.csr_matrix
     return sp.csr_matrix(((row_weights * mask).ravel(), (rows, stencil.ravel())), shape=(n, n))
 
 
+def keep_volume(points: np.ndarray, mesh, normal: np.ndarray, passes: int = 2) -> np.ndarray:
+    """``points`` offset by c n (one uniform c [R] along the unit normals ``normal``, Newton on c)
+    so that their polyhedral volume is that of ``mesh``: the sweep moves no volume (the nodes
+    land on the curved fit, the polyhedron between them changes; explicit Euler, which does not
+    restore the volume, drifted 1.4 % by t = 3 on the 642-node furrow without this)."""
+    from cortex.implicit import polyhedron_volume, volume_gradient
+
+    target = polyhedron_volume(mesh.points, mesh.faces)
+    for _ in range(passes):
+        slope = float(np.einsum("ni,ni->", volume_gradient(points, mesh.faces), normal))
+        points = points + (target - polyhedron_volume(points, mesh.faces)) / slope * normal
+    return points
+
+
 class Regulariser:
     """One tangential relaxation sweep of a mesh (see the module docstring).
 
@@ -178,4 +195,4 @@ class Regulariser:
         geometry = geometry if geometry is not None else self.geometry_of(mesh)
         local = tangential_shift(geometry, self.ring, self.weights, self.strength)
         w = interpolation_matrix(geometry, local)
-        return w @ mesh.points, w
+        return keep_volume(w @ mesh.points, mesh, geometry.normal), w
