@@ -63,8 +63,11 @@ def test_jittered_sphere_is_restored_on_the_sphere():
         mesh = mesh.moved(points)
     q = regularise.triangle_qualities(mesh.points, m.faces).min()
     assert q0 < 0.45 and q > 0.9  # measured 0.385 -> 0.95
-    # the nodes stay on the unit sphere to the accuracy of the local fits (measured 4.3e-5 at h = 0.15)
-    assert np.abs(np.linalg.norm(mesh.points, axis=1) - 1.0).max() < 2e-4
+    # the nodes stay on a sphere to the accuracy of the local fits (measured spread 4.3e-5 at h = 0.15;
+    # the volume-keeping offset shrinks it uniformly, by the volume the better triangles gain)
+    radius = np.linalg.norm(mesh.points, axis=1)
+    assert np.ptp(radius) < 2e-4 and abs(radius.mean() - 1.0) < 2e-3
+    assert mesh.volume == pytest.approx(distorted.volume, rel=1e-12)
     # the carried field is the smooth field at the new points (measured 6.0e-3, field size 2.7)
     assert np.abs(field - smooth(mesh.points / np.linalg.norm(mesh.points, axis=1, keepdims=True))).max() < 1.5e-2
 
@@ -76,9 +79,9 @@ def test_remap_of_a_smooth_field_converges_at_second_order_or_better():
         points, remap = regularise.Regulariser(m, "laplacian", strength=1.0).step(distorted)
         unit = points / np.linalg.norm(points, axis=1, keepdims=True)
         errors.append(np.abs(remap @ smooth(distorted.points) - smooth(unit)).max())
-        heights.append(np.abs(np.linalg.norm(points, axis=1) - 1.0).max())
+        heights.append(np.ptp(np.linalg.norm(points, axis=1)))
     # h halves: an O(h²) remap error falls 4-fold (measured 6.9e-3 -> 1.2e-3: 5.9-fold), the
-    # height over the sphere O(h³) at least (measured 9.3e-5 -> 5.7e-6)
+    # spread of the radii O(h³) at least
     assert errors[0] / errors[1] > 3.5
     assert heights[0] / heights[1] > 7.0
 
