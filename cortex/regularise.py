@@ -23,6 +23,14 @@ What.  After a step, every node ν moves within the surface toward the weighted 
   the flow distorts it.
 * ``umbrella`` — uniform weights 1/valence (the classical umbrella operator; moves the nodes
   of an icosphere already at t = 0, by up to ≈ 0.05 h).
+* ``isotropic`` — springs on the 1-ring edges with rest lengths from the node areas,
+  d_ν = ω P_ν Σ_a (l_νa − L_νa) ê_νa / valence,  L_νa = ½(L_ν + L_a),  L_ν = (2 A_ν/√3)^½
+  (the edge of an equilateral valence-6 mesh with node area A_ν).  The laplacian and umbrella
+  weights equalise the spacing *along* each mesh direction: a uniformly stretched neck (a
+  cylinder of any row spacing) is their equilibrium, so a deep furrow's triangles still become
+  long and thin around the ring.  The springs' tension l − L is uniform along a meridian at
+  equilibrium and vanishes at the isotropic poles, so every triangle tends to isotropy: rows of
+  nodes move into the neck, the meridional spacing shrinking with the azimuthal one.
 
 The node then lands on the surface through its own local parabolic fit (:class:`cortex.fit.Geometry`):
 in the node's frame (ξ̂, η̂, n̂₀) with d = ξ ξ̂ + η η̂ the new point is the fitted graph at
@@ -55,11 +63,11 @@ import scipy.sparse as sp
 from cortex.fit import D_ETA, D_ETAETA, D_XI, D_XIETA, D_XIXI, VALUE, Geometry
 
 __all__ = ["METHODS", "Regulariser", "reference_weights", "uniform_weights", "interpolation_matrix",
-           "tangential_shift", "triangle_qualities", "keep_volume"]
+           "tangential_shift", "spring_pull", "triangle_qualities", "keep_volume"]
 
 #: The methods this module implements (the enum of ``mesh.regularisation.method`` in
 #: cortex/schemas/run.yaml, its single source, must match: a test checks it).
-METHODS = ("none", "laplacian", "umbrella")
+METHODS = ("none", "laplacian", "umbrella", "isotropic")
 
 
 def triangle_qualities(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -114,12 +122,33 @@ def reference_weights(mesh, geometry: Geometry | None = None) -> tuple[np.ndarra
     return ring, w * mask
 
 
-def tangential_shift(geometry: Geometry, ring: np.ndarray, weights: np.ndarray, strength: float) -> np.ndarray:
+def tangential_shift(geometry: Geometry, ring: np.ndarray, weights: np.ndarray, strength: float,
+                     pull: np.ndarray | None = None) -> np.ndarray:
     """In-plane coordinates (N, 2) [R] of each node's move in its fit frame (ξ̂, η̂):
-    ``strength`` × the tangential part of Σ_a w_a X_a − X_ν."""
+    ``strength`` × the tangential part of ``pull`` (N, 3), by default Σ_a w_a X_a − X_ν."""
     points = geometry.mesh.points
-    pull = np.einsum("nk,nki->ni", weights, points[ring]) - points
+    if pull is None:
+        pull = np.einsum("nk,nki->ni", weights, points[ring]) - points
     return strength * np.einsum("ni,nai->na", pull, geometry.fit.frame[:, :2])
+
+
+def spring_pull(mesh) -> np.ndarray:
+    """Σ_a (l_νa − L_νa) ê_νa / valence (N, 3) [R]: the 1-ring edge springs with rest lengths
+    L_νa = ½(L_ν + L_a), L_ν = (2 A_ν/√3)^½ from the node areas (see ``isotropic``).
+
+    >>> from cortex.mesh import icosphere
+    >>> m = icosphere(642)
+    >>> bool(np.linalg.norm(spring_pull(m), axis=1).max() < 0.05 * m.mean_edge_length)   # nearly an equilibrium
+    True
+    """
+    ring, mask = mesh.padded_rings(order=1)
+    safe = np.where(mask, ring, np.arange(mesh.n_nodes)[:, None])
+    edges = mesh.points[safe] - mesh.points[:, None, :]
+    length = np.linalg.norm(edges, axis=2)
+    size = np.sqrt(2.0 * mesh.node_areas / np.sqrt(3.0))
+    rest = 0.5 * (size[:, None] + size[safe])
+    stretch = np.where(mask, (length - rest) / np.where(mask, length, 1.0), 0.0)
+    return np.einsum("nk,nki->ni", stretch, edges) / mesh.valence[:, None]
 
 
 def interpolation_matrix(geometry: Geometry, local: np.ndarray) -> sp.csr_matrix:
@@ -184,8 +213,10 @@ class Regulariser:
         self.geometry_of = geometry_of or Geometry
         if method == "laplacian":
             self.ring, self.weights = reference_weights(reference, self.geometry_of(reference))
-        else:
+        elif method == "umbrella":
             self.ring, self.weights = uniform_weights(reference)
+        else:  # isotropic (the springs of the current mesh), none
+            self.ring = self.weights = None
 
     def step(self, mesh, geometry: Geometry | None = None):
         """(points, W): the regularised node positions (N, 3) and the remap matrix W of the nodal
@@ -193,6 +224,7 @@ class Regulariser:
         if self.method == "none":
             return np.array(mesh.points), None
         geometry = geometry if geometry is not None else self.geometry_of(mesh)
-        local = tangential_shift(geometry, self.ring, self.weights, self.strength)
+        pull = spring_pull(mesh) if self.method == "isotropic" else None
+        local = tangential_shift(geometry, self.ring, self.weights, self.strength, pull)
         w = interpolation_matrix(geometry, local)
         return keep_volume(w @ mesh.points, mesh, geometry.normal), w
