@@ -52,9 +52,10 @@ def test_reference_weights_reproduce_the_initial_mesh():
     assert np.abs(moved - m.points).max() > 0.01 * m.mean_edge_length
 
 
-def test_jittered_sphere_is_restored_on_the_sphere():
+@pytest.mark.parametrize("method", ["laplacian", "isotropic"])
+def test_jittered_sphere_is_restored_on_the_sphere(method):
     m, distorted = jittered_sphere(642)
-    reg = regularise.Regulariser(m, "laplacian", strength=0.5)
+    reg = regularise.Regulariser(m, method, strength=0.5)
     q0 = regularise.triangle_qualities(distorted.points, m.faces).min()
     mesh, field = distorted, smooth(distorted.points)
     for _ in range(5):
@@ -62,8 +63,9 @@ def test_jittered_sphere_is_restored_on_the_sphere():
         field = remap @ field
         mesh = mesh.moved(points)
     q = regularise.triangle_qualities(mesh.points, m.faces).min()
-    assert q0 < 0.45 and q > 0.9  # measured 0.385 -> 0.95
-    # the nodes stay on a sphere to the accuracy of the local fits (measured spread 4.3e-5 at h = 0.15;
+    assert q0 < 0.45 and q > 0.83  # measured 0.385 -> 0.95 (laplacian), 0.86 (isotropic)
+    # the nodes stay on a sphere to the accuracy of the local fits (measured spread 4.3e-5 at h = 0.15
+    # for laplacian;
     # the volume-keeping offset shrinks it uniformly, by the volume the better triangles gain)
     radius = np.linalg.norm(mesh.points, axis=1)
     assert np.ptp(radius) < 2e-4 and abs(radius.mean() - 1.0) < 2e-3
