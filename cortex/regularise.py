@@ -23,14 +23,16 @@ What.  After a step, every node ν moves within the surface toward the weighted 
   the flow distorts it.
 * ``umbrella`` — uniform weights 1/valence (the classical umbrella operator; moves the nodes
   of an icosphere already at t = 0, by up to ≈ 0.05 h).
-* ``isotropic`` — springs on the 1-ring edges with rest lengths from the node areas,
-  d_ν = ω P_ν Σ_a (l_νa − L_νa) ê_νa / valence,  L_νa = ½(L_ν + L_a),  L_ν = (2 A_ν/√3)^½
-  (the edge of an equilateral valence-6 mesh with node area A_ν).  The laplacian and umbrella
-  weights equalise the spacing *along* each mesh direction: a uniformly stretched neck (a
-  cylinder of any row spacing) is their equilibrium, so a deep furrow's triangles still become
-  long and thin around the ring.  The springs' tension l − L is uniform along a meridian at
-  equilibrium and vanishes at the isotropic poles, so every triangle tends to isotropy: rows of
-  nodes move into the neck, the meridional spacing shrinking with the azimuthal one.
+* ``isotropic`` — the laplacian pull plus 1-ring edge springs with rest lengths from the node
+  areas, d_ν = ω P_ν [½ (Σ_a w_νa X_a − X_ν) + ½ Σ_a (l_νa − L_νa) ê_νa / k_ν],
+  L_νa = ½(L_ν + L_a), L_ν = (12 A_ν/(√3 k_ν))^½ (k_ν the valence: the edge of k_ν equilateral
+  triangles of node area A_ν).  The laplacian and umbrella weights equalise the spacing *along*
+  each mesh direction: a uniformly stretched neck (a cylinder of any row spacing) is their
+  equilibrium, so a deep furrow's triangles still become long and thin around the ring (2562
+  nodes, bdf2: edges 0.011 × 0.12 R at R_f = 0.24).  The springs' tension l − L is uniform along a
+  meridian at equilibrium and vanishes at the isotropic poles, so they drive every triangle
+  toward isotropy (rows of nodes move into the neck); alone they are unstable next to the
+  valence-5 nodes (a necked 642-node sphere folded after ~40 sweeps), the laplacian half damps that.
 
 The node then lands on the surface through its own local parabolic fit (:class:`cortex.fit.Geometry`):
 in the node's frame (ξ̂, η̂, n̂₀) with d = ξ ξ̂ + η η̂ the new point is the fitted graph at
@@ -133,8 +135,9 @@ def tangential_shift(geometry: Geometry, ring: np.ndarray, weights: np.ndarray, 
 
 
 def spring_pull(mesh) -> np.ndarray:
-    """Σ_a (l_νa − L_νa) ê_νa / valence (N, 3) [R]: the 1-ring edge springs with rest lengths
-    L_νa = ½(L_ν + L_a), L_ν = (2 A_ν/√3)^½ from the node areas (see ``isotropic``).
+    """Σ_a (l_νa − L_νa) ê_νa / k_ν (N, 3) [R]: the 1-ring edge springs with rest lengths
+    L_νa = ½(L_ν + L_a), L_ν = (12 A_ν/(√3 k_ν))^½ from the node areas A_ν and valences k_ν
+    (see ``isotropic``).
 
     >>> from cortex.mesh import icosphere
     >>> m = icosphere(642)
@@ -145,7 +148,7 @@ def spring_pull(mesh) -> np.ndarray:
     safe = np.where(mask, ring, np.arange(mesh.n_nodes)[:, None])
     edges = mesh.points[safe] - mesh.points[:, None, :]
     length = np.linalg.norm(edges, axis=2)
-    size = np.sqrt(2.0 * mesh.node_areas / np.sqrt(3.0))
+    size = np.sqrt(12.0 * mesh.node_areas / (np.sqrt(3.0) * mesh.valence))
     rest = 0.5 * (size[:, None] + size[safe])
     stretch = np.where(mask, (length - rest) / np.where(mask, length, 1.0), 0.0)
     return np.einsum("nk,nki->ni", stretch, edges) / mesh.valence[:, None]
@@ -211,11 +214,11 @@ class Regulariser:
             raise ValueError(f"mesh.regularisation.strength: must be in (0, 1], got {strength!r}")
         self.method, self.strength = method, strength
         self.geometry_of = geometry_of or Geometry
-        if method == "laplacian":
+        if method in ("laplacian", "isotropic"):
             self.ring, self.weights = reference_weights(reference, self.geometry_of(reference))
         elif method == "umbrella":
             self.ring, self.weights = uniform_weights(reference)
-        else:  # isotropic (the springs of the current mesh), none
+        else:  # none
             self.ring = self.weights = None
 
     def step(self, mesh, geometry: Geometry | None = None):
@@ -224,7 +227,10 @@ class Regulariser:
         if self.method == "none":
             return np.array(mesh.points), None
         geometry = geometry if geometry is not None else self.geometry_of(mesh)
-        pull = spring_pull(mesh) if self.method == "isotropic" else None
+        pull = None
+        if self.method == "isotropic":
+            pull = 0.5 * (np.einsum("nk,nki->ni", self.weights, mesh.points[self.ring]) - mesh.points) \
+                + 0.5 * spring_pull(mesh)
         local = tangential_shift(geometry, self.ring, self.weights, self.strength, pull)
         w = interpolation_matrix(geometry, local)
         return keep_volume(w @ mesh.points, mesh, geometry.normal), w

@@ -74,8 +74,9 @@ properties:
               none: nodes move along their normals only (MODEL.md section 4); laplacian: toward
               the 1-ring mean with weights that reproduce the initial mesh (the initial mesh is the
               equilibrium: nothing moves at t = 0); umbrella: toward the plain 1-ring mean;
-              isotropic: 1-ring edge springs with rest lengths from the node areas (drives every
-              triangle toward isotropy: rows of nodes move into a deep neck).
+              isotropic: half the laplacian pull plus half that of 1-ring edge springs with rest
+              lengths from the node areas (drives every triangle toward isotropy: rows of nodes
+              move into a deep neck).
             type: string
             enum: [none, laplacian, umbrella, isotropic]
             default: none
