@@ -390,6 +390,7 @@ class SurfaceModel(Model):
             labels, zeta = state.labels, remap @ state.zeta
         new = SurfaceState(state.mesh.moved(points), zeta, state.t, state.step, dict(state.extra), labels)
         new.extra["update_time"] = float(state.extra.get("update_time", 0.0)) + time.perf_counter() - t0
+        new.extra["unregularised_points"] = state.mesh.points  # the step's move before the sweep (error estimates)
         return new, remap
 
     def checkpoint(self, state: SurfaceState, history: dict) -> dict:

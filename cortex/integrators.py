@@ -239,7 +239,8 @@ class _LinearlyImplicit(Integrator):
         if history.get("plan_start"):
             return None
         euler = state.mesh.points + dt * solution.normal_velocity[:, None] * solution.geometry.normal
-        return float(np.max(np.linalg.norm(new_state.mesh.points - euler, axis=1)))
+        moved = new_state.extra.get("unregularised_points", new_state.mesh.points)  # the step's own move
+        return float(np.max(np.linalg.norm(moved - euler, axis=1)))
 
     def _solve_plan(self, model, state, dt, history, plan, previous, volume=True):
         import time
