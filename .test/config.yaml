@@ -54,7 +54,7 @@ stability:
 
 depth:
   run: {time: {t_end: 0.04, furrow_stop: 0.1, save_every: 2}}
-  regularisations: [none, laplacian]
+  regularisations: [none, isotropic]
   grid:
     - {resolution: [162], dt: [1.0e-2], integrator: [bdf2]}
 

@@ -83,7 +83,7 @@ stability:
 # step limit (2.7e-3 at 642 nodes), the implicit steps far beyond it.
 depth:
   run: {time: {t_end: 3.0, furrow_stop: 0.1, save_every: 100}}
-  regularisations: [none, laplacian]
+  regularisations: [none, isotropic]
   grid:
     - {resolution: [642], dt: [2.0e-3], integrator: [explicit-euler]}
     - {resolution: [642], dt: [2.5e-2], integrator: [bdf2, linearly-implicit]}

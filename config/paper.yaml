@@ -76,7 +76,7 @@ stability:
 # reachable depth: 642 and 2562 nodes (explicit Euler below the step limit of each mesh)
 depth:
   run: {time: {t_end: 10.0, furrow_stop: 0.1, save_every: 100}}
-  regularisations: [none, laplacian]
+  regularisations: [none, laplacian, isotropic]
   grid:
     - {resolution: [642], dt: [2.0e-3], integrator: [explicit-euler]}
     - {resolution: [2562], dt: [5.0e-4], integrator: [explicit-euler]}
