@@ -110,15 +110,19 @@ def furrow(method: str, integrator: str = "bdf2", n_nodes: int = 642, dt: float 
                             "time": {"integrator": integrator, "dt": dt, "t_end": t_end, "save_every": 5}})
 
 
-@pytest.mark.parametrize("integrator, dt", [("bdf2", 0.05), ("linearly-implicit", 0.05), ("explicit-euler", 2e-3)])
-def test_regularised_furrow_matches_the_unregularised_one(integrator, dt):
+@pytest.mark.parametrize("integrator, dt, method", [("bdf2", 0.05, "laplacian"), ("bdf2", 0.05, "isotropic"),
+                                                    ("linearly-implicit", 0.05, "laplacian"),
+                                                    ("explicit-euler", 2e-3, "isotropic")])
+def test_regularised_furrow_matches_the_unregularised_one(integrator, dt, method):
     t_end = 0.5 if integrator != "explicit-euler" else 0.2
-    plain, smoothed = furrow("none", integrator, dt=dt, t_end=t_end), furrow("laplacian", integrator, dt=dt, t_end=t_end)
+    plain, smoothed = furrow("none", integrator, dt=dt, t_end=t_end), furrow(method, integrator, dt=dt, t_end=t_end)
     assert plain.attrs["status"] == smoothed.attrs["status"] == "completed"
     ratio = smoothed.furrow_radius.values / plain.furrow_radius.values
     # measured at 642 nodes to t = 0.5 (bdf2): 0.4 % (the mesh's own discretisation error differs)
     assert np.abs(ratio - 1.0).max() < 5e-3
-    assert np.abs(smoothed.volume_drift.values).max() < 1e-4 or integrator == "explicit-euler"
+    # the sweeps keep the volume: the implicit steps' volume rows hold it, explicit Euler drifts as without
+    drift = np.abs(smoothed.volume_drift.values).max()
+    assert drift < 1e-4 if integrator != "explicit-euler" else drift < 2 * np.abs(plain.volume_drift.values).max()
     # the nodes did slide: the worst triangle is better shaped
     assert smoothed.triangle_quality.values[-1] > plain.triangle_quality.values[-1]
     # ζ stays the scene's pattern of the material points: its range is kept
