@@ -118,7 +118,7 @@ def test_regularised_furrow_matches_the_unregularised_one(integrator, dt, method
     plain, smoothed = furrow("none", integrator, dt=dt, t_end=t_end), furrow(method, integrator, dt=dt, t_end=t_end)
     assert plain.attrs["status"] == smoothed.attrs["status"] == "completed"
     ratio = smoothed.furrow_radius.values / plain.furrow_radius.values
-    # measured at 642 nodes to t = 0.5 (bdf2): 0.4 % (the mesh's own discretisation error differs)
+    # measured at 642 nodes: 0.16–0.25 % (t = 0.5 implicit, 0.2 explicit; the meshes differ, so do their discretisation errors)
     assert np.abs(ratio - 1.0).max() < 5e-3
     # the sweeps keep the volume: the implicit steps' volume rows hold it, explicit Euler drifts as without
     drift = np.abs(smoothed.volume_drift.values).max()
