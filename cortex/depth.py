@@ -9,11 +9,14 @@ study) or ``time.t_end``.  :func:`reachable_depth` makes one row per run (dimens
   (the furrow radius of its last step: the reachable depth);
 * ``min_triangle_quality``, ``max_fit_condition``, ``max_volume_drift`` — the mesh at the end;
 * ``growth_time`` [t_a] — the first time the largest normal speed is GROWTH above its smallest
-  value so far (the onset of a growing mode: the furrow's own speed falls monotonically in
-  every stable run measured, e.g. 2.2 → 0.09 R/t_a over t = 0…4 at 2562 nodes); NaN if never;
+  value so far (the onset of a growing mode: in the runs measured the furrow's own speed falls
+  from 2.2 to 0.09 R/t_a over t = 0…4 at 2562 nodes while a grid-scale mode makes it grow; in a
+  deep furrow, R_f < 0.35, it rises again, as the 1D reference's does: a conservative cutoff
+  there); NaN if never;
 * ``curve_difference`` — for a regularised run, the largest relative difference of its furrow
   radius from the unregularised run of the same (N, integrator, Δt) over the times both ran
-  and before either had a growing mode (t < ``compared_until``); NaN for the unregularised runs.
+  and before either had a growing mode (t < ``compared_until``), and ``agrees_until``, the last
+  time up to which the two agree within AGREEMENT (0.5 %); NaN for the unregularised runs.
 
 :func:`plot_reachable_depth` draws the furrow-radius curves (solid: none, dashed: regularised)
 and the reachable depth per run.
@@ -23,10 +26,12 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["GROWTH", "growth_time", "reachable_depth", "plot_reachable_depth"]
+__all__ = ["GROWTH", "AGREEMENT", "growth_time", "reachable_depth", "plot_reachable_depth"]
 
 #: A normal speed this factor above its smallest value so far marks a growing mode.
 GROWTH = 1.25
+#: The regularised furrow-radius curve "agrees" with the unregularised one within this (relative).
+AGREEMENT = 5e-3
 
 
 def growth_time(time: np.ndarray, speed: np.ndarray, factor: float = GROWTH) -> float:
@@ -72,7 +77,7 @@ def reachable_depth(runs) -> "xr.Dataset":
             max_volume_drift=float(np.nanmax(np.abs(ds["volume_drift"].values))),
             growth_time=growth_time(t, speed), curve=(t, r)))
     for row in rows:
-        row["curve_difference"] = row["compared_until"] = float("nan")
+        row["curve_difference"] = row["compared_until"] = row["agrees_until"] = float("nan")
         if row["regularisation"] == "none":
             continue
         partner = [p for p in rows if p["regularisation"] == "none" and
@@ -84,10 +89,13 @@ def reachable_depth(runs) -> "xr.Dataset":
         (ta, ra), (tb, rb) = p["curve"], row["curve"]
         s = ta < until if until > ta[0] else ta <= until
         row["compared_until"] = float(until)
-        row["curve_difference"] = float(np.max(np.abs(np.interp(ta[s], tb, rb) / ra[s] - 1.0)))
+        difference = np.abs(np.interp(ta[s], tb, rb) / ra[s] - 1.0)
+        row["curve_difference"] = float(np.max(difference))
+        off = np.flatnonzero(difference > AGREEMENT)
+        row["agrees_until"] = float(ta[s][off[0] - 1] if off.size and off[0] > 0 else ta[s][-1] if not off.size else ta[0])
     names = [k for k in rows[0] if k != "curve"] if rows else []
     out = xr.Dataset({k: ("run", np.array([row[k] for row in rows])) for k in names})
-    units = dict(dt="t_a", end_time="t_a", furrow_radius="R", growth_time="t_a", compared_until="t_a")
+    units = dict(dt="t_a", end_time="t_a", furrow_radius="R", growth_time="t_a", compared_until="t_a", agrees_until="t_a")
     for k, u in units.items():
         if k in out:
             out[k].attrs["units"] = u
@@ -97,8 +105,8 @@ def reachable_depth(runs) -> "xr.Dataset":
 
 def plot_reachable_depth(runs, output, dpi: int = 150):
     """Figure: furrow radius against time of every depth run (one panel per N; colour: integrator;
-    solid: no regularisation, dashed: regularised; a marker where each run ended, labelled by its
-    reason) — the reachable depth."""
+    line style: regularisation, solid none; a marker where each run ended, labelled by its reason
+    unless t_end) — the reachable depth."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -118,12 +126,13 @@ def plot_reachable_depth(runs, output, dpi: int = 150):
                 continue
             t, r = _curve(ds)
             reg = str(row.regularisation.values)
-            style = "-" if reg == "none" else "--"
+            style = {"none": "-", "laplacian": "--", "isotropic": ":"}.get(reg, "-.")
             label = f"{row.integrator.values} dt={float(row.dt):g}, {reg}"
             ax.plot(t, r, style, color=colours[str(row.integrator.values)], label=label)
             ax.plot(t[-1], r[-1], "x" if str(row.status.values) in ("unstable", "failed") else "o",
                     color=colours[str(row.integrator.values)])
-            ax.annotate(str(row.reason.values), (t[-1], r[-1]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+            if str(row.reason.values) != "t_end":
+                ax.annotate(str(row.reason.values), (t[-1], r[-1]), fontsize=7, xytext=(3, 3), textcoords="offset points")
         ax.axhline(0.1, color="0.6", lw=0.8, ls=":")
         ax.set_title(f"N = {n}")
         ax.set_xlabel("t [t_a]")

@@ -175,3 +175,4 @@ def test_reachable_depth_table_compares_before_a_growing_mode():
     assert table.compared_until.values[1] == pytest.approx(0.4)
     assert table.curve_difference.values[1] == pytest.approx(0.004, rel=1e-9)  # before t = 0.4 (0.6 against 0.5 at 0.4)
     assert np.isnan(table.curve_difference.values[0])
+    assert table.agrees_until.values[1] == pytest.approx(0.3)  # 0.4 % at t = 0.2, 0.29 % at 0.3
