@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .splines import EVEN, ODD, ParitySpline
+from .splines import EVEN, ODD, ParitySpline, joined
 
 __all__ = ["Geometry", "Shape", "sphere", "shape_from_samples"]
 
@@ -103,10 +103,36 @@ class Shape:
         zs = [both[nu, ..., 1] for nu in range(order + 1)]
         return xs, zs
 
-    def geometry(self, s) -> Geometry:
-        """All geometric coefficients of the ODE at the points s (array (m,), 0 <= s <= L_h)."""
+    def gauss_derivatives(self, order: int = 1) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Derivatives 0..order of x and z at the 6 Gauss-Legendre points of every knot interval,
+        flattened interval by interval (as :meth:`derivatives` at ``s_i + h GL_NODES``, to round-off)."""
+        both = self._xz_spline.at_fractions(GL_NODES, order).reshape(order + 1, -1, 2)
+        return [both[nu, :, 0] for nu in range(order + 1)], [both[nu, :, 1] for nu in range(order + 1)]
+
+    def knot_derivatives(self, order: int = 1) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Derivatives 0..order of x and z at the knots (as :meth:`derivatives` at ``self.s``, to round-off)."""
+        both = self._xz_spline.at_fractions((0.0,), order, count=self.n_intervals + 1)[:, :, 0]
+        return [both[nu, :, 0] for nu in range(order + 1)], [both[nu, :, 1] for nu in range(order + 1)]
+
+    def quadrature_weights(self) -> np.ndarray:
+        """Weights of the Gauss points of :meth:`gauss_derivatives` (label units, R)."""
+        return np.tile((self.half_length / self.n_intervals) * GL_WEIGHTS, self.n_intervals)
+
+    def geometry(self, s, also: ParitySpline | None = None):
+        """All geometric coefficients of the ODE at the points s (array (m,), 0 <= s <= L_h).
+
+        ``also``: a parity spline on the same knots (e.g. the active tension) evaluated at s in the
+        same pass; then the result is (Geometry, its values (m,[ d])).
+        """
         s = np.atleast_1d(np.asarray(s, dtype=float))
-        (x, xp, xpp, xppp), (z, zp, zpp, zppp) = self.derivatives(s, 3)
+        if also is None:
+            both = self._xz_spline.evaluate(s, 3)
+        else:
+            every = joined(self._xz_spline, also).evaluate(s, 3)
+            both, extra = every[..., :2], every[0, :, 2:]
+            if np.ndim(also.values) == 1:
+                extra = extra[:, 0]
+        (x, xp, xpp, xppp), (z, zp, zpp, zppp) = ([both[nu, :, c] for nu in range(4)] for c in (0, 1))
         jac = np.hypot(xp, zp)
         cos_psi = xp / jac
         sin_psi = zp / jac
@@ -120,8 +146,9 @@ class Shape:
         c2 = np.where(pole, c1, sin_psi / safe_x)
         c2 = self._regularise_near_pole(s, c1, c2)
         dH = dc1 + c * (c1 - c2)
-        return Geometry(s=s, x=x, z=z, jac=jac, cos_psi=cos_psi, sin_psi=sin_psi,
+        geom = Geometry(s=s, x=x, z=z, jac=jac, cos_psi=cos_psi, sin_psi=sin_psi,
                         c1=c1, c2=c2, dH=dH, c=c, pole=pole)
+        return geom if also is None else (geom, extra)
 
     def _regularise_near_pole(self, s, c1, c2):
         """Replace sin psi / x for 0 < s < s_c by C1 + (C2 - C1)(s_c) (s/s_c)^2.
@@ -152,26 +179,18 @@ class Shape:
         """Pole-to-pole distance 2 |z(0)| along the symmetry axis (R)."""
         return float(-2.0 * self.z[0])
 
-    def _quadrature_points(self) -> tuple[np.ndarray, np.ndarray]:
-        h = self.half_length / self.n_intervals
-        pts = (self.s[:-1, None] + h * GL_NODES[None, :]).ravel()
-        wts = np.tile(h * GL_WEIGHTS, self.n_intervals)
-        return pts, wts
-
     @property
     def volume(self) -> float:
         """Enclosed volume 2 pi int_0^{L_h} x^2 z' ds (both halves; R^3)."""
-        pts, wts = self._quadrature_points()
-        (x, _), (_, zp) = self.derivatives(pts, 1)
-        return float(2.0 * np.pi * np.sum(wts * x**2 * zp))
+        (x, _), (_, zp) = self.gauss_derivatives(1)
+        return float(2.0 * np.pi * np.sum(self.quadrature_weights() * x**2 * zp))
 
     @property
     def area(self) -> float:
         """Surface area 4 pi int_0^{L_h} x J ds (both halves; R^2)."""
-        pts, wts = self._quadrature_points()
-        (x, xp), (_, zp) = self.derivatives(pts, 1)
+        (x, xp), (_, zp) = self.gauss_derivatives(1)
         jac = np.hypot(xp, zp)
-        return float(4.0 * np.pi * np.sum(wts * x * jac))
+        return float(4.0 * np.pi * np.sum(self.quadrature_weights() * x * jac))
 
     def sample_meridian(self, n_samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The full meridian, pole -> equator -> pole, at n_samples points (odd n).

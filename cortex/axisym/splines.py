@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-__all__ = ["ParitySpline", "EVEN", "ODD"]
+__all__ = ["ParitySpline", "EVEN", "ODD", "joined"]
 
 EVEN = 1
 ODD = -1
@@ -104,18 +104,58 @@ def _neighbour_index(period: int) -> np.ndarray:
     return index
 
 
-@functools.lru_cache(maxsize=16)
-def _derivative_weights(spacing: float, max_order: int) -> tuple[np.ndarray, np.ndarray]:
-    """Power index and factor: d^nu/ds^nu of sum_p a_p t^p is sum_p a_p F[nu, p] t^I[nu, p]."""
+@functools.lru_cache(maxsize=8)
+def _derivative_table(max_order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Power index and factor for a unit spacing: d^nu/dt^nu of sum_p a_p t^p is sum_p a_p F[nu, p] t^I[nu, p]."""
     power = np.zeros((max_order + 1, _DEGREE + 1), dtype=np.intp)
     factor = np.zeros((max_order + 1, _DEGREE + 1))
     for nu in range(max_order + 1):
         for p in range(nu, _DEGREE + 1):
             power[nu, p] = p - nu
-            factor[nu, p] = math.perm(p, nu) / spacing ** nu
+            factor[nu, p] = math.perm(p, nu)
     power.flags.writeable = False
     factor.flags.writeable = False
     return power, factor
+
+
+def _derivative_weights(spacing: float, max_order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Power index and factor: d^nu/ds^nu of sum_p a_p t^p is sum_p a_p F[nu, p] t^I[nu, p] (t = s/h - j).
+
+    (Not cached by spacing: every shape of a trajectory has its own; the table is.)
+    """
+    power, factor = _derivative_table(max_order)
+    return power, factor / (spacing ** np.arange(max_order + 1))[:, None]
+
+
+@functools.lru_cache(maxsize=32)
+def _fraction_weights(fractions: tuple, max_order: int) -> np.ndarray:
+    """W[nu, k, p]: d^nu/dt^nu of t^p at t = fractions[k] (the label scaling 1/h^nu left out)."""
+    t = np.asarray(fractions, dtype=float)
+    weights = np.zeros((max_order + 1, t.size, _DEGREE + 1))
+    for nu in range(max_order + 1):
+        for p in range(nu, _DEGREE + 1):
+            weights[nu, :, p] = math.perm(p, nu) * t ** (p - nu)
+    weights.flags.writeable = False
+    return weights
+
+
+@functools.lru_cache(maxsize=64)
+def _fraction_tables(fractions: tuple, max_order: int, pole: tuple) -> tuple:
+    """Weights of :meth:`ParitySpline.at_fractions` (without the label scaling 1/h^nu).
+
+    plus (O, K, 6): derivative nu of t^p at t_k; minus (O, K, 6, d): the same at the mirror
+    fractions times pole (-1)^nu / 2; mirror_j (3, K): the mirror intervals of intervals 0, 1, 2.
+    """
+    t = np.asarray(fractions)
+    plus = _fraction_weights(fractions, max_order)
+    mirror_t = tuple(float(x) for x in np.where(t > 0.0, 1.0 - t, 0.0))
+    sign = np.multiply.outer(0.5 * (-1.0) ** np.arange(max_order + 1), np.asarray(pole, dtype=float))
+    minus = _fraction_weights(mirror_t, max_order)[..., None] * sign[:, None, None, :]  # (O, K, 6, d)
+    mirror_j = -np.arange(3)[:, None] - (t > 0.0)[None, :]
+    out = (plus, minus, mirror_j)
+    for arr in out:
+        arr.flags.writeable = False
+    return out
 
 
 def _periodic_quintic_coefficients(samples: np.ndarray) -> np.ndarray:
@@ -152,18 +192,19 @@ class ParitySpline:
         values = np.asarray(values, dtype=float)
         if values.ndim < 1 or values.shape[0] < 5:
             raise ValueError(f"values: need at least 5 knot values, got shape {values.shape}")
-        if not np.all(np.isfinite(values)):
+        if not np.isfinite(values).all():
             raise ValueError("values: knot values must be finite")
-        if not (np.isfinite(half_length) and half_length > 0):
+        if not (math.isfinite(half_length) and half_length > 0):
             raise ValueError(f"half_length: must be positive, got {half_length!r}")
         pole = np.asarray(pole, dtype=float)
         equator = np.asarray(equator, dtype=float)
         product = (pole * equator).reshape(-1)
-        if np.any(product != product[0]):
+        if product.size > 1 and np.any(product != product[0]):
             raise ValueError("pole, equator: the parity product must be the same for all columns")
         self.values = values
         self.half_length = float(half_length)
         self.pole = pole if pole.ndim else int(pole)
+        self._pole_key = tuple(pole.reshape(-1).tolist())
         self.equator = equator if equator.ndim else int(equator)
         n = values.shape[0] - 1
         self.spacing = self.half_length / n
@@ -192,12 +233,15 @@ class ParitySpline:
             self._full_polynomials = self._interval_polynomials(np.arange(self.period_intervals))
         return self._full_polynomials.take(j % self.period_intervals, axis=0)
 
-    def _evaluate_raw(self, s: np.ndarray, max_order: int) -> np.ndarray:
-        """Derivatives 0..max_order of the periodic spline S at s (no parity symmetrisation)."""
+    def _evaluate_raw(self, s: np.ndarray, max_order: int, columns: np.ndarray | None = None) -> np.ndarray:
+        """Derivatives 0..max_order of the periodic spline S at s (no parity symmetrisation);
+        with ``columns`` (int (m,)) only column columns[i] at point s[i]: result (max_order + 1, m)."""
         u = s / self.spacing
         j = np.floor(u)
         t = u - j
         poly = self._polynomials_of(j.astype(np.intp))  # (m, 6, ...)
+        if columns is not None:
+            poly = poly[np.arange(s.size), :, columns]  # (m, 6)
         powers = np.empty((s.size, _DEGREE + 1))
         powers[:, 0] = 1.0
         powers[:, 1] = t
@@ -209,28 +253,120 @@ class ParitySpline:
             return (weights @ poly[:, :, None])[:, :, 0].T  # (max_order + 1, m)
         return np.moveaxis(weights @ poly, 0, 1)  # (max_order + 1, m, d)
 
-    def evaluate(self, s, max_order: int = 0) -> np.ndarray:
-        """All derivatives 0..max_order at the points s: array (max_order + 1, m[, d])."""
+    def evaluate(self, s, max_order: int = 0, columns=None) -> np.ndarray:
+        """All derivatives 0..max_order at the points s: array (max_order + 1, m[, d]).
+
+        ``columns`` (vector splines only): integer array of the shape of s, the column to
+        evaluate at each point; the result is then (max_order + 1, *s.shape).
+        """
         s = np.asarray(s, dtype=float)
         flat = s.reshape(-1)
+        cols = None if columns is None else np.asarray(columns, dtype=np.intp).reshape(-1)
         near = np.abs(flat) < self._pole_zone
         if not np.any(near):
-            out = self._evaluate_raw(flat, max_order)
+            out = self._evaluate_raw(flat, max_order, cols)
         else:
             sn = flat[near]
-            both = self._evaluate_raw(np.concatenate([flat, -sn]), max_order)
+            both = self._evaluate_raw(np.concatenate([flat, -sn]), max_order,
+                                      None if cols is None else np.concatenate([cols, cols[near]]))
             out, minus = both[:, :flat.size], both[:, flat.size:]
             plus = out[:, near]
+            pole = self.pole if cols is None or np.ndim(self.pole) == 0 else self.pole[cols[near]]
             for nu in range(max_order + 1):
                 # d^nu/ds^nu of f(-s) is (-1)^nu f^(nu)(-s)
-                sign = self.pole * (-1) ** nu
+                sign = pole * (-1) ** nu
                 out[nu][near] = 0.5 * (plus[nu] + sign * minus[nu])
-        return out.reshape((max_order + 1,) + s.shape + out.shape[2:])
+        return out.reshape((max_order + 1,) + s.shape + (out.shape[2:] if cols is None else ()))
 
     def __call__(self, s, nu: int = 0) -> np.ndarray:
         return self.evaluate(s, nu)[nu]
+
+    def at_fractions(self, fractions, max_order: int = 0, count: int | None = None) -> np.ndarray:
+        """All derivatives 0..max_order at the points s = (j + t_k) h of every knot interval.
+
+        The same values as :meth:`evaluate` at those points (to round-off), without locating the
+        points: the fractions t_k in [0, 1) are the same in every interval (e.g. Gauss nodes, or
+        0 for the knots), so the evaluation is one matrix product with the interval polynomials.
+
+        Parameters
+        ----------
+        fractions : sequence of K numbers in [0, 1)
+        max_order : highest derivative (label units, 1/h^nu included)
+        count : intervals j = 0 .. count - 1 (default N, the whole half meridian; N + 1 with
+            fractions (0,) gives the knots s_0 .. s_N)
+
+        Returns
+        -------
+        array (max_order + 1, count, K[, d])
+
+        >>> spl = ParitySpline(np.sin(np.linspace(0, np.pi / 2, 9)), np.pi / 2, ODD, EVEN)
+        >>> knots = spl.at_fractions((0.0,), 1, count=9)[:, :, 0]
+        >>> bool(np.allclose(knots, spl.evaluate(np.linspace(0, np.pi / 2, 9), 1), atol=1e-15))
+        True
+        """
+        fractions = tuple(float(t) for t in np.atleast_1d(fractions))
+        count = self._n if count is None else int(count)
+        if not (0 < count <= self._n + 1) or not all(0.0 <= t < 1.0 for t in fractions):
+            raise ValueError(f"at_fractions: need 0 < count <= {self._n + 1} and fractions in [0, 1), "
+                             f"got count {count}, fractions {fractions}")
+        plus_w, minus_w, mirror_j = _fraction_tables(fractions, max_order, self._pole_key)
+        scale = (1.0 / self.spacing) ** np.arange(max_order + 1)
+        plus_w = (plus_w * scale[:, None, None]).reshape(-1, _DEGREE + 1)
+        minus_w = minus_w * scale[:, None, None, None]
+        n_frac = len(fractions)
+        table = self._polynomials if self._polynomials.ndim == 3 else self._polynomials[:, :, None]
+        poly = table[_LOW:_LOW + count]  # (count, 6, d)
+        out = plus_w @ poly  # (count, O K, d)
+        # within three spacings of the pole the exact odd/even part (S(s) +/- S(-s)) / 2, as evaluate:
+        # -s = (-j - 1 + (1 - t)) h, or -j h for t = 0 (the same interval: exact parity at s = 0);
+        # minus_w carries the sign pole (-1)^nu and the factor 1/2
+        near = min(3, count)
+        mirror = (minus_w[None] * table[_LOW + mirror_j[:near]][:, None]).sum(axis=3)  # (near, O, K, d)
+        out[:near] = 0.5 * out[:near] + mirror.reshape(near, -1, mirror.shape[-1])
+        out = out.reshape(count, max_order + 1, n_frac, -1).transpose(1, 0, 2, 3)
+        return out if self._polynomials.ndim == 3 else out[..., 0]
 
     def derivatives(self, s, orders=(0, 1, 2, 3)) -> list[np.ndarray]:
         """The listed derivatives at the points s."""
         all_orders = self.evaluate(s, max(orders))
         return [all_orders[nu] for nu in orders]
+
+
+class _Joined(ParitySpline):
+    """Several parity splines on the same knots evaluated as one (their columns side by side)."""
+
+    def __init__(self, parts):
+        first = parts[0]
+        self.parts = parts
+        self.half_length, self.spacing, self._n = first.half_length, first.spacing, first._n
+        self._pole_zone = first._pole_zone
+        tables = [p._polynomials if p._polynomials.ndim == 3 else p._polynomials[:, :, None] for p in parts]
+        self._polynomials = np.concatenate(tables, axis=2)
+        self.pole = np.concatenate([np.broadcast_to(np.asarray(p.pole, dtype=float), t.shape[2:])
+                                    for p, t in zip(parts, tables)])
+        self._pole_key = tuple(self.pole.tolist())
+
+    def _polynomials_of(self, j: np.ndarray) -> np.ndarray:
+        if j.size == 0 or (j.min() >= -_LOW and j.max() <= self._n):
+            return self._polynomials.take(j + _LOW, axis=0)
+        parts = [p._polynomials_of(j) for p in self.parts]
+        return np.concatenate([q if q.ndim == 3 else q[:, :, None] for q in parts], axis=2)
+
+
+def joined(*splines: ParitySpline) -> ParitySpline:
+    """One evaluator of parity splines on the same knots (same half length and N): its columns are
+    the splines' columns in order, ``evaluate`` gives them all in one pass (the same values).
+
+    >>> a = ParitySpline(np.linspace(0, 1, 9) ** 2, 1.0, EVEN, EVEN)
+    >>> b = ParitySpline(np.stack([np.linspace(0, 1, 9), np.ones(9)], axis=-1), 1.0, [ODD, EVEN], [EVEN, ODD])
+    >>> both = joined(a, b).evaluate([0.0, 0.3, 1.0], 1)
+    >>> bool(np.allclose(both[..., 0], a.evaluate([0.0, 0.3, 1.0], 1)) and np.allclose(both[..., 1:], b.evaluate([0.0, 0.3, 1.0], 1)))
+    True
+    """
+    if not splines:
+        raise ValueError("joined: need at least one spline")
+    first = splines[0]
+    for other in splines[1:]:
+        if other._n != first._n or other.half_length != first.half_length:
+            raise ValueError("joined: the splines must share their knots (N and half length)")
+    return _Joined(list(splines))
