@@ -114,7 +114,12 @@ properties:
             maximum: 1
             default: 0.5
           every:
-            description: One sweep after every this many steps, >= 1.
+            description: >-
+              One sweep after every this many steps, >= 1. The relaxation is per sweep, so the
+              sweeps per unit time (1 / (every dt)) set how far the mesh departs from the normal
+              motion's: keep every*dt about the same when comparing time steps (explicit Euler at
+              dt = 5e-4 sweeping every step moved the 2562-node furrow-radius curve by 3.7 %,
+              bdf2 at dt = 1/66 by 0.5-0.7 %).
             type: integer
             minimum: 1
             default: 1
