@@ -63,6 +63,12 @@ viscosity_ratio:
   seed: 1
   eta_cb: 0.0
 
+depth:
+  run: {time: {t_end: 0.04, furrow_stop: 0.1, save_every: 2}}
+  regularisations: [none, isotropic]
+  grid:
+    - {resolution: [162], dt: [1.0e-2], integrator: [bdf2]}
+
 figures:
   meridians: {eta_b_ratio: 1.0, zeta_hat: 9.0, times: [0.0, 0.04]}
   dpi: 80

@@ -95,6 +95,17 @@ viscosity_ratio:
   seed: 1
   eta_cb: 0.0
 
+# Reachable furrow depth (cortex.depth): 3D furrow runs until they fail, reach the furrow stop
+# (0.1 R) or t_end, without and with tangential mesh regularisation (mesh.regularisation); 642
+# nodes here (about 1.5 min on 2 cores), 2562 in config/paper.yaml. Explicit Euler below its
+# step limit (2.7e-3 at 642 nodes), the implicit steps far beyond it.
+depth:
+  run: {time: {t_end: 3.0, furrow_stop: 0.1, save_every: 100}}
+  regularisations: [none, isotropic]
+  grid:
+    - {resolution: [642], dt: [2.0e-3], integrator: [explicit-euler]}
+    - {resolution: [642], dt: [2.5e-2], integrator: [bdf2, linearly-implicit]}
+
 figures:
   meridians: {eta_b_ratio: 1.0, zeta_hat: 9.0, times: [0.0, 0.25, 0.5]}
   dpi: 150
