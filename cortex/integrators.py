@@ -161,7 +161,8 @@ class ExplicitEuler(Integrator):
 
         after = model.solve(new_state, model.build(new_state), solution)
         history["pending"] = (new_state, after)
-        u0 = solution.normal_velocity[:, None] * solution.geometry.normal
+        before = history.get("previous", solution)  # remapped to the new nodes by a regularisation sweep
+        u0 = before.normal_velocity[:, None] * before.geometry.normal
         u1 = after.normal_velocity[:, None] * after.geometry.normal
         return float(0.5 * dt * np.max(np.linalg.norm(u1 - u0, axis=1)))
 

@@ -64,6 +64,10 @@ LIMITS = {
 GRID_MODE_STEPS = 2
 GRID_MODE_GROWTH = 2.0
 
+#: A remainder of the run shorter than this fraction of Δt is added to the step before it (a
+#: sliver step of ~1e-9 Δt made the implicit schemes' recorded flow meaningless).
+LAST_STEP_MERGE = 1e-3
+
 #: ``time.adaptive``: the step controller.  A step whose error estimate e (the integrator's
 #: :meth:`~cortex.integrators.Integrator.error_estimate`, of order Δt²) exceeds ``time.tolerance``
 #: is rejected and repeated with Δt·max(ADAPT_MIN_FACTOR, ADAPT_SAFETY·√(tol/e)); an accepted
@@ -291,7 +295,9 @@ def run(resolved: dict, *, output=None, progress=None, model=None, resume: bool 
                 t = float(state.t)
                 if adaptive:
                     dt = float(history.setdefault("adaptive_dt", dt))
-                step_dt = min(dt, t_end - t) if t < t_done else dt  # the last step lands on t_end
+                # the last step lands on t_end, and is never a sliver: a remainder below
+                # LAST_STEP_MERGE·Δt is taken together with the step before it
+                step_dt = (t_end - t if t + dt >= t_end - LAST_STEP_MERGE * dt else dt) if t < t_done else dt
                 new_state = None
                 try:
                     if adaptive and t < t_done:

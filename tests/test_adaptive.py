@@ -81,3 +81,13 @@ def test_adaptive_resume_repeats_the_uninterrupted_run(tmp_path):
     assert resumed.attrs["resumed_from_step"] == 4
     skip = [v for v in full.attrs["nondeterministic"].split() if v in full.variables]
     assert resumed.drop_vars(skip).drop_attrs().identical(full.drop_vars(skip).drop_attrs())
+
+
+def test_the_last_step_lands_on_t_end_without_a_sliver():
+    """10 steps of 0.03 (1 − 1e-5) leave 3e-6 of t_end = 0.3: merged into the 10th step, not an 11th
+    step of 1e-4 Δt (whose flow, with an implicit scheme, is meaningless)."""
+    dt = 0.03 * (1 - 1e-5)
+    ds = simulate({"mesh": {"n_nodes": 42}, "time": {"integrator": "explicit-euler", "dt": dt, "t_end": 0.3}})
+    t = ds.time.values
+    assert t.size == 11 and t[-1] == pytest.approx(0.3, abs=1e-15)
+    assert np.diff(t)[-1] == pytest.approx(0.3 - 9 * dt, rel=1e-9)  # = dt + 3e-6
