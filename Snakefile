@@ -43,6 +43,7 @@ include: "workflow/rules/furrow.smk"
 include: "workflow/rules/stability.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/depth.smk"
+include: "workflow/rules/performance.smk"
 include: "workflow/rules/export.smk"
 
 
@@ -57,6 +58,7 @@ localrules:
     stability_table,
     depth_table,
     plot_reachable_depth,
+    plot_scaling,
     export,
     plot_convergence,
     plot_reference_neighbour,

@@ -69,6 +69,8 @@ depth:
   grid:
     - {resolution: [162], dt: [1.0e-2], integrator: [bdf2]}
 
+scaling: {sizes: [42, 162], steps: 2, repeats: 1}
+
 figures:
   meridians: {eta_b_ratio: 1.0, zeta_hat: 9.0, times: [0.0, 0.04]}
   dpi: 80

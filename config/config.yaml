@@ -106,6 +106,10 @@ depth:
     - {resolution: [642], dt: [2.0e-3], integrator: [explicit-euler]}
     - {resolution: [642], dt: [2.5e-2], integrator: [bdf2, linearly-implicit]}
 
+# Cost against N (cortex bench scaling): the cold flow solve, a warm furrow step and the peak
+# memory per size, as a log-log figure (config/paper.yaml: up to 40962 nodes).
+scaling: {sizes: [162, 642, 2562], steps: 5, repeats: 3}
+
 figures:
   meridians: {eta_b_ratio: 1.0, zeta_hat: 9.0, times: [0.0, 0.25, 0.5]}
   dpi: 150

@@ -98,6 +98,9 @@ depth:
     - {resolution: [2562], dt: [5.0e-4], integrator: [explicit-euler]}
     - {resolution: [642, 2562], dt: [1.0e-2], integrator: [bdf2, linearly-implicit]}
 
+# The issue-10 scaling study: exponents from 2562 to 40962 nodes, peak memory at 40962.
+scaling: {sizes: [162, 642, 2562, 10242, 40962], steps: 10, repeats: 3}
+
 figures:
   meridians: {eta_b_ratio: 1.0, zeta_hat: 9.0, times: [0.0, 0.5, 1.0, 2.0]}
   dpi: 200

@@ -9,8 +9,8 @@ description: >-
   Units: lengths in R, viscosities in eta_s, times in t_a = eta_s/zeta0.
 type: object
 additionalProperties: false
-required: [validation, reference_neighbour, run, furrow, accuracy, stability, viscosity_ratio, depth, figures,
-  renders, resources]
+required: [validation, reference_neighbour, run, furrow, accuracy, stability, viscosity_ratio, depth, scaling,
+  figures, renders, resources]
 $defs:
   run:
     description: A (partial) run config of cortex.simulate; missing keys take the package defaults.
@@ -236,6 +236,17 @@ properties:
             resolution: {$ref: "#/$defs/resolutions"}
             dt: {$ref: "#/$defs/positive_numbers"}
             integrator: {$ref: "#/$defs/integrators"}
+  scaling:
+    description: >-
+      scaling study (cortex bench scaling): per icosphere size the cold deformable flow solve, the
+      warm furrow step and the peak memory; one job that takes every core while it times
+    type: object
+    additionalProperties: false
+    required: [sizes, steps, repeats]
+    properties:
+      sizes: {$ref: "#/$defs/sizes"}
+      steps: {description: warm furrow steps timed per size, type: integer, minimum: 1}
+      repeats: {description: cold solves per size (one above 10242 nodes), type: integer, minimum: 1}
   figures:
     type: object
     additionalProperties: false

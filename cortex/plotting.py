@@ -13,7 +13,7 @@ import numpy as np
 from cortex.io import atomic_output
 
 __all__ = ["plot_convergence", "plot_reference_neighbour", "plot_accuracy_speed",
-           "plot_furrow_radius", "plot_meridians", "plot_stability_map", "plot_viscosity_ratio"]
+           "plot_furrow_radius", "plot_meridians", "plot_stability_map", "plot_viscosity_ratio", "plot_scaling"]
 
 
 def _figure(**kwargs):
@@ -519,3 +519,59 @@ def _figure_legend(fig, axes, max_columns=None) -> None:
                 names.append(n)
     ncol = len(names) if max_columns is None else min(max_columns, len(names))
     fig.legend(handles, names, loc="outside lower center", ncol=max(ncol, 1), fontsize="small")
+
+
+def _scaling_rows(rows):
+    """Rows of :func:`cortex.bench.bench_scaling` from a list or its CSV file (numbers as floats)."""
+    if isinstance(rows, (str, bytes)) or hasattr(rows, "__fspath__"):
+        import csv
+
+        with open(rows, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    out = []
+    for r in rows:
+        out.append({k: (v if k == "load" else float(v)) for k, v in r.items()})
+    return sorted(out, key=lambda r: r["n_nodes"])
+
+
+def plot_scaling(rows, path, dpi: int = 150):
+    """Scaling study (:func:`cortex.bench.bench_scaling`): wall and CPU time of a cold deformable
+    flow solve and of a warm furrow step against N (log-log, exponents fitted over the three
+    largest sizes, :func:`cortex.bench.fit_exponent`), and the peak memory per size.
+
+    ``rows``: the bench rows or the CSV of ``cortex bench scaling --csv``.  Returns ``path``.
+    """
+    from cortex.bench import fit_exponent
+
+    rows = _scaling_rows(rows)
+    if not rows:
+        raise ValueError("plot_scaling: no rows")
+    n = [r["n_nodes"] for r in rows]
+    n_min = n[-3] if len(n) >= 3 else n[0]
+    fig, (ax_t, ax_m) = _figure(ncols=2, figsize=(10, 4))
+    for key, label, style, colour in (("flow_s", "cold flow solve", "o-", "C0"),
+                                      ("flow_cpu_s", "cold flow solve, CPU", "o--", "C0"),
+                                      ("step_s", "warm furrow step", "s-", "C1"),
+                                      ("step_cpu_s", "warm furrow step, CPU", "s--", "C1")):
+        exponent = fit_exponent(rows, key, n_min=n_min) if len(n) > 1 else float("nan")
+        ax_t.loglog(n, [r[key] for r in rows], style, color=colour, label=f"{label}: $N^{{{exponent:.2f}}}$")
+    ax_t.set_xlabel("nodes N")
+    ax_t.set_ylabel("wall time [s]")
+    ax_t.set_title(f"time per solve and per step (exponents from N ≥ {int(n_min)})", fontsize=9)
+    ax_t.legend(fontsize=8)
+    ax_t.grid(True, which="both", alpha=0.3)
+    ax_m.loglog(n, [r["rss_peak_mib"] for r in rows], "o-", color="C2", label="peak resident memory")
+    ax_m.axhline(2048, color="grey", ls=":", label="2 GiB")
+    ax_m.set_xlabel("nodes N")
+    ax_m.set_ylabel("memory [MiB]")
+    ax_m.set_title("peak memory of one size's process", fontsize=9)
+    ax_m.legend(fontsize=8)
+    ax_m.grid(True, which="both", alpha=0.3)
+    for ax in (ax_t, ax_m):
+        ax.set_xticks(n)
+        ax.set_xticklabels([str(int(v)) for v in n])
+        ax.xaxis.set_minor_formatter(_null_formatter())
+    loads = sorted({str(r.get("load", "?")) for r in rows})
+    fig.suptitle(f"cortex bench scaling: furrow, ζ̂ = 9 (machine load {', '.join(loads)})", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path, dpi)

@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parents[1]
 TEST_CONFIG = REPO / ".test" / "config.yaml"
 PNG = b"\x89PNG\r\n\x1a\n"
 FIGURES = ("convergence", "reference_neighbour", "accuracy_speed", "furrow_radius", "meridians", "stability_map",
-           "viscosity_ratio", "shapes")
+           "viscosity_ratio", "shapes", "reachable_depth", "scaling")
 
 
 def _snakemake(workdir, *args, timeout=600):
@@ -77,6 +77,7 @@ def test_every_expected_file(pipeline):
     for path in ("validation/validation.nc", "validation/convergence.csv", "validation/reference_neighbour.nc",
                  "accuracy/accuracy.csv", "stability/stability.csv", "stability/stability.nc",
                  "validation/viscosity_ratio.nc", "validation/viscosity_ratio.csv",
+                 "depth/depth.csv", "depth/depth.nc", "performance/scaling.csv",
                  "export/summary.csv", "export/summary.nc", "export/cortex_dataset.nc"):
         assert (out / path).stat().st_size > 0, path
     jobs = sum(n for rule, n in counts.items() if rule not in ("all", "total"))

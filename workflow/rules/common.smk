@@ -255,7 +255,7 @@ def render_run():
 def figure_files():
     files = [f"results/figures/{name}.png" for name in
              ("convergence", "reference_neighbour", "accuracy_speed", "furrow_radius", "stability_map",
-              "viscosity_ratio")]
+              "viscosity_ratio", "scaling")]
     if meridian_runs():
         files.append("results/figures/meridians.png")
     return files
