@@ -16,7 +16,10 @@ study) or ``time.t_end``.  :func:`reachable_depth` makes one row per run (dimens
 * ``curve_difference`` — for a regularised run, the largest relative difference of its furrow
   radius from the unregularised run of the same (N, integrator, Δt) over the times both ran
   and before either had a growing mode (t < ``compared_until``), and ``agrees_until``, the last
-  time up to which the two agree within AGREEMENT (0.5 %); NaN for the unregularised runs.
+  time up to which the two agree within AGREEMENT (0.5 %); NaN for the unregularised runs;
+* with an axisymmetric ``reference`` run of the same physics: ``furrow_radius_1d``, its furrow
+  radius at ``end_time``, and ``lag_1d`` = furrow_radius / furrow_radius_1d − 1 (the 3D
+  discretisation error of the reached depth; NaN past the reference's end).
 
 :func:`plot_reachable_depth` draws the furrow-radius curves (solid: none, dashed: regularised)
 and the reachable depth per run.
@@ -59,11 +62,19 @@ def _regularisation(ds) -> str:
     return str(ds.attrs.get("mesh_regularisation_method", "none"))
 
 
-def reachable_depth(runs) -> "xr.Dataset":
-    """One row per depth run (NetCDF paths or Datasets), see the module docstring."""
+def _load(run):
     import xarray as xr
 
-    datasets = [xr.load_dataset(r) if not isinstance(r, xr.Dataset) else r for r in runs]
+    return run if isinstance(run, xr.Dataset) else xr.load_dataset(run)
+
+
+def reachable_depth(runs, reference=None) -> "xr.Dataset":
+    """One row per depth run (NetCDF paths or Datasets), see the module docstring; ``reference``:
+    the axisymmetric run (path or Dataset) the 3D depths are compared with, or None."""
+    import xarray as xr
+
+    datasets = [_load(r) for r in runs]
+    ref = _curve(_load(reference)) if reference is not None else None
     rows = []
     for ds in datasets:
         t, r = _curve(ds)
@@ -76,6 +87,10 @@ def reachable_depth(runs) -> "xr.Dataset":
             max_fit_condition=float(np.nanmax(ds["fit_condition"].values)),
             max_volume_drift=float(np.nanmax(np.abs(ds["volume_drift"].values))),
             growth_time=growth_time(t, speed), curve=(t, r)))
+        if ref is not None:
+            inside = ref[0][0] <= t[-1] <= ref[0][-1] + 1e-12
+            r1 = float(np.interp(t[-1], *ref)) if inside else float("nan")
+            rows[-1].update(furrow_radius_1d=r1, lag_1d=float(r[-1] / r1 - 1.0) if inside else float("nan"))
     for row in rows:
         row["curve_difference"] = row["compared_until"] = row["agrees_until"] = float("nan")
         if row["regularisation"] == "none":
@@ -95,7 +110,8 @@ def reachable_depth(runs) -> "xr.Dataset":
         row["agrees_until"] = float(ta[s][off[0] - 1] if off.size and off[0] > 0 else ta[s][-1] if not off.size else ta[0])
     names = [k for k in rows[0] if k != "curve"] if rows else []
     out = xr.Dataset({k: ("run", np.array([row[k] for row in rows])) for k in names})
-    units = dict(dt="t_a", end_time="t_a", furrow_radius="R", growth_time="t_a", compared_until="t_a", agrees_until="t_a")
+    units = dict(dt="t_a", end_time="t_a", furrow_radius="R", growth_time="t_a", compared_until="t_a", agrees_until="t_a",
+                 furrow_radius_1d="R", lag_1d="1")
     for k, u in units.items():
         if k in out:
             out[k].attrs["units"] = u
@@ -103,18 +119,21 @@ def reachable_depth(runs) -> "xr.Dataset":
     return out
 
 
-def plot_reachable_depth(runs, output, dpi: int = 150):
+def plot_reachable_depth(runs, output, dpi: int = 150, reference=None):
     """Figure: furrow radius against time of every depth run (one panel per N; colour: integrator;
     line style: regularisation, solid none; a marker where each run ended, labelled by its reason
-    unless t_end) — the reachable depth."""
+    unless t_end) — the reachable depth; the axisymmetric ``reference`` run in black."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import xarray as xr
 
-    datasets = [xr.load_dataset(r) if not isinstance(r, xr.Dataset) else r for r in runs]
-    table = reachable_depth(datasets)
+    from cortex.io import atomic_output
+
+    datasets = [_load(r) for r in runs]
+    ref = _load(reference) if reference is not None else None
+    table = reachable_depth(datasets, ref)
     sizes = sorted(set(int(n) for n in table.n_nodes.values))
     integrators = sorted(set(str(i) for i in table.integrator.values))
     colours = dict(zip(integrators, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
@@ -133,6 +152,9 @@ def plot_reachable_depth(runs, output, dpi: int = 150):
                     color=colours[str(row.integrator.values)])
             if str(row.reason.values) != "t_end":
                 ax.annotate(str(row.reason.values), (t[-1], r[-1]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        if ref is not None:
+            t1, r1 = _curve(ref)
+            ax.plot(t1, r1, "-", color="k", lw=1.2, label=f"axisymmetric reference ({ref.attrs.get('integrator', '1D')})")
         ax.axhline(0.1, color="0.6", lw=0.8, ls=":")
         ax.set_title(f"N = {n}")
         ax.set_xlabel("t [t_a]")
@@ -141,6 +163,7 @@ def plot_reachable_depth(runs, output, dpi: int = 150):
     axes[0][0].set_ylabel("furrow radius [R]")
     fig.suptitle("Reachable furrow depth (x: unstable/failed, o: completed or stopped)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(output, dpi=dpi)
+    with atomic_output(output) as tmp:
+        fig.savefig(tmp, format=str(output).rsplit(".", 1)[-1], dpi=dpi)
     plt.close(fig)
     return table

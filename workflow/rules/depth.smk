@@ -43,9 +43,36 @@ rule depth_run:
         "../scripts/depth_run.py"
 
 
+DEPTH_REFERENCE = "results/depth/{base}/axisymmetric_reference.nc"
+
+
+def depth_reference():
+    return DEPTH_REFERENCE.format(base=base_name(study_run("depth")))
+
+
+# the 1D furrow of the same physics, the depths' reference (adaptive ROS2, tolerance 1e-5 R)
+rule depth_reference:
+    output:
+        DEPTH_REFERENCE,
+    params:
+        run=lambda w: BASES[w.base],
+        overrides=["model=axisymmetric", "time.integrator=rosenbrock2", "time.dt=1e-3", "time.adaptive=true",
+                   "time.tolerance=1e-5"],
+    log:
+        log_of(DEPTH_REFERENCE),
+    benchmark:
+        benchmark_of(DEPTH_REFERENCE)
+    threads: 1
+    resources:
+        **resources_of("simulate"),
+    script:
+        "../scripts/depth_run.py"
+
+
 rule depth_table:
     input:
-        lambda w: depth_runs(),
+        runs=lambda w: depth_runs(),
+        reference=lambda w: depth_reference(),
     output:
         csv="results/depth/depth.csv",
         nc="results/depth/depth.nc",
@@ -62,7 +89,8 @@ rule depth_table:
 
 rule plot_reachable_depth:
     input:
-        lambda w: depth_runs(),
+        runs=lambda w: depth_runs(),
+        reference=lambda w: depth_reference(),
     output:
         report("results/figures/reachable_depth.png", caption="../report/reachable_depth.rst", category="Furrow"),
     params:

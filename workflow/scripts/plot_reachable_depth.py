@@ -5,4 +5,5 @@ sys.stdout = sys.stderr = open(snakemake.log[0], "w", buffering=1)  # noqa: F821
 
 from cortex.depth import plot_reachable_depth
 
-plot_reachable_depth(list(snakemake.input), snakemake.output[0], dpi=snakemake.params.dpi)  # noqa: F821
+plot_reachable_depth(list(snakemake.input.runs), snakemake.output[0], dpi=snakemake.params.dpi,  # noqa: F821
+                     reference=snakemake.input.reference)  # noqa: F821
