@@ -29,6 +29,7 @@ RULES = [
     ({"solver": {"fit_degree": 4, "fit_rings": 2}}, "3d", "solver.fit_degree given"),
     ({"solver": {"method": "least-squares"}}, "3d", "solver.method given"),
     ({"output": {"float32": True}}, "3d", "output.float32 given"),
+    ({"mesh": {"regularisation": {"method": "isotropic"}}}, "3d", "mesh.regularisation.method given"),
     ({"time": {"integrator": "bdf2"}}, "3d", "time.integrator bdf2 exists only in the 3d model"),
     ({"time": {"integrator": "rosenbrock2"}}, "axisymmetric", "time.integrator rosenbrock2 exists only in the axisymmetric"),
     ({"time": {"integrator": "explicit-euler"}}, "axisymmetric", "scene furrow is axisymmetric"),
@@ -91,7 +92,7 @@ def test_the_resolved_model_is_hashed_and_resolves_to_itself():
 def test_model_keys_come_from_the_schema():
     keys = cc.model_keys()
     assert set(keys["3d"]) == {"mesh.n_nodes", "mesh.file", "solver.method", "solver.fit_degree", "solver.fit_rings",
-                               "solver.reference_neighbour", "output.float32"}
+                               "solver.reference_neighbour", "output.float32", "mesh.regularisation.method"}
     assert set(keys["axisymmetric"]) == {"mesh.n_intervals", "solver.rtol", "solver.atol", "solver.max_nodes",
                                          "solver.bvp_method", "output.n_shape_samples"}
     props = cc.schema()["properties"]

@@ -92,7 +92,8 @@ properties:
           the weighted mean of its 1-ring and lands on its local surface fit; the active tension
           (and an integrator's history) is carried to the new points by the same fit, so it stays
           attached to the material points moving normally. Keeps the triangles of a deep furrow
-          well shaped. The axisymmetric model re-parametrises its meridian every step and ignores it.
+          well shaped. A 3d key (the axisymmetric model re-parametrises its meridian every step):
+          given, model auto picks 3d.
         type: object
         additionalProperties: false
         properties:
@@ -107,6 +108,7 @@ properties:
             type: string
             enum: [none, laplacian, umbrella, isotropic]
             default: none
+            x-model: 3d  # read by this model only (model: auto, rules 4 and 6)
           strength:
             description: Fraction of the way to the weighted 1-ring mean per sweep, in (0, 1].
             type: number
