@@ -48,3 +48,27 @@ def convergence_order(kind, sizes, **case) -> tuple[float, list[float]]:
     h = [mesh(kind, n).mean_edge_length for n in sizes]
     slope = np.polyfit(np.log(h), np.log(errors), 1)[0]
     return float(slope), errors
+
+
+def deterministic(ds):
+    """The Dataset without the variables and attributes it lists as nondeterministic."""
+    skip = ds.attrs["nondeterministic"].split()
+    out = ds.drop_vars([v for v in skip if v in ds.variables])
+    out.attrs = {k: v for k, v in ds.attrs.items() if k not in skip}
+    return out
+
+
+def interrupted_and_resumed(resolved: dict, folder, at: int):
+    """(uninterrupted run, run interrupted after step ``at`` and resumed from its checkpoint) of a
+    resolved config with ``output.checkpoint_every`` set; both written under ``folder``."""
+    from cortex.simulation import run
+
+    full = run(resolved, output=folder / "full.nc")
+
+    def interrupt(info):
+        if info["step"] == at:
+            raise KeyboardInterrupt("test")
+
+    out = folder / "part.nc"
+    assert run(resolved, output=out, progress=interrupt).attrs["status"] == "interrupted"
+    return full, run(resolved, output=out, resume=True, log=lambda line: None)

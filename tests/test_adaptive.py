@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import deterministic, interrupted_and_resumed
 
 from cortex import config
-from cortex.simulation import checkpoint_path, run, simulate
+from cortex.simulation import simulate
 
 
 def furrow_1d(**time):
@@ -69,18 +70,9 @@ def test_adaptive_resume_repeats_the_uninterrupted_run(tmp_path):
     resolved = config.resolve({"mesh": {"n_nodes": 162}, "output": {"checkpoint_every": 4},
                                "time": {"integrator": "explicit-euler", "dt": 0.02, "t_end": 0.2, "adaptive": True,
                                         "tolerance": 1e-3}})
-    full = run(resolved, output=tmp_path / "full.nc")
-
-    def interrupt(info):
-        if info["step"] == 6:
-            raise KeyboardInterrupt
-
-    run(resolved, output=tmp_path / "part.nc", progress=interrupt)
-    assert checkpoint_path(tmp_path / "part.nc").exists()
-    resumed = run(resolved, output=tmp_path / "part.nc", resume=True, log=lambda line: None)
+    full, resumed = interrupted_and_resumed(resolved, tmp_path, 6)
     assert resumed.attrs["resumed_from_step"] == 4
-    skip = [v for v in full.attrs["nondeterministic"].split() if v in full.variables]
-    assert resumed.drop_vars(skip).drop_attrs().identical(full.drop_vars(skip).drop_attrs())
+    assert deterministic(resumed).drop_attrs().identical(deterministic(full).drop_attrs())
 
 
 def test_the_last_step_lands_on_t_end_without_a_sliver():

@@ -12,7 +12,6 @@ from cortex import config, regularise
 from cortex.fit import Geometry
 from cortex.integrators import remap_history
 from cortex.mesh import Mesh, icosphere
-from cortex.simulation import run
 
 
 def jittered_sphere(n_nodes: int, amplitude: float = 0.15, seed: int = 0):
@@ -131,20 +130,12 @@ def test_regularised_furrow_matches_the_unregularised_one(integrator, dt, method
 
 
 def test_resumed_regularised_bdf2_run_repeats_the_uninterrupted_one(tmp_path):
-    from test_robustness import deterministic
+    from conftest import deterministic, interrupted_and_resumed
 
     resolved = config.resolve({"mesh": {"n_nodes": 162, "regularisation": {"method": "laplacian", "every": 2}},
                                "time": {"integrator": "bdf2", "dt": 0.02, "t_end": 0.3, "save_every": 4},
                                "output": {"checkpoint_every": 5}})
-    full = run(resolved, output=tmp_path / "full.nc")
-
-    def interrupt(info):
-        if info["step"] == 12:
-            raise KeyboardInterrupt("test")
-
-    out = tmp_path / "part.nc"
-    assert run(resolved, output=out, progress=interrupt).attrs["status"] == "interrupted"
-    resumed = run(resolved, output=out, resume=True, log=lambda line: None)
+    full, resumed = interrupted_and_resumed(resolved, tmp_path, 12)
     assert resumed.attrs["resumed_from_step"] == 10
     assert deterministic(resumed).drop_attrs().identical(deterministic(full).drop_attrs())
 

@@ -2,31 +2,20 @@
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
 import textwrap
-import time
-from pathlib import Path
 
-import numpy as np
 import pytest
 import xarray as xr
+from conftest import deterministic
 
-from cortex import config, trajectory
+from cortex import config
 from cortex.simulation import checkpoint_path, run
 
 SMALL = {"mesh": {"n_nodes": 162}, "time": {"integrator": "explicit-euler", "dt": 2e-3, "t_end": 0.03, "save_every": 4},
          "output": {"checkpoint_every": 5}}
-
-
-def deterministic(ds):
-    """The Dataset without the variables and attributes it lists as nondeterministic."""
-    skip = ds.attrs["nondeterministic"].split()
-    out = ds.drop_vars([v for v in skip if v in ds.variables])
-    out.attrs = {k: v for k, v in ds.attrs.items() if k not in skip}
-    return out
 
 
 def test_rerun_is_identical_but_for_the_listed_nondeterministic_fields(tmp_path, monkeypatch):

@@ -358,21 +358,14 @@ def test_furrow_error_against_1d_at_642_nodes_to_t_half():
 
 
 def test_furrow_shear_resumes_with_its_vector_diagnostics(tmp_path):
+    from conftest import interrupted_and_resumed
+
     from cortex import config
-    from cortex.simulation import run
 
     resolved = config.resolve({"scene": "furrow-shear", "mesh": {"n_nodes": 42},
                                "time": {"dt": 4e-3, "t_end": 0.04, "save_every": 4},
                                "output": {"checkpoint_every": 3}})
-    full = run(resolved, output=tmp_path / "full.nc")
-
-    def interrupt(info):
-        if info["step"] == 7:
-            raise KeyboardInterrupt("test")
-
-    out = tmp_path / "part.nc"
-    assert run(resolved, output=out, progress=interrupt).attrs["status"] == "interrupted"
-    resumed = run(resolved, output=out, resume=True, log=lambda line: None)
+    full, resumed = interrupted_and_resumed(resolved, tmp_path, 7)
     assert resumed.attrs["resumed_from_step"] == 6
     for name in ("division_axis", "long_axis", "long_axis_inclination", "furrow_radius"):
         np.testing.assert_array_equal(resumed[name].values, full[name].values)
