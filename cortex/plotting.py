@@ -550,9 +550,9 @@ def plot_scaling(rows, path, dpi: int = 150):
     n_min = n[-3] if len(n) >= 3 else n[0]
     fig, (ax_t, ax_m) = _figure(ncols=2, figsize=(10, 4))
     for key, label, style, colour in (("flow_s", "cold flow solve", "o-", "C0"),
-                                      ("flow_cpu_s", "cold flow solve, CPU", "o--", "C0"),
+                                      ("flow_cpu_s", "cold flow solve, CPU (all threads)", "o--", "C0"),
                                       ("step_s", "warm furrow step", "s-", "C1"),
-                                      ("step_cpu_s", "warm furrow step, CPU", "s--", "C1")):
+                                      ("step_cpu_s", "warm furrow step, CPU (all threads)", "s--", "C1")):
         exponent = fit_exponent(rows, key, n_min=n_min) if len(n) > 1 else float("nan")
         ax_t.loglog(n, [r[key] for r in rows], style, color=colour, label=f"{label}: $N^{{{exponent:.2f}}}$")
     ax_t.set_xlabel("nodes N")
