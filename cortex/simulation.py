@@ -390,33 +390,39 @@ def adaptive_refusal(integrator: str, model: str) -> str:
 def _adaptive_step(integrator, model, state, dt, history, tolerance, dt_floor):
     """One accepted step of the controller (see ADAPT_SAFETY): (solution, new state, control
     diagnostics ``dt``, ``error_estimate``, ``rejected_steps``); the next proposed step is left in
-    ``history['adaptive_dt']``."""
+    ``history['adaptive_dt']``.  A trial step that fails (an invalid moved shape, a failed solve)
+    counts as rejected; if the controller gives up after such a failure, that failure is raised."""
     t = float(state.t)
+    error, failure = math.nan, None
     for rejected in range(ADAPT_MAX_REJECTIONS + 1):
         saved = dict(history)
-        solution = integrator.solve(model, state, dt, history)
-        new_state = integrator.advance(model, state, solution, dt, history)
-        error = integrator.error_estimate(model, state, solution, new_state, dt, history)
+        try:
+            solution = integrator.solve(model, state, dt, history)
+            new_state = integrator.advance(model, state, solution, dt, history)
+            error = integrator.error_estimate(model, state, solution, new_state, dt, history)
+            failure = None
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            error, failure = math.inf, exc
         if error is None:  # a start step: keep Δt
-            factor = 1.0
-        else:
-            error = float(error)
-            if not math.isfinite(error):
-                factor = ADAPT_MIN_FACTOR
-            else:
-                factor = ADAPT_SAFETY * math.sqrt(tolerance / error) if error > 0 else ADAPT_MAX_FACTOR
-                factor = min(ADAPT_MAX_FACTOR, max(ADAPT_MIN_FACTOR, factor))
-        if error is None or (math.isfinite(error) and error <= tolerance):
-            history["adaptive_dt"] = dt * factor if error is not None else dt
-            return solution, new_state, {"dt": float(dt), "error_estimate": math.nan if error is None else error,
-                                         "rejected_steps": int(rejected)}
+            history["adaptive_dt"] = dt
+            return solution, new_state, {"dt": float(dt), "error_estimate": math.nan, "rejected_steps": int(rejected)}
+        error = float(error)
+        if math.isfinite(error) and error <= tolerance:
+            factor = ADAPT_SAFETY * math.sqrt(tolerance / error) if error > 0 else ADAPT_MAX_FACTOR
+            history["adaptive_dt"] = dt * min(ADAPT_MAX_FACTOR, max(ADAPT_MIN_FACTOR, factor))
+            return solution, new_state, {"dt": float(dt), "error_estimate": error, "rejected_steps": int(rejected)}
         history.clear()
         history.update(saved)
-        dt = dt * min(factor, 0.5 if not math.isfinite(error) else factor)
+        factor = ADAPT_SAFETY * math.sqrt(tolerance / error) if math.isfinite(error) else ADAPT_MIN_FACTOR
+        dt *= min(1.0, max(ADAPT_MIN_FACTOR, factor))
         if dt < dt_floor:
+            if failure is not None:
+                raise failure
             raise _Stop("unstable", "dt_min", f"the adaptive step fell to {dt:.3g} < {dt_floor:.3g} "
-                                              f"(1e-4 time.dt) at t = {t:.6g}: the error estimate {error:.3g} stays "
-                                              f"above time.tolerance")
+                                              f"({ADAPT_DT_FLOOR:g} time.dt) at t = {t:.6g}: the error estimate "
+                                              f"{error:.3g} stays above time.tolerance")
+    if failure is not None:
+        raise failure
     raise _Stop("unstable", "dt_min", f"{ADAPT_MAX_REJECTIONS} rejected steps at t = {t:.6g} (error estimate "
                                       f"{error:.3g} above time.tolerance)")
 

@@ -51,6 +51,10 @@ def test_adaptive_explicit_euler_stays_stable_above_the_fixed_step_limit():
     assert int(ds.rejected_steps.sum()) >= 1 and ds.sizes["time"] < ref.sizes["time"] / 5
     assert np.nanmax(ds.dt) > 1.6e-2
     assert float(ds.furrow_radius[-1]) == pytest.approx(float(ref.furrow_radius[-1]), rel=3e-3)
+    # from Δt = t_end (a fixed step of 0.3 wrecks the mesh: stopped, triangle_quality): 8 rejections
+    wild = simulate({**base, "time": {**base["time"], "dt": 0.3, "adaptive": True, "tolerance": 1e-3}})
+    assert wild.attrs["status"] == "completed" and int(wild.rejected_steps.sum()) >= 3
+    assert float(wild.furrow_radius[-1]) == pytest.approx(float(ref.furrow_radius[-1]), rel=3e-3)
 
 
 def test_adaptive_bdf2_keeps_its_accuracy_with_variable_steps():
