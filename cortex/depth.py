@@ -68,7 +68,7 @@ def _load(run):
     return run if isinstance(run, xr.Dataset) else xr.load_dataset(run)
 
 
-def reachable_depth(runs, reference=None) -> "xr.Dataset":
+def reachable_depth(runs, reference=None) -> "xarray.Dataset":
     """One row per depth run (NetCDF paths or Datasets), see the module docstring; ``reference``:
     the axisymmetric run (path or Dataset) the 3D depths are compared with, or None."""
     import xarray as xr
@@ -127,7 +127,6 @@ def plot_reachable_depth(runs, output, dpi: int = 150, reference=None):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import xarray as xr
 
     from cortex.io import atomic_output
 

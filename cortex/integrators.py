@@ -267,8 +267,6 @@ class _LinearlyImplicit(Integrator):
         return model.solve(at, built, previous)
 
     def solve(self, model, state, dt, history):
-        import numpy as np
-
         if getattr(model, "fixed_shape", False):
             raise ValueError(f"time.integrator: {self.name} moves the surface; physics.fixed_shape must be false")
         history.setdefault("volume0", float(state.mesh.volume))
