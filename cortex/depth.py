@@ -68,7 +68,7 @@ def _load(run):
     return run if isinstance(run, xr.Dataset) else xr.load_dataset(run)
 
 
-def reachable_depth(runs, reference=None) -> "xarray.Dataset":
+def reachable_depth(runs, reference=None):
     """One row per depth run (NetCDF paths or Datasets), see the module docstring; ``reference``:
     the axisymmetric run (path or Dataset) the 3D depths are compared with, or None."""
     import xarray as xr
