@@ -21,15 +21,15 @@ study) or ``time.t_end``.  :func:`reachable_depth` makes one row per run (dimens
   radius at ``end_time``, and ``lag_1d`` = furrow_radius / furrow_radius_1d − 1 (the 3D
   discretisation error of the reached depth; NaN past the reference's end).
 
-:func:`plot_reachable_depth` draws the furrow-radius curves (solid: none, dashed: regularised)
-and the reachable depth per run.
+:func:`cortex.plotting.plot_reachable_depth` draws the furrow-radius curves and the reachable
+depth per run.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["GROWTH", "AGREEMENT", "growth_time", "reachable_depth", "plot_reachable_depth"]
+__all__ = ["GROWTH", "AGREEMENT", "growth_time", "reachable_depth", "furrow_curve", "load_run"]
 
 #: A normal speed this factor above its smallest value so far marks a growing mode.
 GROWTH = 1.25
@@ -48,21 +48,17 @@ def growth_time(time: np.ndarray, speed: np.ndarray, factor: float = GROWTH) -> 
     return float(np.asarray(time)[above[0]]) if above.size else float("nan")
 
 
-def _curve(ds, name="furrow_radius"):
-    """(time, values of ``name``) of a run's steps; a last step that lands on t_end within round-off
-    of the one before (a step of ~1e-9 t_a, whose flow is not representative) is dropped."""
-    t, r = np.asarray(ds["time"].values, dtype=float), np.asarray(ds[name].values, dtype=float)
-    keep = np.concatenate([np.diff(t) > 1e-6 * max(float(ds.attrs.get("time_dt", 1.0)), 1e-300), [True]])
-    if t.size > 1 and not keep[-2]:
-        keep[-2], keep[-1] = True, False
-    return t[keep], r[keep]
+def furrow_curve(ds, name="furrow_radius"):
+    """(time, values of ``name``) of a run's steps, float arrays."""
+    return np.asarray(ds["time"].values, dtype=float), np.asarray(ds[name].values, dtype=float)
 
 
 def _regularisation(ds) -> str:
     return str(ds.attrs.get("mesh_regularisation_method", "none"))
 
 
-def _load(run):
+def load_run(run):
+    """A trajectory Dataset from a path (or the Dataset itself)."""
     import xarray as xr
 
     return run if isinstance(run, xr.Dataset) else xr.load_dataset(run)
@@ -73,12 +69,12 @@ def reachable_depth(runs, reference=None):
     the axisymmetric run (path or Dataset) the 3D depths are compared with, or None."""
     import xarray as xr
 
-    datasets = [_load(r) for r in runs]
-    ref = _curve(_load(reference)) if reference is not None else None
+    datasets = [load_run(r) for r in runs]
+    ref = furrow_curve(load_run(reference)) if reference is not None else None
     rows = []
     for ds in datasets:
-        t, r = _curve(ds)
-        speed = _curve(ds, "max_normal_speed")[1]
+        t, r = furrow_curve(ds)
+        speed = furrow_curve(ds, "max_normal_speed")[1]
         rows.append(dict(
             n_nodes=int(ds.attrs["n_nodes"]), integrator=str(ds.attrs["integrator"]), dt=float(ds.attrs["time_dt"]),
             regularisation=_regularisation(ds), status=str(ds.attrs["status"]), reason=str(ds.attrs["status_reason"]),
@@ -117,52 +113,3 @@ def reachable_depth(runs, reference=None):
             out[k].attrs["units"] = u
     out.attrs.update(title="Reachable furrow depth per integrator and mesh regularisation", growth_factor=GROWTH)
     return out
-
-
-def plot_reachable_depth(runs, output, dpi: int = 150, reference=None):
-    """Figure: furrow radius against time of every depth run (one panel per N; colour: integrator;
-    line style: regularisation, solid none; a marker where each run ended, labelled by its reason
-    unless t_end) — the reachable depth; the axisymmetric ``reference`` run in black."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from cortex.io import atomic_output
-
-    datasets = [_load(r) for r in runs]
-    ref = _load(reference) if reference is not None else None
-    table = reachable_depth(datasets, ref)
-    sizes = sorted(set(int(n) for n in table.n_nodes.values))
-    integrators = sorted(set(str(i) for i in table.integrator.values))
-    colours = dict(zip(integrators, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
-    fig, axes = plt.subplots(1, len(sizes), figsize=(5.2 * len(sizes), 4.2), squeeze=False, sharey=True)
-    for ax, n in zip(axes[0], sizes):
-        for i, ds in enumerate(datasets):
-            row = table.isel(run=i)
-            if int(row.n_nodes) != n:
-                continue
-            t, r = _curve(ds)
-            reg = str(row.regularisation.values)
-            style = {"none": "-", "laplacian": "--", "isotropic": ":"}.get(reg, "-.")
-            label = f"{row.integrator.values} dt={float(row.dt):g}, {reg}"
-            ax.plot(t, r, style, color=colours[str(row.integrator.values)], label=label)
-            ax.plot(t[-1], r[-1], "x" if str(row.status.values) in ("unstable", "failed") else "o",
-                    color=colours[str(row.integrator.values)])
-            if str(row.reason.values) != "t_end":
-                ax.annotate(str(row.reason.values), (t[-1], r[-1]), fontsize=7, xytext=(3, 3), textcoords="offset points")
-        if ref is not None:
-            t1, r1 = _curve(ref)
-            ax.plot(t1, r1, "-", color="k", lw=1.2, label=f"axisymmetric reference ({ref.attrs.get('integrator', '1D')})")
-        ax.axhline(0.1, color="0.6", lw=0.8, ls=":")
-        ax.set_title(f"N = {n}")
-        ax.set_xlabel("t [t_a]")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    axes[0][0].set_ylabel("furrow radius [R]")
-    fig.suptitle("Reachable furrow depth (x: unstable/failed, o: completed or stopped)", fontsize=10)
-    fig.tight_layout()
-    with atomic_output(output) as tmp:
-        fig.savefig(tmp, format=str(output).rsplit(".", 1)[-1], dpi=dpi)
-    plt.close(fig)
-    return table

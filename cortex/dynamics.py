@@ -45,7 +45,7 @@ from cortex import scenes
 from cortex.assembly import assemble
 from cortex.fit import Geometry
 from cortex.flow import Flow, solve_assembled
-from cortex.mesh import Mesh, icosphere, read_mesh
+from cortex.mesh import Mesh, icosphere, read_mesh, triangle_qualities
 from cortex.simulation import Model
 from cortex.solve import matrix_reach, node_order
 
@@ -142,9 +142,7 @@ def pole_distance(mesh: Mesh, axis) -> float:
 
 def triangle_quality(mesh: Mesh) -> float:
     """Worst triangle quality 4√3 A / (l₁² + l₂² + l₃²) (1 for an equilateral triangle)."""
-    p = mesh.points[mesh.faces]
-    l2 = ((p[:, [1, 2, 0]] - p) ** 2).sum(axis=2).sum(axis=1)
-    return float(np.min(4.0 * np.sqrt(3.0) * mesh.face_areas / l2))
+    return float(np.min(triangle_qualities(mesh.points, mesh.faces)))
 
 
 def ring_mean(mesh: Mesh, values: np.ndarray) -> np.ndarray:
@@ -270,8 +268,6 @@ class SurfaceModel(Model):
 
     name = "3d"
     title = "Active viscous cortex trajectory (3D, triangulated surface)"
-    #: regularisation carries the material labels (True) or ζ itself (False, for comparison only)
-    carry_labels = True
 
     def __init__(self, config: dict):
         super().__init__(config)
@@ -383,11 +379,8 @@ class SurfaceModel(Model):
             return state, None
         t0 = time.perf_counter()
         points, remap = self.regulariser.step(state.mesh, self.geometry(state.mesh))
-        if self.carry_labels:
-            labels = remap @ (state.labels if state.labels is not None else state.mesh.points)
-            zeta = self.tension_of(labels)
-        else:
-            labels, zeta = state.labels, remap @ state.zeta
+        labels = remap @ (state.labels if state.labels is not None else state.mesh.points)
+        zeta = self.tension_of(labels)
         new = SurfaceState(state.mesh.moved(points), zeta, state.t, state.step, dict(state.extra), labels)
         new.extra["update_time"] = float(state.extra.get("update_time", 0.0)) + time.perf_counter() - t0
         new.extra["unregularised_points"] = state.mesh.points  # the step's move before the sweep (error estimates)

@@ -43,7 +43,7 @@ from cortex import checks
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["Mesh", "icosphere", "ellipsoid", "irregular_sphere", "read_mesh"]
+__all__ = ["Mesh", "icosphere", "ellipsoid", "irregular_sphere", "read_mesh", "triangle_qualities"]
 
 _MAX_SHOWN = 5  # offenders listed in error messages
 _AREA_RTOL = 1e-12  # a face is degenerate if 2*area <= _AREA_RTOL * (longest edge)**2
@@ -62,6 +62,18 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     """Mark an array read-only and return it."""
     a.flags.writeable = False
     return a
+
+
+def triangle_qualities(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Quality 4√3 A / (l₁² + l₂² + l₃²) of every triangle (1 equilateral, 0 degenerate), (F,).
+
+    >>> m = icosphere(162)
+    >>> bool(0.8 < triangle_qualities(m.points, m.faces).min() < 1.0)
+    True
+    """
+    p = np.asarray(points, dtype=float)[faces]
+    double_area = np.linalg.norm(_face_cross(points, faces), axis=1)
+    return 2.0 * np.sqrt(3.0) * double_area / ((p[:, [1, 2, 0]] - p) ** 2).sum(axis=(1, 2))
 
 
 def _face_cross(points: np.ndarray, faces: np.ndarray) -> np.ndarray:

@@ -13,7 +13,8 @@ import numpy as np
 from cortex.io import atomic_output
 
 __all__ = ["plot_convergence", "plot_reference_neighbour", "plot_accuracy_speed",
-           "plot_furrow_radius", "plot_meridians", "plot_stability_map", "plot_viscosity_ratio", "plot_scaling"]
+           "plot_furrow_radius", "plot_meridians", "plot_stability_map", "plot_viscosity_ratio", "plot_scaling",
+           "plot_reachable_depth"]
 
 
 def _figure(**kwargs):
@@ -575,3 +576,47 @@ def plot_scaling(rows, path, dpi: int = 150):
     fig.suptitle(f"cortex bench scaling: furrow, ζ̂ = 9 (machine load {', '.join(loads)})", fontsize=10)
     fig.tight_layout()
     return _save(fig, path, dpi)
+
+
+def plot_reachable_depth(runs, path, dpi: int = 150, reference=None):
+    """Reachable furrow depth: the furrow radius against time of every depth run (one panel per
+    N; colour: integrator; line style: regularisation, solid none; a marker where each run
+    ended, labelled by its reason unless t_end), the axisymmetric ``reference`` run in black.
+
+    ``runs``: trajectory paths or Datasets; returns the table of :func:`cortex.depth.reachable_depth`.
+    """
+    from cortex.depth import furrow_curve, load_run, reachable_depth
+
+    datasets = [load_run(r) for r in runs]
+    ref = load_run(reference) if reference is not None else None
+    table = reachable_depth(datasets, ref)
+    sizes = sorted(set(int(n) for n in table.n_nodes.values))
+    integrators = sorted(set(str(i) for i in table.integrator.values))
+    colours = {name: f"C{i}" for i, name in enumerate(integrators)}
+    fig, axes = _figure(ncols=len(sizes), figsize=(5.2 * len(sizes), 4.2), squeeze=False, sharey=True)
+    for ax, n in zip(axes[0], sizes):
+        for i, ds in enumerate(datasets):
+            row = table.isel(run=i)
+            if int(row.n_nodes) != n:
+                continue
+            t, r = furrow_curve(ds)
+            reg, integrator = str(row.regularisation.values), str(row.integrator.values)
+            style = {"none": "-", "laplacian": "--", "isotropic": ":"}.get(reg, "-.")
+            ax.plot(t, r, style, color=colours[integrator], label=f"{integrator} dt={float(row.dt):g}, {reg}")
+            ax.plot(t[-1], r[-1], "x" if str(row.status.values) in ("unstable", "failed") else "o",
+                    color=colours[integrator])
+            if str(row.reason.values) != "t_end":
+                ax.annotate(str(row.reason.values), (t[-1], r[-1]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        if ref is not None:
+            t1, r1 = furrow_curve(ref)
+            ax.plot(t1, r1, "-", color="k", lw=1.2, label=f"axisymmetric reference ({ref.attrs.get('integrator', '1D')})")
+        ax.axhline(0.1, color="0.6", lw=0.8, ls=":")
+        ax.set_title(f"N = {n}")
+        ax.set_xlabel("t [t_a]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0][0].set_ylabel("furrow radius [R]")
+    fig.suptitle("Reachable furrow depth (x: unstable/failed, o: completed or stopped)", fontsize=10)
+    fig.tight_layout()
+    _save(fig, path, dpi)
+    return table

@@ -63,6 +63,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from cortex.fit import D_ETA, D_ETAETA, D_XI, D_XIETA, D_XIXI, VALUE, Geometry
+from cortex.mesh import triangle_qualities
 
 __all__ = ["METHODS", "Regulariser", "reference_weights", "uniform_weights", "interpolation_matrix",
            "tangential_shift", "spring_pull", "triangle_qualities", "keep_volume"]
@@ -72,19 +73,21 @@ __all__ = ["METHODS", "Regulariser", "reference_weights", "uniform_weights", "in
 METHODS = ("none", "laplacian", "umbrella", "isotropic")
 
 
-def triangle_qualities(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Quality 4√3 A / (l₁² + l₂² + l₃²) of every triangle (1 equilateral, 0 degenerate), (F,)."""
-    p = np.asarray(points, dtype=float)[faces]
-    edges = p[:, [1, 2, 0]] - p
-    area2 = np.linalg.norm(np.cross(edges[:, 0], -edges[:, 2]), axis=1)  # 2 A
-    return 2.0 * np.sqrt(3.0) * area2 / (edges**2).sum(axis=(1, 2))
+def _ring(mesh):
+    """The padded 1-ring (N, K) with the padding pointing at the node itself, and its mask."""
+    ring, mask = mesh.padded_rings(order=1)
+    return np.where(mask, ring, np.arange(mesh.n_nodes)[:, None]), mask
+
+
+def _ring_pull(points: np.ndarray, ring: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Σ_a w_νa X_a − X_ν (N, 3): from each node to the weighted mean of its 1-ring."""
+    return np.einsum("nk,nki->ni", weights, points[ring]) - points
 
 
 def _local_ring(mesh, frame: np.ndarray):
     """The padded 1-ring (N, K), its mask and the in-plane coordinates (N, K, 2) of the ring
     nodes in each node's frame (rows ξ̂, η̂, n̂)."""
-    ring, mask = mesh.padded_rings(order=1)
-    safe = np.where(mask, ring, np.arange(mesh.n_nodes)[:, None])
+    safe, mask = _ring(mesh)
     offsets = mesh.points[safe] - mesh.points[:, None, :]
     local = np.einsum("nki,nai->nka", offsets, frame[:, :2])
     return safe, mask, local * mask[..., None]
@@ -92,8 +95,7 @@ def _local_ring(mesh, frame: np.ndarray):
 
 def uniform_weights(mesh) -> tuple[np.ndarray, np.ndarray]:
     """(ring, weights): the padded 1-ring (N, K) and the umbrella weights 1/valence (0 on padding)."""
-    ring, mask = mesh.padded_rings(order=1)
-    safe = np.where(mask, ring, np.arange(mesh.n_nodes)[:, None])
+    safe, mask = _ring(mesh)
     return safe, mask / mesh.valence[:, None].astype(float)
 
 
@@ -128,9 +130,8 @@ def tangential_shift(geometry: Geometry, ring: np.ndarray, weights: np.ndarray, 
                      pull: np.ndarray | None = None) -> np.ndarray:
     """In-plane coordinates (N, 2) [R] of each node's move in its fit frame (ξ̂, η̂):
     ``strength`` × the tangential part of ``pull`` (N, 3), by default Σ_a w_a X_a − X_ν."""
-    points = geometry.mesh.points
     if pull is None:
-        pull = np.einsum("nk,nki->ni", weights, points[ring]) - points
+        pull = _ring_pull(geometry.mesh.points, ring, weights)
     return strength * np.einsum("ni,nai->na", pull, geometry.fit.frame[:, :2])
 
 
@@ -144,8 +145,7 @@ def spring_pull(mesh) -> np.ndarray:
     >>> bool(np.linalg.norm(spring_pull(m), axis=1).max() < 0.05 * m.mean_edge_length)   # nearly an equilibrium
     True
     """
-    ring, mask = mesh.padded_rings(order=1)
-    safe = np.where(mask, ring, np.arange(mesh.n_nodes)[:, None])
+    safe, mask = _ring(mesh)
     edges = mesh.points[safe] - mesh.points[:, None, :]
     length = np.linalg.norm(edges, axis=2)
     size = np.sqrt(12.0 * mesh.node_areas / (np.sqrt(3.0) * mesh.valence))
@@ -229,8 +229,7 @@ class Regulariser:
         geometry = geometry if geometry is not None else self.geometry_of(mesh)
         pull = None
         if self.method == "isotropic":
-            pull = 0.5 * (np.einsum("nk,nki->ni", self.weights, mesh.points[self.ring]) - mesh.points) \
-                + 0.5 * spring_pull(mesh)
+            pull = 0.5 * _ring_pull(mesh.points, self.ring, self.weights) + 0.5 * spring_pull(mesh)
         local = tangential_shift(geometry, self.ring, self.weights, self.strength, pull)
         w = interpolation_matrix(geometry, local)
         return keep_volume(w @ mesh.points, mesh, geometry.normal), w

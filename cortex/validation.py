@@ -306,9 +306,7 @@ def write_convergence_csv(rows: list[dict], path) -> None:
 
 #: Variables of :func:`viscosity_ratio_map`: name -> (units, long_name).
 RATIO_MAP_VARIABLES = {
-    "E2": ("1", "relative node-area-weighted L2 error of the velocity"),
-    "Einf": ("1", "relative maximum-norm error of the velocity"),
-    "residual": ("1", "relative 2-norm of the discrete force-balance residual"),
+    **{name: SCALARS[name] for name in ("E2", "Einf", "residual")},
     "constraint_residual": ("R^3/t_a", "largest constraint residual"),
     "solve_time": ("s", "wall time of the constrained sparse solve"),
     "formulation": ("", "bulk formulation used (direct | mixed)"),
