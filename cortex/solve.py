@@ -110,12 +110,11 @@ def node_order(mesh, reach: int = 1) -> np.ndarray:
 
 
 def _node_order(mesh, reach: int) -> np.ndarray:
+    """Nested dissection of the graph of nodes at most ``reach`` edges apart (the ``reach``-th
+    power of the edge graph; for reach 1 and 2 the same ordering as the edges themselves and the
+    2-ring neighbourhoods give)."""
     if reach == 1:
         return nested_dissection(mesh.points, mesh.edges)
-    if reach == 2:
-        ring, mask = mesh.padded_rings(order=2)
-        rows = np.broadcast_to(np.arange(mesh.n_nodes)[:, None], ring.shape)
-        return nested_dissection(mesh.points, np.stack([rows[mask], ring[mask]], axis=1))
     n = mesh.n_nodes
     e = np.asarray(mesh.edges)
     adj = sp.csr_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n))
