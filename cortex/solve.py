@@ -94,36 +94,98 @@ def matrix_reach(method: str, rings: int = 1) -> int:
     return int(rings) * (1 if method == "collocation" else 2)
 
 
-def node_order(mesh, reach: int = 1) -> np.ndarray:
+#: Fill-reducing orderings of the mesh nodes (:func:`node_order`): "metis" (METIS's multilevel
+#: nested dissection through the ``pymetis`` package, the default where it is installed) and
+#: "geometric" (:func:`nested_dissection`, pure numpy, the fallback).  Measured on the furrow's
+#: collocation matrix (4 unknowns per node, SuperLU, one thread): 2562 nodes, L+U 2.32M against
+#: 2.60M non-zeros, a triangular solve 1.64 against 1.82 ms, the factorisation 80 against 93 ms;
+#: 10242 nodes 11.8M against 13.2M, 15.0 against 16.5 ms, 541 against 641 ms; the quartic 2-ring
+#: matrix at 642 nodes 1.15M against 1.25M.  METIS's ordering is deterministic (its fixed default
+#: seed: the same permutation in every process), so reruns and resumed runs stay identical.
+ORDERINGS = ("metis", "geometric")
+
+
+@functools.lru_cache(maxsize=1)
+def metis_available() -> bool:
+    """True when the ``pymetis`` package (METIS) can be loaded."""
+    try:
+        import pymetis  # noqa: F401
+    except (ImportError, OSError):
+        return False
+    return True
+
+
+def default_ordering() -> str:
+    """The node ordering used when none is asked for: the environment variable ``CORTEX_ORDERING``
+    (one of :data:`ORDERINGS`) if set, else "metis" where ``pymetis`` is installed, else
+    "geometric"."""
+    forced = os.environ.get("CORTEX_ORDERING", "").strip().lower()
+    if forced:
+        if forced not in ORDERINGS:
+            raise ValueError(f"CORTEX_ORDERING must be one of {ORDERINGS}, got {forced!r}")
+        if forced == "metis" and not metis_available():
+            raise ValueError("CORTEX_ORDERING=metis needs the package pymetis (pip install pymetis)")
+        return forced
+    return "metis" if metis_available() else "geometric"
+
+
+def node_order(mesh, reach: int = 1, ordering: str | None = None) -> np.ndarray:
     """Fill-reducing ordering of the mesh nodes: nested dissection of the graph that couples
     nodes up to ``reach`` edges apart (:func:`matrix_reach`: 1 for the collocation matrix of a
     1-ring fit; 2 for its normal equations KᵀWK or for a 2-ring fit, whose 2-ring coupling
     1-ring separators would not separate — a 1-ring ordering filled the quartic 2-ring matrix
-    2× more at 2562 nodes; 4 for the normal equations of a 2-ring fit).
+    2× more at 2562 nodes; 4 for the normal equations of a 2-ring fit).  ``ordering``: one of
+    :data:`ORDERINGS` (default :func:`default_ordering`).
 
     Computed once per connectivity: a mesh made by ``Mesh.moved`` (a time step) reuses the
-    ordering of the first mesh (a slightly moved surface is dissected just as well)."""
+    ordering of the first mesh (a slightly moved surface is dissected just as well).
+
+    >>> from cortex.mesh import icosphere
+    >>> m = icosphere(162)
+    >>> all(sorted(node_order(m, 1, o).tolist()) == list(range(162)) for o in ORDERINGS)
+    True
+    """
+    ordering = default_ordering() if ordering is None else ordering
+    if ordering not in ORDERINGS:
+        raise ValueError(f"ordering must be one of {ORDERINGS}, got {ordering!r}")
     cache = mesh.topology_cache
-    if ("node_order", reach) not in cache:
-        cache[("node_order", reach)] = _node_order(mesh, reach)
-    return cache[("node_order", reach)]
+    key = ("node_order", int(reach), ordering)
+    if key not in cache:
+        cache[key] = _node_order(mesh, int(reach), ordering)
+    return cache[key]
 
 
-def _node_order(mesh, reach: int) -> np.ndarray:
-    """Nested dissection of the graph of nodes at most ``reach`` edges apart (the ``reach``-th
-    power of the edge graph; for reach 1 and 2 the same ordering as the edges themselves and the
-    2-ring neighbourhoods give)."""
-    if reach == 1:
-        return nested_dissection(mesh.points, mesh.edges)
+def _reach_graph(mesh, reach: int) -> sp.csr_matrix:
+    """The graph of nodes at most ``reach`` edges apart (the ``reach``-th power of the edge
+    graph), symmetric CSR without the diagonal, sorted indices."""
     n = mesh.n_nodes
     e = np.asarray(mesh.edges)
     adj = sp.csr_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n))
-    adj = adj + sp.identity(n, format="csr")
     graph = adj
-    for _ in range(reach - 1):
-        graph = (graph @ adj).tocsr()
-        graph.data[:] = 1.0
-    coo = sp.triu(graph, k=1).tocoo()
+    if reach > 1:
+        adj = adj + sp.identity(n, format="csr")
+        graph = adj
+        for _ in range(reach - 1):
+            graph = graph @ adj
+        graph = sp.csr_matrix(graph - sp.diags(graph.diagonal()))
+    graph.eliminate_zeros()
+    graph.sort_indices()
+    return graph
+
+
+def _node_order(mesh, reach: int, ordering: str) -> np.ndarray:
+    """Nested dissection of the graph of nodes at most ``reach`` edges apart (for the geometric
+    ordering and reach 1 and 2 the same ordering as the edges themselves and the 2-ring
+    neighbourhoods give)."""
+    if ordering == "metis":
+        import pymetis
+
+        graph = _reach_graph(mesh, reach)
+        perm, _ = pymetis.nested_dissection(adjacency=pymetis.CSRAdjacency(graph.indptr, graph.indices))
+        return np.asarray(perm, dtype=np.int64)
+    if reach == 1:
+        return nested_dissection(mesh.points, mesh.edges)
+    coo = sp.triu(_reach_graph(mesh, reach), k=1).tocoo()
     return nested_dissection(mesh.points, np.stack([coo.row, coo.col], axis=1))
 
 
