@@ -201,8 +201,8 @@ def velocity_block(geo, coeffs, basis, maps, fixed_shape):
     # Cartesian unknowns: tang_s is the projector P = I − ν⊗ν of the stencil node, so
     # Σ_l cw[…, l] P[l, d] = cw[…, d] − (cw·ν) ν_d; with the normal-velocity term (vn·w) ν_d
     vn_w = np.swapaxes(np.matmul(coeffs.vn, weights), 1, 2)  # (N, S, 3)
-    nu = normal_s[:, :, None, :]  # (N, S, 1, 3)
-    return cw + (vn_w - (cw * nu).sum(axis=3))[..., None] * nu
+    along = vn_w[..., None] - np.matmul(cw, normal_s[..., None])  # (N, S, 3, 1): vn·w − cw·ν
+    return cw + along * normal_s[:, :, None, :]
 
 
 def moment_blocks(geo, coeffs, basis, maps, fixed_shape, eta_cb):
@@ -244,18 +244,26 @@ def _sparse(blocks, size, cache: dict | None = None, key=None) -> sp.csc_matrix:
     with a ``cache`` (a mesh's ``topology_cache``) it is computed once per ``key`` and later
     calls only sum the values into their slots.
     """
-    vals = np.concatenate([v.ravel() for _, _, v in blocks])
+    vals = np.empty(sum(v.size for _, _, v in blocks))
+    offset = 0
+    for _, _, v in blocks:  # one copy of each block (a ravel of a transposed block would be a second)
+        vals[offset:offset + v.size].reshape(v.shape)[...] = v
+        offset += v.size
     pattern = cache.get(key) if cache is not None else None
     if pattern is None or pattern[0] != vals.size:
         rows = np.concatenate([np.broadcast_to(r, v.shape).ravel() for r, _, v in blocks])
         cols = np.concatenate([np.broadcast_to(c, v.shape).ravel() for _, c, v in blocks])
         unique, inverse = np.unique(cols.astype(np.int64) * size + rows, return_inverse=True)
+        inverse = inverse.ravel()
         indptr = np.searchsorted(unique // size, np.arange(size + 1)).astype(np.int32)
-        pattern = (vals.size, inverse.ravel(), (unique % size).astype(np.int32), indptr)
+        # no duplicate triplets (no friction on the diagonal): the slots are a permutation of the
+        # triplets and a gather fills them (5× cheaper than the summing bincount)
+        gather = np.argsort(inverse, kind="stable") if unique.size == vals.size else None
+        pattern = (vals.size, inverse, (unique % size).astype(np.int32), indptr, gather)
         if cache is not None:
             cache[key] = pattern
-    _, inverse, indices, indptr = pattern
-    data = np.bincount(inverse, weights=vals, minlength=indices.size)
+    _, inverse, indices, indptr, gather = pattern
+    data = vals[gather] if gather is not None else np.bincount(inverse, weights=vals, minlength=indices.size)
     return sp.csc_matrix((data, indices, indptr), shape=(size, size))
 
 

@@ -380,6 +380,9 @@ class BorderedSolver:
         self.r = r
         if not np.all(np.isfinite(self.schur)):
             raise SingularSystem("non-finite Schur complement")
+        # the minimum-norm least-squares solve of S q = … (lstsq's, rcond = machine ε·m) as one
+        # product: the same q to round-off, without a LAPACK call per solve (GMRES makes ~10 a step)
+        self.schur_pinv = np.linalg.pinv(self.schur, rcond=np.finfo(float).eps * max(self.schur.shape))
 
     @property
     def fill(self) -> int:
@@ -396,7 +399,7 @@ class BorderedSolver:
         y = self.lu.solve(a)
         if not self.m:
             return y, np.zeros(0)
-        q = np.linalg.lstsq(self.schur, self.r @ y - b, rcond=None)[0]
+        q = self.schur_pinv @ (self.r @ y - b)
         return y - self.n_inv_c @ q, q
 
 
