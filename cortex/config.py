@@ -522,8 +522,19 @@ def resolve(config, overrides: Iterable[str] | None = None) -> dict:
         resolved["time"]["dt"] = resolved["time"]["t_end"]  # a default step longer than the whole run
     if resolved["model"] == "auto":
         resolved["model"], resolved["model_reason"] = choose_model(resolved, user)
-    elif user.get("model_reason") is None:
-        resolved["model_reason"] = "given"
+    else:
+        if user.get("model_reason") is None:
+            resolved["model_reason"] = "given"
+        # the model was asked for: a key of the other model is ignored, with a warning (sweeps share
+        # one base config between the models); a resolved config holds every key, so only a value
+        # other than the default is worth one
+        ignored = _other_model_keys(user, resolved["model"],
+                                    _normalise(_schema(), _merge(defaults(), _scene_defaults(scene)), []))
+        if ignored:
+            import warnings
+
+            warnings.warn(f"model is {resolved['model']}: {', '.join(ignored)} ignored (read only by the "
+                          f"{_other(resolved['model'])} model)", UserWarning, stacklevel=2)
     if resolved["solver"]["fit_degree"] == "auto":
         resolved["solver"]["fit_degree"], resolved["solver"]["fit_rings"] = choose_fit(resolved, user)
     if resolved["time"]["integrator"] == "auto":
@@ -645,11 +656,34 @@ def choose_model(resolved: Mapping, user: Mapping) -> tuple[str, str]:
         reason = (f"scene {scene} is axisymmetric (an up-down symmetric ring pattern, no friction, shear or "
                   f"harmonic modes) and so are its observables (furrow radius, pole distance, volume, area, pressure, meridian): the 1D "
                   f"meridian model, mesh.n_intervals = {resolved['mesh']['n_intervals']}")
-    other = "axisymmetric" if choice == "3d" else "3d"
-    if given[other]:
-        raise ConfigError(f"model: auto chose {choice} ({reason}), but {given[other][0]} is read only by the "
-                          f"{other} model; remove it or set model explicitly")
+    _refuse_other_model_keys(user, choice, f"model: auto chose {choice} ({reason})", "or set model explicitly")
     return choice, "auto: " + reason
+
+
+def _other(model: str) -> str:
+    return "axisymmetric" if model == "3d" else "3d"
+
+
+def _other_model_keys(user: Mapping, model: str, default: Mapping | None = None) -> list[str]:
+    """The keys (``path = value``) the user gave that only the other model reads (schema
+    ``x-model``); with ``default`` (the defaults the user's config was merged into), not those
+    given at their default value."""
+    return [f"{k} = {_show(_lookup(user, k))}" for k in _model_keys().get(_other(model), ()) if _given(user, k)
+            and (default is None or not _given(default, k) or _lookup(user, k) != _lookup(default, k))]
+
+
+def _refuse_other_model_keys(user: Mapping, model: str, why: str, hint: str = "") -> None:
+    """A ConfigError when the user gave a key only the other model reads: it would be ignored."""
+    given = _other_model_keys(user, model)
+    if given:
+        raise ConfigError(f"{why}, but {given[0]} is read only by the {_other(model)} model; remove it"
+                          f"{' ' + hint if hint else ''}")
+
+
+def _lookup(node: Mapping, dotted: str):
+    for part in dotted.split("."):
+        node = node[part]
+    return node
 
 
 #: The fit ``solver.fit_degree: auto`` stands for (degree, rings), measured (run schema,

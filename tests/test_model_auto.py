@@ -3,6 +3,9 @@ through the API and `cortex simulate --dry-run`; the resolved model is what is h
 
 from __future__ import annotations
 
+import re
+import warnings
+
 import numpy as np
 import pytest
 
@@ -63,20 +66,31 @@ def test_an_explicit_model_is_kept_and_given():
 @pytest.mark.parametrize("config, message", [
     ({"mesh": {"n_nodes": 162, "n_intervals": 50}},
      "model: auto chose 3d (mesh.n_nodes given (a key only the 3d model reads): the 3D surface model), but "
-     "mesh.n_intervals is read only by the axisymmetric model; remove it or set model explicitly"),
+     "mesh.n_intervals = 50 is read only by the axisymmetric model; remove it or set model explicitly"),
     ({"scene": "folds", "solver": {"max_nodes": 900}},
-     "model: auto chose 3d (scene folds is not axisymmetric: the 3D surface model), but solver.max_nodes is read "
+     "model: auto chose 3d (scene folds is not axisymmetric: the 3D surface model), but solver.max_nodes = 900 is read "
      "only by the axisymmetric model; remove it or set model explicitly"),
     ({"time": {"integrator": "bdf2"}, "output": {"n_shape_samples": 101}},
-     "model: auto chose 3d (time.integrator bdf2 exists only in the 3d model), but output.n_shape_samples is read "
+     "model: auto chose 3d (time.integrator bdf2 exists only in the 3d model), but output.n_shape_samples = 101 is read "
      "only by the axisymmetric model; remove it or set model explicitly"),
 ])
 def test_a_key_of_the_other_model_is_refused_not_ignored(config, message):
     with pytest.raises(ConfigError) as info:
         resolve(config)
     assert str(info.value) == message
-    # with the model given, the key is the user's business again
-    resolve({**config, "model": "3d"})
+    # with the model given, the key is ignored with a warning that names it (sweeps share one base
+    # config between the models), and not at its default value (a resolved config holds every key)
+    key = message.split(", but ")[1].split(" is read only")[0]
+    with pytest.warns(UserWarning, match=f"model is 3d: {re.escape(key)} ignored"):
+        resolve({**config, "model": "3d"})
+
+
+def test_a_resolved_config_holding_the_other_models_defaults_resolves_without_a_warning():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for model in ("3d", "axisymmetric"):
+            resolved = resolve({"model": model})
+            assert resolve(resolved) == resolved
 
 
 def test_the_resolved_model_is_hashed_and_resolves_to_itself():
