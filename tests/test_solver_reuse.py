@@ -176,3 +176,28 @@ def test_pardiso_backend_gives_the_superlu_answer_and_reuses_its_analysis():
     out = subprocess.run([sys.executable, "-c", PARDISO_CHECK], cwd=root, env=env, capture_output=True,
                          text=True, timeout=600)
     assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stderr[-2000:]
+
+
+def test_orderings_give_the_same_solution_and_metis_fills_less(trajectory, monkeypatch):
+    """METIS (the default where pymetis is installed) and the geometric nested dissection order
+    the same matrix: the velocities agree to round-off; METIS fills less (measured 642 nodes:
+    L+U 424k against 484k non-zeros)."""
+    system = trajectory[0][0]
+    out = {}
+    for ordering in solve.ORDERINGS:
+        monkeypatch.setenv("CORTEX_ORDERING", ordering)
+        x, p, info = solve_system(system)
+        out[ordering] = (x, info["lu_fill"])
+    (x_m, fill_m), (x_g, fill_g) = out["metis"], out["geometric"]
+    assert np.abs(x_m - x_g).max() <= 1e-9 * np.abs(x_g).max()
+    assert fill_m < 0.95 * fill_g
+
+
+def test_ordering_from_the_environment(monkeypatch):
+    monkeypatch.setenv("CORTEX_ORDERING", "geometric")
+    assert solve.default_ordering() == "geometric"
+    monkeypatch.setenv("CORTEX_ORDERING", "amd")
+    with pytest.raises(ValueError, match=r"CORTEX_ORDERING must be one of \('metis', 'geometric'\), got 'amd'"):
+        solve.default_ordering()
+    monkeypatch.delenv("CORTEX_ORDERING")
+    assert solve.default_ordering() == ("metis" if solve.metis_available() else "geometric")
