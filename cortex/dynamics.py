@@ -296,9 +296,11 @@ class SurfaceModel(Model):
             from cortex.regularise import Regulariser
 
             self.regulariser = Regulariser(self.mesh0, reg["method"], float(reg.get("strength", 0.5)),
-                                           geometry_of=self.geometry)
+                                           geometry_of=self.geometry, flips=reg.get("flips", False))
+        self.flips = self.regulariser is not None and self.regulariser.flips
         # the fill-reducing ordering from the initial shape, whatever step a run starts (or resumes) at
-        node_order(self.mesh0, matrix_reach(self.method, self.fit["rings"]))
+        self.reach = matrix_reach(self.method, self.fit["rings"])
+        node_order(self.mesh0, self.reach)
 
     # -- pieces -------------------------------------------------------------------------
     def initial_state(self) -> SurfaceState:
@@ -374,14 +376,24 @@ class SurfaceModel(Model):
         those labels (:meth:`tension_of`).  (Carrying ζ itself, ``W @ ζ``, is the same to the fit
         accuracy, but the fit of the steep ring on the stretched furrow stencils is biased, and the
         bias accumulates over the sweeps: 2562-node furrow, bdf2, the ring's flanks 2–3 % low
-        and the furrow 6 % slower by t = 1.7; the labels are a smooth field.)"""
+        and the furrow 6 % slower by t = 1.7; the labels are a smooth field.)
+
+        With ``mesh.regularisation.flips`` the sweep runs on the mesh after Delaunay edge flips
+        (:meth:`cortex.regularise.Regulariser.flip`; no node moves, so no field is remapped for
+        them) and keeps the volume from before them.  A flipped mesh has a new connectivity: its
+        fill-reducing ordering is computed here, from the shape at the flip (a checkpoint stores
+        it with the faces, :meth:`checkpoint`), and the solver's reuse is forgotten."""
         if self.regulariser is None or state.step % self.regularise_every:
             return state, None
         t0 = time.perf_counter()
-        points, remap = self.regulariser.step(state.mesh, self.geometry(state.mesh))
+        mesh = self.regulariser.flip(state.mesh)
+        if mesh is not state.mesh:
+            node_order(mesh, self.reach)
+            self.reset_reuse()
+        points, remap = self.regulariser.step(mesh, self.geometry(mesh), volume=float(state.mesh.volume))
         labels = remap @ (state.labels if state.labels is not None else state.mesh.points)
         zeta = self.tension_of(labels)
-        new = SurfaceState(state.mesh.moved(points), zeta, state.t, state.step, dict(state.extra), labels)
+        new = SurfaceState(mesh.moved(points), zeta, state.t, state.step, dict(state.extra), labels)
         new.extra["update_time"] = float(state.extra.get("update_time", 0.0)) + time.perf_counter() - t0
         new.extra["unregularised_points"] = state.mesh.points  # the step's move before the sweep (error estimates)
         return new, remap
@@ -391,10 +403,17 @@ class SurfaceModel(Model):
                "t": np.float64(state.t), "step": np.int64(state.step)}
         if state.labels is not None:
             out["labels"] = (("node", "xyz"), np.array(state.labels))
+        if state.mesh.topology_cache is not self.mesh0.topology_cache:  # flipped: the connectivity and its ordering
+            out["faces"] = (("face", "three"), np.array(state.mesh.faces))
+            out["node_order"] = (("node",), np.array(node_order(state.mesh, self.reach)))
         return out
 
     def restore(self, variables: dict, history: dict) -> SurfaceState:
-        mesh = self.mesh0.moved(variables["points"])
+        if "faces" in variables:
+            mesh = Mesh(variables["points"], variables["faces"])
+            mesh.topology_cache[("node_order", self.reach)] = np.array(variables["node_order"], dtype=np.int64)
+        else:
+            mesh = self.mesh0.moved(variables["points"])
         labels = np.array(variables["labels"], dtype=float) if "labels" in variables else None
         if labels is None and self.regulariser is not None:
             raise ValueError("the checkpoint has no material labels (written without mesh.regularisation)")
@@ -435,7 +454,11 @@ class SurfaceModel(Model):
         )
 
     def frame(self, state: SurfaceState, solution: Flow) -> dict:
+        from cortex.trajectory import FRAME_FACES
+
+        faces = {FRAME_FACES: (("face", "three"), np.array(state.mesh.faces, dtype=np.int32))} if self.flips else {}
         return {
+            **faces,
             "position": (("node", "xyz"), np.array(state.mesh.points)),
             "velocity": (("node", "xyz"), np.array(solution.velocity)),
             "normal_velocity": (("node",), np.array(solution.normal_velocity)),

@@ -146,7 +146,9 @@ def _surface_frame(ds, dim, k):
     for name in ("zeta", "velocity", "normal_velocity", "mean_curvature"):
         if name in ds and dim in ds[name].dims:
             data[name] = ds[name].isel(sel).values
-    return points, ds["face_nodes"].values, data
+    from cortex.trajectory import faces_at
+
+    return points, faces_at(ds, k), data
 
 
 def export_vtk(ds, out_dir, *, n_phi: int = 64, stem: str | None = None) -> Path:

@@ -46,6 +46,13 @@ jittered sphere).  Finally one uniform normal offset restores the polyhedral vol
 (initial positions) and takes ζ as the initial tension of the carried labels, so ζ stays attached
 to the material points moving normally (:meth:`cortex.dynamics.SurfaceModel.regularise`).
 
+Edge flips (``flips: true``, :mod:`cortex.flips`): before each sweep the mesh's Delaunay-violating
+edges are flipped (Lawson's criterion, with no-fold and valence guards), so that the rows of
+nodes of a deep neck can rearrange, which no sliding with a fixed connectivity does.  A flip moves
+no node, so no nodal field needs a remap for it; the mesh gets a new connectivity (a fresh
+``topology_cache``), the sweep's weights are those of :meth:`Regulariser.weights_of`, and the
+sweep keeps the volume from before the flips.
+
 Units: lengths in R (like the mesh); weights and ``strength`` dimensionless.
 
 >>> import numpy as np
@@ -180,14 +187,17 @@ def interpolation_matrix(geometry: Geometry, local: np.ndarray) -> sp.csr_matrix
     return sp.csr_matrix(((row_weights * mask).ravel(), (rows, stencil.ravel())), shape=(n, n))
 
 
-def keep_volume(points: np.ndarray, mesh, normal: np.ndarray, passes: int = 2) -> np.ndarray:
+def keep_volume(points: np.ndarray, mesh, normal: np.ndarray, passes: int = 2, target: float | None = None) -> np.ndarray:
     """``points`` offset by c n (one uniform c [R] along the unit normals ``normal``, Newton on c)
-    so that their polyhedral volume is that of ``mesh``: the sweep moves no volume (the nodes
-    land on the curved fit, the polyhedron between them changes; explicit Euler, which does not
-    restore the volume, drifted 1.4 % by t = 3 on the 642-node furrow without this)."""
+    so that their polyhedral volume (with the faces of ``mesh``) is ``target``, by default that
+    of ``mesh``: the sweep moves no volume (the nodes land on the curved fit, the polyhedron
+    between them changes; explicit Euler, which does not restore the volume, drifted 1.4 % by
+    t = 3 on the 642-node furrow without this).  After edge flips ``target`` is the volume
+    before them (a flip changes the polyhedron by the tetrahedron of its quadrilateral)."""
     from cortex.implicit import polyhedron_volume, volume_gradient
 
-    target = polyhedron_volume(mesh.points, mesh.faces)
+    if target is None:
+        target = polyhedron_volume(mesh.points, mesh.faces)
     for _ in range(passes):
         slope = float(np.einsum("ni,ni->", volume_gradient(points, mesh.faces), normal))
         points = points + (target - polyhedron_volume(points, mesh.faces)) / slope * normal
@@ -195,41 +205,90 @@ def keep_volume(points: np.ndarray, mesh, normal: np.ndarray, passes: int = 2) -
 
 
 class Regulariser:
-    """One tangential relaxation sweep of a mesh (see the module docstring).
+    """One tangential relaxation sweep of a mesh (see the module docstring), optionally after
+    edge flips (:mod:`cortex.flips`).
 
     Parameters
     ----------
-    reference : the run's initial mesh (same connectivity as the meshes to regularise); the
-        ``laplacian`` weights are computed on it once.
-    method : ``laplacian`` or ``umbrella`` (``none``: :meth:`step` moves nothing).
+    reference : the run's initial mesh; the ``laplacian`` weights are computed on it once.
+    method : ``laplacian``, ``umbrella`` or ``isotropic`` (``none``: :meth:`step` moves nothing).
     strength : ω in (0, 1], the fraction of the way to the weighted 1-ring mean per sweep.
     geometry_of : optional callable mesh -> Geometry (e.g. a model's cached fits).
+    flips : Delaunay edge flips before each sweep (:meth:`flip`).
+
+    Weights on a flipped connectivity: a node whose 1-ring is still its ring on ``reference``
+    keeps its reference weights, a node whose 1-ring changed takes the umbrella weights
+    1/valence (the reference weights exist only for the reference's rings); a function of the
+    connectivity alone (kept in the mesh's ``topology_cache``), so a resumed run has the same.
     """
 
-    def __init__(self, reference, method: str = "laplacian", strength: float = 0.5, geometry_of=None):
+    def __init__(self, reference, method: str = "laplacian", strength: float = 0.5, geometry_of=None,
+                 flips: bool = False):
         if method not in METHODS:
             raise ValueError(f"mesh.regularisation.method: unknown method {method!r} (choose from {', '.join(METHODS)})")
         strength = float(strength)
         if not 0.0 < strength <= 1.0:
             raise ValueError(f"mesh.regularisation.strength: must be in (0, 1], got {strength!r}")
-        self.method, self.strength = method, strength
+        if not isinstance(flips, (bool, np.bool_)):
+            raise ValueError(f"mesh.regularisation.flips: must be true or false, got {flips!r}")
+        if flips and method == "none":
+            raise ValueError("mesh.regularisation.flips: needs a method other than none (the flips come with the sweeps)")
+        self.method, self.strength, self.flips = method, strength, bool(flips)
         self.geometry_of = geometry_of or Geometry
+        self.reference = reference
         if method in ("laplacian", "isotropic"):
             self.ring, self.weights = reference_weights(reference, self.geometry_of(reference))
         elif method == "umbrella":
             self.ring, self.weights = uniform_weights(reference)
         else:  # none
             self.ring = self.weights = None
+        self.mask = reference.padded_rings(order=1)[1]
 
-    def step(self, mesh, geometry: Geometry | None = None):
+    def weights_of(self, mesh) -> tuple[np.ndarray, np.ndarray]:
+        """(ring, weights) of the sweep on ``mesh``'s connectivity (see the class docstring)."""
+        if mesh.topology_cache is self.reference.topology_cache:
+            return self.ring, self.weights
+        cache = mesh.topology_cache
+        key = ("regularise_weights", self.method)
+        if key not in cache:
+            ring, mask = _ring(mesh)
+            uniform = mask / mesh.valence[:, None].astype(float)
+            width = max(ring.shape[1], self.ring.shape[1])
+            own = np.full((mesh.n_nodes, width), -1)
+            own[:, :ring.shape[1]] = np.where(mask, ring, -1)
+            ref = np.full((mesh.n_nodes, width), -1)
+            ref[:, :self.ring.shape[1]] = np.where(self.mask, self.ring, -1)
+            same = (own == ref).all(axis=1)
+            ref_w = np.zeros((mesh.n_nodes, ring.shape[1]))
+            k = min(ring.shape[1], self.ring.shape[1])
+            ref_w[:, :k] = self.weights[:, :k]
+            cache[key] = (ring, np.where(same[:, None], ref_w, uniform))
+        return cache[key]
+
+    def flip(self, mesh):
+        """``mesh`` after Delaunay edge flips (:func:`cortex.flips.flip_edges`): a new
+        :class:`cortex.mesh.Mesh` (fresh ``topology_cache``) with the same points, or ``mesh``
+        itself when no edge flips (or ``flips`` is off)."""
+        if not self.flips:
+            return mesh
+        from cortex.flips import flip_edges
+        from cortex.mesh import Mesh
+
+        faces, count = flip_edges(mesh.points, mesh.faces)
+        return Mesh(mesh.points, faces) if count else mesh
+
+    def step(self, mesh, geometry: Geometry | None = None, volume: float | None = None):
         """(points, W): the regularised node positions (N, 3) and the remap matrix W of the nodal
-        fields (``W @ f``: the field at the new points); (mesh.points, None) for ``none``."""
+        fields (``W @ f``: the field at the new points); (mesh.points, None) for ``none``.
+        ``volume``: the polyhedral volume to keep (default: ``mesh``'s; after flips, the volume
+        before them)."""
         if self.method == "none":
             return np.array(mesh.points), None
         geometry = geometry if geometry is not None else self.geometry_of(mesh)
+        ring, weights = self.weights_of(mesh)
         pull = None
         if self.method == "isotropic":
-            pull = 0.5 * _ring_pull(mesh.points, self.ring, self.weights) + 0.5 * spring_pull(mesh)
-        local = tangential_shift(geometry, self.ring, self.weights, self.strength, pull)
+            pull = 0.5 * _ring_pull(mesh.points, ring, weights) + 0.5 * spring_pull(mesh)
+        local = tangential_shift(geometry, ring, weights, self.strength, pull)
         w = interpolation_matrix(geometry, local)
-        return keep_volume(w @ mesh.points, mesh, geometry.normal), w
+        return keep_volume(w @ mesh.points, mesh, geometry.normal, target=volume), w

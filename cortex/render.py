@@ -38,7 +38,9 @@ def _pyvista():
 
 def _surface(ds, frame: int):
     pv = _pyvista()
-    faces = np.asarray(ds["face_nodes"].values, dtype=np.int64)
+    from cortex.trajectory import faces_at
+
+    faces = faces_at(ds, frame)
     cells = np.hstack([np.full((faces.shape[0], 1), 3, dtype=np.int64), faces]).ravel()
     return pv.PolyData(np.asarray(ds["position"].values[frame], dtype=float), cells)
 

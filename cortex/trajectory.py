@@ -7,7 +7,11 @@ Layout (both models; ``../shared/design/ROADMAP.md`` §1):
   one: node fields (3D: ``position(frame, node, xyz)``, ``velocity``, ``normal_velocity``,
   ``zeta``) or meridian profiles (1D, on ``s_index``);
 * 3D: a UGRID-1.0 mesh topology variable ``mesh`` with ``node_x/node_y/node_z`` (positions at
-  t = 0) and ``face_nodes(face, 3)``;
+  t = 0) and ``face_nodes(face, 3)``; a run whose connectivity changed (edge flips,
+  ``mesh.regularisation.flips``) also has ``face_nodes_t(frame, face, three)``, the faces of
+  each saved frame (UGRID has no time-dependent connectivity: ``face_nodes`` stays the initial
+  one, the mesh variable's ``face_node_connectivity_per_frame`` names the per-frame variable).
+  Readers get the faces of frame i from :func:`faces_at`;
 * attributes: ``Conventions = "CF-1.11 UGRID-1.0"``, provenance, every parameter (flattened
   ``section_key``), the resolved config as YAML text and its sha256, the run status.
 
@@ -16,7 +20,7 @@ MODEL.md §1 (``units = "1"``, the scale in the long name).  Attributes are NetC
 in the returned Dataset, so writing and reading back round-trips exactly.
 
 :func:`write` writes atomically (engine netcdf4), optional zlib compression and float32 node
-fields.  :func:`mesh_at` rebuilds the surface of a saved frame.
+fields.  :func:`mesh_at` rebuilds the surface of a saved frame, :func:`faces_at` gives its faces.
 """
 
 from __future__ import annotations
@@ -93,7 +97,13 @@ VARIABLES: dict[str, tuple[str, str]] = {
     "node_y": ("y of the node at t = 0 in units of R", "1"),
     "node_z": ("z of the node at t = 0 in units of R", "1"),
     "face_nodes": ("nodes of each triangle, counter-clockwise seen from outside", "1"),
+    "face_nodes_t": ("nodes of each triangle at the saved frame (the connectivity after edge flips), "
+                     "counter-clockwise seen from outside", "1"),
 }
+
+#: The per-frame faces of a run with edge flips (dimensions frame, face, three).
+FRAME_FACES = "face_nodes_t"
+
 
 #: Variables whose values depend on the machine's speed (excluded from identical-rerun checks).
 NONDETERMINISTIC = ("solve_time", "step_wall_time", "geometry_time", "assembly_time", "linear_solve_time",
@@ -191,6 +201,14 @@ class Recorder:
             data_vars[key] = (("frame",) + dims, np.stack(self.frames[key]))
         for key, (dims, values, var_attrs) in static.items():
             data_vars[key] = (dims, values, dict(var_attrs))
+        if FRAME_FACES in data_vars and "face_nodes" in static:
+            if all(np.array_equal(f, static["face_nodes"][1]) for f in self.frames[FRAME_FACES]):
+                del data_vars[FRAME_FACES]  # the connectivity never changed: the static faces say it all
+            else:
+                dims, values = data_vars[FRAME_FACES]
+                data_vars[FRAME_FACES] = (dims, values, {"start_index": np.int32(0), "mesh": "mesh", "location": "face"})
+                mesh_var = data_vars["mesh"]
+                data_vars["mesh"] = (mesh_var[0], mesh_var[1], {**mesh_var[2], "face_node_connectivity_per_frame": FRAME_FACES})
         ds = xr.Dataset(data_vars, coords=coords, attrs=netcdf_safe_attrs(attrs))
         for name in ds.variables:
             long_name, units = VARIABLES.get(name, (name, "1"))
@@ -273,4 +291,14 @@ def mesh_at(ds, t: float | None = None, frame: int | None = None):
         raise ValueError("mesh_at: the dataset is not a 3D trajectory (no face_nodes/position)")
     if frame is None:
         frame = int(np.argmin(np.abs(ds["frame_time"].values - t))) if t is not None else -1
-    return Mesh(ds["position"].values[frame], ds["face_nodes"].values)
+    return Mesh(ds["position"].values[frame], faces_at(ds, frame))
+
+
+def faces_at(ds, frame: int) -> np.ndarray:
+    """The faces (F, 3) int64 of saved frame ``frame`` of a 3D trajectory: ``face_nodes_t[frame]``
+    when the run changed its connectivity (edge flips), else the static ``face_nodes``."""
+    if FRAME_FACES in ds:
+        return np.asarray(ds[FRAME_FACES].values[frame], dtype=np.int64)
+    if "face_nodes" not in ds:
+        raise ValueError("faces_at: the dataset is not a 3D trajectory (no face_nodes)")
+    return np.asarray(ds["face_nodes"].values, dtype=np.int64)

@@ -125,6 +125,16 @@ properties:
             type: integer
             minimum: 1
             default: 1
+          flips:
+            description: >-
+              Delaunay edge flips before every sweep (cortex.flips; Lawson's criterion, guarded
+              against folds, duplicate edges and valences below 4): the connectivity changes
+              (N and the face count do not), so the rows of nodes of a deep neck can rearrange.
+              Needs a method other than none. The trajectory then has the faces of every saved
+              frame (face_nodes_t) if any edge flipped.
+            type: boolean
+            default: false
+            x-model: 3d
   physics:
     description: Material parameters of the shell (units eta_s, R, t_a).
     type: object
