@@ -4,7 +4,8 @@ without tangential mesh regularisation (``mesh.regularisation``, :mod:`cortex.re
 A depth run is a furrow trajectory run until it fails, reaches ``time.furrow_stop`` (0.1 R in the
 study) or ``time.t_end``.  :func:`reachable_depth` makes one row per run (dimension ``run``):
 
-* ``n_nodes``, ``integrator``, ``dt``, ``regularisation`` — the run;
+* ``n_nodes``, ``integrator``, ``dt``, ``regularisation`` — the run (``isotropic-flips``: the
+  method with ``mesh.regularisation.flips``);
 * ``status``, ``reason``, ``end_time`` [t_a], ``furrow_radius`` [R] — where and why it ended
   (the furrow radius of its last step: the reachable depth);
 * ``min_triangle_quality``, ``max_fit_condition``, ``max_volume_drift`` — the mesh at the end;
@@ -54,7 +55,10 @@ def furrow_curve(ds, name="furrow_radius"):
 
 
 def _regularisation(ds) -> str:
-    return str(ds.attrs.get("mesh_regularisation_method", "none"))
+    """The run's ``mesh.regularisation.method``, with ``-flips`` appended when it flipped edges
+    (``mesh.regularisation.flips``)."""
+    method = str(ds.attrs.get("mesh_regularisation_method", "none"))
+    return method + "-flips" if int(ds.attrs.get("mesh_regularisation_flips", 0) or 0) else method
 
 
 def load_run(run):

@@ -292,6 +292,9 @@ class SurfaceModel(Model):
         reg = (config["mesh"].get("regularisation") or {})
         self.regularise_every = int(reg.get("every", 1))
         self.regulariser = None
+        if reg.get("flips") and reg.get("method", "none") == "none":
+            raise ValueError("mesh.regularisation.flips: true needs a mesh.regularisation.method other than none "
+                             "(the flips come with the sweeps), got method none")
         if reg.get("method", "none") != "none" and not self.fixed_shape:
             from cortex.regularise import Regulariser
 
