@@ -85,10 +85,11 @@ def _unit(v):
     return v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300)
 
 
-def flip_candidates(points: np.ndarray, faces: np.ndarray, min_valence: int = 4, max_dihedral: float = 30.0):
+def flip_candidates(points: np.ndarray, faces: np.ndarray, min_valence: int = 4, max_dihedral: float = 30.0,
+                    tolerance: float = DELAUNAY_TOL):
     """The edges a Delaunay flip would change, with every guard of the module docstring passed:
     (quads, excess) — ``quads`` the tuple of :func:`edge_quads` restricted to them and
-    ``excess`` = ∠acb + ∠adb − π > DELAUNAY_TOL (rad) of each."""
+    ``excess`` = ∠acb + ∠adb − π > ``tolerance`` (rad) of each."""
     if int(min_valence) < 3:
         raise ValueError(f"mesh.regularisation flips: min_valence must be >= 3, got {min_valence!r}")
     p = np.asarray(points, dtype=float)
@@ -96,7 +97,7 @@ def flip_candidates(points: np.ndarray, faces: np.ndarray, min_valence: int = 4,
     a, b, c, d, f1, f2 = edge_quads(faces, n)
     pa, pb, pc, pd = p[a], p[b], p[c], p[d]
     excess = _angle(pc, pa, pb) + _angle(pd, pb, pa) - np.pi
-    ok = excess > DELAUNAY_TOL
+    ok = excess > float(tolerance)
     valence = np.bincount(np.asarray(faces).ravel(), minlength=n)
     ok &= (valence[a] > min_valence) & (valence[b] > min_valence) & (c != d)
     # the new edge must not exist already
@@ -150,15 +151,16 @@ def apply_flips(faces: np.ndarray, quads) -> np.ndarray:
 
 
 def flip_edges(points: np.ndarray, faces: np.ndarray, rounds: int = 8, min_valence: int = 4,
-               max_dihedral: float = 30.0) -> tuple[np.ndarray, int]:
+               max_dihedral: float = 30.0, tolerance: float = DELAUNAY_TOL) -> tuple[np.ndarray, int]:
     """(faces, number of flips): up to ``rounds`` rounds of independent Delaunay flips (module
     docstring) of the closed mesh (``points`` (N, 3), ``faces`` (F, 3) counter-clockwise from
     outside).  The input arrays are not changed; N, F, the Euler characteristic and the
-    orientation are kept."""
+    orientation are kept.  ``tolerance`` [rad]: the excess angle a flip needs (a hysteresis:
+    0.2 rad flipped 2562-node furrow edges less often, see :mod:`cortex.regularise`)."""
     faces = np.asarray(faces, dtype=np.int64)
     n, total = len(points), 0
     for _ in range(int(rounds)):  # a few rounds, each vectorised over the edges
-        quads, excess = flip_candidates(points, faces, min_valence, max_dihedral)
+        quads, excess = flip_candidates(points, faces, min_valence, max_dihedral, tolerance)
         take = _independent(quads, excess, n)
         if take.size == 0:
             break

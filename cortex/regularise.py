@@ -53,6 +53,20 @@ no node, so no nodal field needs a remap for it; the mesh gets a new connectivit
 ``topology_cache``), the sweep's weights are those of :meth:`Regulariser.weights_of`, and the
 sweep keeps the volume from before the flips.
 
+Measured (2562 nodes, bdf2, Δt = 1/66, furrow scene; the curve difference of
+:func:`cortex.depth.reachable_depth` against the unregularised run, t < 1.39): ``isotropic``
+alone ends at R_f = 0.230 (t = 5.55, folded neck; curve 0.49 %); with flips the mesh stays
+good (worst triangle quality 0.57 against 0.23, fit condition ≤ 26 against 4.6e3) but the run
+ends at R_f = 0.369 (t = 4.85, grid mode; curve 0.78 %), and with a flip hysteresis of 0.2 rad
+(:func:`cortex.flips.flip_edges` ``tolerance``) it runs to t = 10 and stalls at R_f = 0.283.
+Why flips alone do not reach 0.1 R: a staggered row lattice is Delaunay at any aspect ratio,
+so the needles of the neck (0.025 × 0.080 R at R_f = 0.33 without flips) are never flipped (a
+flip only on pairs of quality < 0.25 never fired); the flips that do fire remove nodes from the
+neck (|z| < 0.1: 252 → 192 nodes by t = 1.5) and leave 5–7 defects whose lopsided 1-rings fit
+the steep ring of ζ badly (v^n at such a node −0.078 → +0.63 when the no-flip mesh of
+t = 1.52 is flipped), so the 3D furrow, 13 % behind the axisymmetric one at t = 1.5 already,
+falls further behind (R_f 0.446 against 0.430 without flips at t = 3.03; the 1D: 0.24).
+
 Units: lengths in R (like the mesh); weights and ``strength`` dimensionless.
 
 >>> import numpy as np

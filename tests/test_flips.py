@@ -188,3 +188,27 @@ def test_trajectory_with_flips_round_trips_through_faces_at(tmp_path):
                                 "time": {"integrator": "bdf2", "dt": 0.02, "t_end": 0.04}}))
     assert "face_nodes_t" not in plain
     assert np.array_equal(trajectory.faces_at(plain, 0), icosphere(162).faces)
+
+
+@pytest.mark.slow
+def test_flipped_furrow_matches_the_unflipped_one_early():
+    """642 nodes, bdf2, Δt = 1/40, isotropic sweeps with and without flips: the first flips come at
+    t ≈ 0.6–0.75 (8 faces), 32 faces by t = 1.5; the furrow-radius curves then part slowly
+    (measured: 0.17 % by t = 1, 0.68 % by 1.5, 1.23 % by 3; the flipped furrow is the slower)."""
+    import cortex
+    from cortex.trajectory import faces_at
+
+    def furrow(flip):
+        return cortex.simulate({"scene": "furrow", "mesh": {"n_nodes": 642, "regularisation": {"method": "isotropic", "flips": flip}},
+                                "time": {"integrator": "bdf2", "dt": 0.025, "t_end": 3.0, "save_every": 10}})
+
+    plain, flipped = furrow(False), furrow(True)
+    assert plain.attrs["status"] == flipped.attrs["status"] == "completed"
+    changed = [int((faces_at(flipped, i) != flipped.face_nodes.values).any(axis=1).sum()) for i in range(flipped.sizes["frame"])]
+    early = flipped.frame_time.values <= 1.0 + 1e-9
+    assert max(np.array(changed)[early]) > 0  # edges flipped within the compared time
+    ratio = flipped.furrow_radius.values / plain.furrow_radius.values - 1.0
+    t = plain.time.values
+    assert np.abs(ratio[t <= 1.0 + 1e-9]).max() < 2.5e-3
+    assert np.abs(ratio).max() < 1.5e-2
+    assert np.abs(flipped.volume_drift.values).max() < 1e-4  # the sweeps keep the volume from before the flips
