@@ -212,3 +212,32 @@ def test_flipped_furrow_matches_the_unflipped_one_early():
     assert np.abs(ratio[t <= 1.0 + 1e-9]).max() < 2.5e-3
     assert np.abs(ratio).max() < 1.5e-2
     assert np.abs(flipped.volume_drift.values).max() < 1e-4  # the sweeps keep the volume from before the flips
+
+
+def test_depth_table_names_the_flipped_runs():
+    from test_regularise import fake_run
+
+    from cortex.depth import reachable_depth
+
+    plain = fake_run("none", [1.0, 0.9, 0.8, 0.7], [3, 2, 1, 0.9])
+    smooth = fake_run("isotropic", [1.0, 0.9, 0.8 * 1.01, 0.7], [3, 2, 1, 0.9])
+    flipped = fake_run("isotropic", [1.0, 0.9 * 1.002, 0.8, 0.7], [3, 2, 1, 0.9])
+    flipped.attrs["mesh_regularisation_flips"] = np.int64(1)  # a bool attribute as a NetCDF file holds it
+    table = reachable_depth([plain, smooth, flipped])
+    assert table.regularisation.values.tolist() == ["none", "isotropic", "isotropic-flips"]
+    assert table.curve_difference.values[1:] == pytest.approx([0.01, 0.002], rel=1e-9)  # each against the none run
+
+
+def test_export_vtk_writes_each_frame_with_its_faces(tmp_path):
+    import pyvista as pv
+
+    from cortex.export import export_vtk
+    from cortex.simulation import run
+    from cortex.trajectory import faces_at
+
+    ds = run(flipped_run_config(tmp_path, t_end=0.12))
+    assert "face_nodes_t" in ds
+    export_vtk(ds, tmp_path / "vtk", stem="run")
+    for k in (0, ds.sizes["frame"] - 1):
+        poly = pv.read(tmp_path / "vtk" / f"run_{k:05d}.vtp")
+        assert np.array_equal(np.asarray(poly.regular_faces), faces_at(ds, k))
