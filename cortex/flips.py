@@ -97,26 +97,28 @@ def flip_candidates(points: np.ndarray, faces: np.ndarray, min_valence: int = 4,
     a, b, c, d, f1, f2 = edge_quads(faces, n)
     pa, pb, pc, pd = p[a], p[b], p[c], p[d]
     excess = _angle(pc, pa, pb) + _angle(pd, pb, pa) - np.pi
-    ok = excess > float(tolerance)
+    # the other guards on the Delaunay-violating edges only (few on a good mesh)
+    s = np.flatnonzero(excess > float(tolerance))
     valence = np.bincount(np.asarray(faces).ravel(), minlength=n)
-    ok &= (valence[a] > min_valence) & (valence[b] > min_valence) & (c != d)
-    # the new edge must not exist already
-    edges = np.sort(np.stack([a, b], axis=1), axis=1)
-    existing = np.sort(edges[:, 0] * n + edges[:, 1])
-    lo, hi = np.minimum(c, d), np.maximum(c, d)
+    ok = (valence[a[s]] > min_valence) & (valence[b[s]] > min_valence) & (c[s] != d[s])
+    # the new edge must not exist already (a < b: every edge's key once)
+    existing = np.sort(a * n + b)
+    lo, hi = np.minimum(c[s], d[s]), np.maximum(c[s], d[s])
     pos = np.clip(np.searchsorted(existing, lo * n + hi), 0, len(existing) - 1)
     ok &= existing[pos] != lo * n + hi
+    s = s[ok]
+    pa, pb, pc, pd = pa[s], pb[s], pc[s], pd[s]
     # no fold, no sharp new hinge
     n1, n2 = _unit(np.cross(pb - pa, pc - pa)), _unit(np.cross(pa - pb, pd - pb))
     m1, m2 = _unit(np.cross(pd - pa, pc - pa)), _unit(np.cross(pc - pb, pd - pb))
     mean = n1 + n2
-    ok &= (np.einsum("mi,mi->m", m1, mean) > 0) & (np.einsum("mi,mi->m", m2, mean) > 0)
+    good = (np.einsum("mi,mi->m", m1, mean) > 0) & (np.einsum("mi,mi->m", m2, mean) > 0)
     cos_new, cos_old = np.einsum("mi,mi->m", m1, m2), np.einsum("mi,mi->m", n1, n2)
-    ok &= cos_new >= np.minimum(cos_old, np.cos(np.radians(float(max_dihedral))))
+    good &= cos_new >= np.minimum(cos_old, np.cos(np.radians(float(max_dihedral))))
     # the smallest angle of the pair must grow
-    ok &= np.minimum(_min_angles(pa, pd, pc), _min_angles(pb, pc, pd)) > \
+    good &= np.minimum(_min_angles(pa, pd, pc), _min_angles(pb, pc, pd)) > \
         np.minimum(_min_angles(pa, pb, pc), _min_angles(pb, pa, pd)) + 1e-12
-    keep = np.flatnonzero(ok)
+    keep = s[good]
     return tuple(x[keep] for x in (a, b, c, d, f1, f2)), excess[keep]
 
 
