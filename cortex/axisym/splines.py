@@ -167,6 +167,64 @@ def _periodic_quintic_coefficients(samples: np.ndarray) -> np.ndarray:
     return np.fft.irfft(spectrum, n=period, axis=0)
 
 
+@functools.lru_cache(maxsize=16)
+def _coefficient_map(n: int, pole: int, equator: int) -> np.ndarray:
+    """C (N + 9, N + 1): the B-spline coefficients c_-5 .. c_N+3 of the parity interpolant of knot
+    values f_0 .. f_N, c = C f (the periodic FFT solve of :func:`_periodic_quintic_coefficients`
+    applied to the unit vectors, once per N and parities).
+
+    Those are the coefficients the interval polynomials of j = -3 .. N need (B-splines j-2 .. j+3);
+    one matrix product per spline instead of two FFTs and a gather (the interpolation matrix is
+    well conditioned, cond <= 120/16, so both give the same coefficients to round-off).
+    """
+    samples = _extend_by_reflections(np.eye(n + 1), pole, equator, pole * equator)
+    coefficients = _periodic_quintic_coefficients(samples)
+    out = np.ascontiguousarray(coefficients[np.arange(-_LOW - 2, n + 4) % coefficients.shape[0]])
+    out.flags.writeable = False
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def _parity_groups(pole: tuple, equator: tuple) -> tuple:
+    """((pole, equator, columns), ...): the columns of a vector spline grouped by their parities
+    (a slice where a group's columns are contiguous)."""
+    groups: dict = {}
+    for c, key in enumerate(zip(pole, equator)):
+        groups.setdefault(key, []).append(c)
+    out = []
+    for (p, e), cols in groups.items():
+        contiguous = cols == list(range(cols[0], cols[-1] + 1))
+        out.append((int(p), int(e), slice(cols[0], cols[-1] + 1) if contiguous else np.array(cols)))
+    return tuple(out)
+
+
+def _near_polynomials(values: np.ndarray, pole, equator) -> np.ndarray:
+    """Power-basis coefficients (N + 4, 6[, d]) of the intervals j = -3 .. N of the parity spline of
+    knot values (N + 1[, d]): the coefficients c = C f (:func:`_coefficient_map`), then for every
+    interval the six B-splines j-2 .. j+3 times their pieces (one matrix product over a window)."""
+    n = values.shape[0] - 1
+    if values.ndim == 1:
+        c = _coefficient_map(n, int(pole), int(equator)) @ values
+        return np.lib.stride_tricks.as_strided(c, shape=(n + 4, _OFFSETS.size), strides=(c.strides[0],) * 2) @ _PIECES
+    d = values.shape[1]
+    if np.ndim(pole) == 0 and np.ndim(equator) == 0:
+        c = _coefficient_map(n, int(pole), int(equator)) @ values  # (N + 9, d)
+    else:
+        groups = _parity_groups(tuple(np.broadcast_to(pole, (d,)).tolist()),
+                                tuple(np.broadcast_to(equator, (d,)).tolist()))
+        if len(groups) == 1:
+            c = _coefficient_map(n, groups[0][0], groups[0][1]) @ values
+        else:
+            c = np.empty((n + 9, d))
+            for p, e, cols in groups:
+                c[:, cols] = _coefficient_map(n, p, e) @ values[:, cols]
+    # poly[r, p, col] = sum_q c[r + q, col] PIECES[q, p]: one (d (N + 4), 6) x (6, 6) product
+    row, col = c.strides
+    window = np.lib.stride_tricks.as_strided(c, shape=(d, n + 4, _OFFSETS.size), strides=(col, row, row))
+    poly = np.ascontiguousarray(window).reshape(-1, _OFFSETS.size) @ _PIECES
+    return np.ascontiguousarray(poly.reshape(d, n + 4, _DEGREE + 1).transpose(1, 2, 0))
+
+
 class ParitySpline:
     """Quintic spline through uniform knots on [0, L_h] with imposed end parities.
 
@@ -208,15 +266,27 @@ class ParitySpline:
         self.equator = equator if equator.ndim else int(equator)
         n = values.shape[0] - 1
         self.spacing = self.half_length / n
-        samples = _extend_by_reflections(values, pole, equator, int(product[0]))
-        self.period_intervals = samples.shape[0]
-        self.coefficients = _periodic_quintic_coefficients(samples)  # (P, ...) centred at the knots
+        self._product = int(product[0])
+        self.period_intervals = 2 * n if self._product == 1 else 4 * n
+        self._coefficients = None
         # power-basis coefficients per interval [j h, (j + 1) h], t = s/h - j, for the intervals
         # j = -3 .. N that evaluations on [0, L_h] (and at -s near the pole) need; others lazily
-        self._polynomials = self._interval_polynomials(np.arange(-_LOW, n + 1))  # (N + 4, 6, ...)
+        if values.ndim <= 2:
+            self._polynomials = _near_polynomials(values, pole, equator)  # (N + 4, 6[, d])
+        else:
+            self._polynomials = self._interval_polynomials(np.arange(-_LOW, n + 1))
         self._full_polynomials = None
         self._n = n
         self._pole_zone = 3.0 * self.spacing
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        """B-spline coefficients (P, ...) of the whole period, centred at the knots (FFT solve; lazily)."""
+        if self._coefficients is None:
+            samples = _extend_by_reflections(self.values, np.asarray(self.pole, dtype=float),
+                                             np.asarray(self.equator, dtype=float), self._product)
+            self._coefficients = _periodic_quintic_coefficients(samples)
+        return self._coefficients
 
     def _interval_polynomials(self, intervals: np.ndarray) -> np.ndarray:
         index = _neighbour_index(self.period_intervals)[intervals % self.period_intervals]
