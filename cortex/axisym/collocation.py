@@ -50,6 +50,21 @@ __all__ = ["CollocationSystem", "HermiteSolution", "band_widths"]
 
 _LOBATTO_OFFSET = 0.5 * (3.0 / 7.0) ** 0.5  # inner 5-point Lobatto nodes at the midpoint +- this * h
 
+
+def _hermite_lobatto_weights() -> np.ndarray:
+    """(7, 2, 1, 1): the cubic Hermite weights of y0, h f0, y1, h f1 for the value and of (y0 - y1)/h,
+    h f0, h f1 for the derivative (times h), at the inner Lobatto fractions t = 1/2 -+ offset."""
+    t = np.array([0.5 - _LOBATTO_OFFSET, 0.5 + _LOBATTO_OFFSET])
+    t2, t3 = t * t, t * t * t
+    w = np.stack([2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + t, 3 * t2 - 2 * t3, t3 - t2,
+                  6 * t2 - 6 * t, 3 * t2 - 4 * t + 1, 3 * t2 - 2 * t])
+    w = w[:, :, None, None]
+    w.flags.writeable = False
+    return w
+
+
+_HERMITE_LOBATTO = _hermite_lobatto_weights()
+
 # boundary conditions (state components set to zero) at the pole and at the equator (S4.7, S4.8);
 # V(0) = 0 is the start of the flux quadrature, V(L_h) = 0 fixes P
 _DEFORMABLE_BC = ((VS, W, Q), (VS, W, Q))
@@ -175,6 +190,9 @@ class CollocationSystem:
         self.geom_nodes = _slice_geometry(c[5], slice(bounds[0], bounds[1]))
         self.geom_mid = _slice_geometry(c[5], slice(bounds[1], bounds[2]))
         self._lobatto = parts[2:] if lobatto else None
+        # both inner Lobatto point sets as one block (2 (n-1) points: t = 1/2 - offset, then 1/2 + offset)
+        self._lobatto_both = (tuple(None if v is None else v[bounds[2]:bounds[4]] for v in c[:4])
+                              if lobatto else None)
         # where the shape's knots are mesh nodes (to round-off), their node indices
         knots = shape.s
         index = np.clip(np.searchsorted(self.mesh, knots - 1e-12 * shape.half_length), 0, n - 1)
@@ -257,21 +275,24 @@ class CollocationSystem:
     def _back_substitute(self, factors, sources):
         """Solutions (y (n, k), f (n, k)) for sources [(b_nodes, b_mid), ...], one dgbtrs for all."""
         a_mid = factors["a_mid"]
-        h = self.h[:, None]
+        k, n, c = self.k, self.n, len(sources)
         p = len(self.bc[0])
-        rhs = np.zeros((self.k * self.n, len(sources)))
-        for column, (b_nodes, b_mid) in enumerate(sources):
-            bi, bj = b_nodes[:-1], b_nodes[1:]
-            const = h / 6.0 * (bi + bj + 4.0 * b_mid - 0.5 * h * _matvec(a_mid, bj - bi))
-            rhs[p:p + self.k * (self.n - 1), column] = const.reshape(-1)
-        x, info = lapack.dgbtrs(factors["lu"], factors["kl"], factors["ku"], rhs, factors["piv"])
+        if c == 1:
+            b_nodes, b_mid = sources[0][0][:, :, None], sources[0][1][:, :, None]
+        else:
+            b_nodes = np.stack([src[0] for src in sources], axis=-1)  # (n, k, c)
+            b_mid = np.stack([src[1] for src in sources], axis=-1)
+        h = self.h[:, None, None]
+        bi, bj = b_nodes[:-1], b_nodes[1:]
+        const = h / 6.0 * (bi + bj + 4.0 * b_mid - 0.5 * h * (a_mid @ (bj - bi)))  # (n-1, k, c)
+        rhs = np.zeros((k * n, c))
+        rhs[p:p + k * (n - 1)] = const.reshape(-1, c)
+        x, info = lapack.dgbtrs(factors["lu"], factors["kl"], factors["ku"], rhs, factors["piv"], overwrite_b=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"dgbtrs failed (info={info})")
-        out = []
-        for column, (b_nodes, _) in enumerate(sources):
-            y = x[:, column].reshape(self.n, self.k)
-            out.append((y, _matvec(factors["a_nodes"], y) + b_nodes))
-        return out
+        y = x.reshape(n, k, c)
+        f = factors["a_nodes"] @ y + b_nodes
+        return [(y[:, :, i], f[:, :, i]) for i in range(c)]
 
     def _flux_integral(self, y, f):
         """Cumulative V(s_i) = int_0^s_i 2 pi J x v^n (Simpson with the collocation midpoint), (n,)."""
@@ -355,22 +376,26 @@ class CollocationSystem:
         if self._lobatto is None:
             raise ValueError("rms_residuals: the system was built with lobatto=False")
         rows = self.k if self.fixed else self.k + 1
-        # the cubic Hermite interpolant at the fractions 1/2 -+ offset of every interval: fixed weights
-        y0, y1 = y[:rows, :-1], y[:rows, 1:]
-        hf0, hf1 = f[:rows, :-1] * self.h, f[:rows, 1:] * self.h
-        jump = (y0 - y1) / self.h
-        r2 = []
-        for (a, b, d, flux, _), t in zip(self._lobatto, (0.5 - _LOBATTO_OFFSET, 0.5 + _LOBATTO_OFFSET)):
-            t2, t3 = t * t, t * t * t
-            yy = (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * hf0 + (3 * t2 - 2 * t3) * y1 + (t3 - t2) * hf1
-            dy = (6 * t2 - 6 * t) * jump + ((3 * t2 - 4 * t + 1) * hf0 + (3 * t2 - 2 * t) * hf1) / self.h
-            fy = _matvec(a, yy[:self.k].T).T + b.T
-            if not self.fixed:
-                fy = fy + d.T * y[-1, 0]
-                fy = np.concatenate([fy, (flux * yy[VN])[None]])
-            r = (dy - fy) / (scale + np.abs(fy))
-            r2.append(np.sum(r * r, axis=0))
-        return np.sqrt(0.5 * 49.0 / 90.0 * (r2[0] + r2[1]))
+        k, m = self.k, self.n - 1
+        # the cubic Hermite interpolant at the fractions 1/2 -+ offset of every interval (fixed weights),
+        # both fractions at once in the points-first layout (2, n-1, rows)
+        a, b, d, flux = self._lobatto_both
+        yt, ft = y[:rows].T, f[:rows].T  # (n, rows) views
+        h = self.h[:, None]
+        y0, y1 = yt[:-1], yt[1:]
+        hf0, hf1 = ft[:-1] * h, ft[1:] * h
+        w = _HERMITE_LOBATTO
+        yy = w[0] * y0 + w[1] * hf0 + w[2] * y1 + w[3] * hf1  # (2, n-1, rows)
+        dy = w[4] * ((y0 - y1) / h) + (w[5] * hf0 + w[6] * hf1) / h
+        fy = np.empty_like(yy)
+        fk = _matvec(a, yy[:, :, :k].reshape(2 * m, k)) + b
+        if not self.fixed:
+            fk += d * y[-1, 0]
+            fy[:, :, k] = flux.reshape(2, m) * yy[:, :, VN]
+        fy[:, :, :k] = fk.reshape(2, m, k)
+        r = (dy - fy) / (scale + np.abs(fy))
+        r *= r
+        return np.sqrt(0.5 * 49.0 / 90.0 * r.sum(axis=(0, 2)))
 
 
 def _matvec(a: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -198,31 +198,33 @@ def _parity_groups(pole: tuple, equator: tuple) -> tuple:
     return tuple(out)
 
 
-def _near_polynomials(values: np.ndarray, pole, equator) -> np.ndarray:
+@functools.lru_cache(maxsize=8)
+def _pieces_for(d: int) -> np.ndarray:
+    """kron(PIECES, I_d) (6 d, 6 d): maps the window [c_r .. c_r+5] (each d columns) to the power
+    coefficients of interval r, both flattened offset/power-major."""
+    out = np.kron(_PIECES, np.eye(d))
+    out.flags.writeable = False
+    return out
+
+
+def _near_polynomials(values: np.ndarray, pole_key: tuple, equator_key: tuple) -> np.ndarray:
     """Power-basis coefficients (N + 4, 6[, d]) of the intervals j = -3 .. N of the parity spline of
-    knot values (N + 1[, d]): the coefficients c = C f (:func:`_coefficient_map`), then for every
-    interval the six B-splines j-2 .. j+3 times their pieces (one matrix product over a window)."""
+    knot values (N + 1[, d]) with the per-column parities ``pole_key``, ``equator_key`` (tuples):
+    the coefficients c = C f (:func:`_coefficient_map`), then for every interval the six B-splines
+    j-2 .. j+3 times their pieces (one product over the overlapping windows of c)."""
     n = values.shape[0] - 1
-    if values.ndim == 1:
-        c = _coefficient_map(n, int(pole), int(equator)) @ values
-        return np.lib.stride_tricks.as_strided(c, shape=(n + 4, _OFFSETS.size), strides=(c.strides[0],) * 2) @ _PIECES
-    d = values.shape[1]
-    if np.ndim(pole) == 0 and np.ndim(equator) == 0:
-        c = _coefficient_map(n, int(pole), int(equator)) @ values  # (N + 9, d)
+    groups = _parity_groups(pole_key, equator_key)
+    if len(groups) == 1:
+        c = _coefficient_map(n, groups[0][0], groups[0][1]) @ values  # (N + 9[, d])
     else:
-        groups = _parity_groups(tuple(np.broadcast_to(pole, (d,)).tolist()),
-                                tuple(np.broadcast_to(equator, (d,)).tolist()))
-        if len(groups) == 1:
-            c = _coefficient_map(n, groups[0][0], groups[0][1]) @ values
-        else:
-            c = np.empty((n + 9, d))
-            for p, e, cols in groups:
-                c[:, cols] = _coefficient_map(n, p, e) @ values[:, cols]
-    # poly[r, p, col] = sum_q c[r + q, col] PIECES[q, p]: one (d (N + 4), 6) x (6, 6) product
-    row, col = c.strides
-    window = np.lib.stride_tricks.as_strided(c, shape=(d, n + 4, _OFFSETS.size), strides=(col, row, row))
-    poly = np.ascontiguousarray(window).reshape(-1, _OFFSETS.size) @ _PIECES
-    return np.ascontiguousarray(poly.reshape(d, n + 4, _DEGREE + 1).transpose(1, 2, 0))
+        c = np.empty((n + 9, values.shape[1]))
+        for p, e, cols in groups:
+            c[:, cols] = _coefficient_map(n, p, e) @ values[:, cols]
+    d = 1 if values.ndim == 1 else values.shape[1]
+    # row r of the window is c_r .. c_r+5 (6 d consecutive numbers of the C-ordered c)
+    window = np.ndarray((n + 4, _OFFSETS.size * d), dtype=float, buffer=c, strides=(c.strides[0], c.itemsize))
+    poly = window @ _pieces_for(d)  # (N + 4, 6 d): power-major, then column
+    return poly if values.ndim == 1 else poly.reshape(n + 4, _DEGREE + 1, d)
 
 
 class ParitySpline:
@@ -272,7 +274,10 @@ class ParitySpline:
         # power-basis coefficients per interval [j h, (j + 1) h], t = s/h - j, for the intervals
         # j = -3 .. N that evaluations on [0, L_h] (and at -s near the pole) need; others lazily
         if values.ndim <= 2:
-            self._polynomials = _near_polynomials(values, pole, equator)  # (N + 4, 6[, d])
+            columns = 1 if values.ndim == 1 else values.shape[1]
+            keys = (self._pole_key if pole.ndim else (int(pole),) * columns,
+                    tuple(equator.reshape(-1).tolist()) if equator.ndim else (int(equator),) * columns)
+            self._polynomials = _near_polynomials(values, *keys)  # (N + 4, 6[, d])
         else:
             self._polynomials = self._interval_polynomials(np.arange(-_LOW, n + 1))
         self._full_polynomials = None
@@ -295,6 +300,22 @@ class ParitySpline:
             return neighbours @ _PIECES  # (m, 6 powers)
         return np.ascontiguousarray(np.swapaxes(_PIECES, 0, 1) @ neighbours)  # (m, 6 powers, d)
 
+    def _row_table(self) -> np.ndarray:
+        """The interval polynomials as rows ((N + 4) d, 6): row (j + 3) d + c is column c on interval j."""
+        table = self.__dict__.get("_rows")
+        if table is None:
+            poly = self._polynomials
+            table = self._rows = np.ascontiguousarray(poly.transpose(0, 2, 1)).reshape(-1, _DEGREE + 1)
+        return table
+
+    @property
+    def _weights(self) -> dict:
+        """max_order -> (power index, factor) of :func:`_derivative_weights` for this spacing (cached)."""
+        cache = self.__dict__.get("_weight_cache")
+        if cache is None:
+            cache = self._weight_cache = {}
+        return cache
+
     def _polynomials_of(self, j: np.ndarray) -> np.ndarray:
         """Power-basis coefficients of the intervals j (any integers), (m, 6[, d])."""
         if j.size == 0 or (j.min() >= -_LOW and j.max() <= self._n):
@@ -309,15 +330,23 @@ class ParitySpline:
         u = s / self.spacing
         j = np.floor(u)
         t = u - j
-        poly = self._polynomials_of(j.astype(np.intp))  # (m, 6, ...)
-        if columns is not None:
-            poly = poly[np.arange(s.size), :, columns]  # (m, 6)
+        j = j.astype(np.intp)
+        if columns is not None and self._polynomials.ndim == 3 and j.size and j.min() >= -_LOW and j.max() <= self._n:
+            # one row per point from the (interval, column) table: no (m, 6, d) gather
+            poly = self._row_table().take((j + _LOW) * self._polynomials.shape[2] + columns, axis=0)  # (m, 6)
+        else:
+            poly = self._polynomials_of(j)  # (m, 6, ...)
+            if columns is not None:
+                poly = poly[np.arange(s.size), :, columns]  # (m, 6)
         powers = np.empty((s.size, _DEGREE + 1))
         powers[:, 0] = 1.0
         powers[:, 1] = t
         for p in range(2, _DEGREE + 1):
             np.multiply(powers[:, p - 1], t, out=powers[:, p])
-        index, factor = _derivative_weights(self.spacing, max_order)
+        weights = self._weights.get(max_order)
+        if weights is None:
+            weights = self._weights[max_order] = _derivative_weights(self.spacing, max_order)
+        index, factor = weights
         weights = powers[:, index] * factor  # (m, max_order + 1, 6)
         if poly.ndim == 2:
             return (weights @ poly[:, :, None])[:, :, 0].T  # (max_order + 1, m)
@@ -347,6 +376,59 @@ class ParitySpline:
                 sign = pole * (-1) ** nu
                 out[nu][near] = 0.5 * (plus[nu] + sign * minus[nu])
         return out.reshape((max_order + 1,) + s.shape + (out.shape[2:] if cols is None else ()))
+
+    def values_and_slopes(self, s: np.ndarray, columns: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Value and first derivative at the points s (1D, -h <= s <= L_h + h; column ``columns[i]``
+        at s[i] for a vector spline): the same numbers as ``evaluate(s, 1, columns)`` to round-off, by
+        Horner's rule on one row of the interval table per point (no (m, 6, d) gather, no power table).
+        """
+        return self._horner(s, columns, True)
+
+    def values_at(self, s: np.ndarray, columns: np.ndarray | None = None) -> np.ndarray:
+        """The values alone, as :meth:`values_and_slopes`."""
+        return self._horner(s, columns, False)[0]
+
+    def _horner(self, s: np.ndarray, columns, slopes: bool):
+        n_cols = self._polynomials.shape[2] if self._polynomials.ndim == 3 else None
+        if (n_cols is None) != (columns is None):
+            raise ValueError("values_and_slopes: columns are needed for (only) a vector spline")
+        near = np.abs(s) < self._pole_zone
+        n_near = int(np.count_nonzero(near))
+        if n_near:  # the mirror points -s of the pole zone, for the exact odd/even part
+            s = np.concatenate([s, -s[near]])
+            if columns is not None:
+                columns = np.concatenate([columns, columns[near]])
+        u = s / self.spacing
+        j = np.floor(u)
+        t = u - j
+        j = j.astype(np.intp)
+        if j.size and (j.min() < -_LOW or j.max() > self._n):
+            raise ValueError(f"values_and_slopes: points outside [-h, L_h + h] (half length {self.half_length!r})")
+        rows = j + _LOW if columns is None else (j + _LOW) * n_cols + columns
+        a = (self._polynomials if columns is None else self._row_table()).take(rows, axis=0)  # (m, 6)
+        a = np.ascontiguousarray(a.T)  # (6, m): one contiguous row per power
+        value = a[5] * t
+        slope = 5.0 * a[5] * t if slopes else None
+        for p in range(4, 0, -1):
+            value += a[p]
+            value *= t
+            if slopes:
+                slope += p * a[p]
+                if p > 1:
+                    slope *= t
+        value += a[0]
+        if slopes:
+            slope /= self.spacing
+        if n_near:
+            m = s.size - n_near
+            pole = self.pole if columns is None or np.ndim(self.pole) == 0 else self.pole[columns[m:]]
+            # d/ds of f(-s) is -f'(-s): the value takes the sign pole, the slope -pole
+            value[:m][near] = 0.5 * (value[:m][near] + pole * value[m:])
+            value = value[:m]
+            if slopes:
+                slope[:m][near] = 0.5 * (slope[:m][near] - pole * slope[m:])
+                slope = slope[:m]
+        return value, slope
 
     def __call__(self, s, nu: int = 0) -> np.ndarray:
         return self.evaluate(s, nu)[nu]

@@ -22,17 +22,21 @@ arc lengths come from one evaluation.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .shape import GL_NODES, GL_WEIGHTS, Shape
 from .solve import FlowSolution
-from .splines import EVEN, ODD, ParitySpline, joined
+from .splines import EVEN, ODD, ParitySpline
 
 __all__ = ["advance_shape", "curve_spline", "cumulative_arc_length", "invert_arc_length"]
 
 
 _CURVE_POLE = np.array([ODD, EVEN])
 _CURVE_EQUATOR = np.array([EVEN, ODD])
+_MOVED_POLE = np.array([ODD, ODD, EVEN, EVEN])  # columns x_l, x_e, z_l, z_e of advance_shape
+_MOVED_EQUATOR = np.array([EVEN, EVEN, ODD, ODD])
 
 
 def curve_spline(x: np.ndarray, z: np.ndarray, half_length: float) -> ParitySpline:
@@ -73,8 +77,13 @@ def invert_arc_length(arc: np.ndarray, label: np.ndarray, targets: np.ndarray,
         lab = np.interp(targets, arc, label)
     else:
         lab = np.stack([np.interp(targets[:, c], arc[:, c], label) for c in range(arc.shape[1])], axis=1)
+    columns = None if arc.ndim == 1 else _column_labels(*arc.shape)
+    step = label[1] - label[0]
     for _ in range(max_iter):
-        d, dd = _evaluate_columns(spl_d, lab)
+        if np.min(lab) >= -step and np.max(lab) <= label[-1] + step:
+            d, dd = (v.reshape(lab.shape) for v in spl_d.values_and_slopes(lab.reshape(-1), columns))
+        else:  # an iterate outside the half meridian (the parities continue the spline)
+            d, dd = _evaluate_columns(spl_d, lab)
         new = lab - (lab / ratio + d - targets) / (1.0 / ratio + dd)
         change = np.max(np.abs(new - lab))
         lab = new
@@ -84,6 +93,14 @@ def invert_arc_length(arc: np.ndarray, label: np.ndarray, targets: np.ndarray,
             lab[0], lab[-1] = 0.0, label[-1]
             return lab
     raise ValueError("arc-length inversion did not converge (the time step moves points too far)")
+
+
+@functools.lru_cache(maxsize=8)
+def _column_labels(n: int, c: int) -> np.ndarray:
+    """Column index of every entry of a C-ordered (n, c) array, flattened."""
+    out = np.tile(np.arange(c), n)
+    out.flags.writeable = False
+    return out
 
 
 def _evaluate_columns(spline: ParitySpline, points: np.ndarray) -> np.ndarray:
@@ -108,40 +125,53 @@ def advance_shape(shape: Shape, zeta: np.ndarray, flow: FlowSolution, dt: float,
     Raises ValueError when the moved meridian is not a valid shape (e.g. the neck
     crossed the axis).
     """
-    (_, xp), (_, zp) = shape.knot_derivatives(1)
-    jac = np.hypot(xp, zp)
-    cos_psi, sin_psi = xp / jac, zp / jac
+    system = flow.system
+    if system is not None and system.shape is shape and system.knot_index is not None:
+        geom = system.knot_geometry()  # the solve's geometry at the knots (they are mesh nodes)
+        cos_psi, sin_psi = geom.cos_psi, geom.sin_psi
+    else:
+        (_, xp), (_, zp) = shape.knot_derivatives(1)
+        jac = np.hypot(xp, zp)
+        cos_psi, sin_psi = xp / jac, zp / jac
     normal_x, normal_z = sin_psi, -cos_psi
-    x_l = shape.x + dt * (flow.v_s * cos_psi + flow.v_n * normal_x)
-    z_l = shape.z + dt * (flow.v_s * sin_psi + flow.v_n * normal_z)
-    x_e = shape.x + dt * flow.v_n * normal_x
-    z_e = shape.z + dt * flow.v_n * normal_z
-    for xs, zs in ((x_l, z_l), (x_e, z_e)):
-        xs[0], zs[-1] = 0.0, 0.0  # pole on the axis, equator in z = 0 (v^s(L_h) = 0, psi = pi/2)
-        if not (np.all(np.isfinite(xs)) and np.all(np.isfinite(zs))):
-            raise ValueError("the moved shape has non-finite coordinates")
-    if np.any(x_l[1:] <= 0):
-        raise ValueError(f"the meridian crossed the symmetry axis (min x = {np.min(x_l[1:]):.3g})")
+    n = shape.s.size
+    # the Lagrangian (S4.9) and the Euler (S4.10, for zeta) moves, columns x_l, x_e, z_l, z_e
+    moved = np.empty((n, 4))
+    moved[:, 0] = shape.x + dt * (flow.v_s * cos_psi + flow.v_n * normal_x)
+    moved[:, 2] = shape.z + dt * (flow.v_s * sin_psi + flow.v_n * normal_z)
+    moved[:, 1] = shape.x + dt * flow.v_n * normal_x
+    moved[:, 3] = shape.z + dt * flow.v_n * normal_z
+    moved[0, :2] = 0.0  # pole on the axis, equator in z = 0 (v^s(L_h) = 0, psi = pi/2)
+    moved[-1, 2:] = 0.0
+    if not np.isfinite(moved).all():
+        raise ValueError("the moved shape has non-finite coordinates")
+    if np.any(moved[1:, 0] <= 0):
+        raise ValueError(f"the meridian crossed the symmetry axis (min x = {np.min(moved[1:, 0]):.3g})")
     label = shape.s
-    # the Lagrangian (columns 0, 1) and the Euler (2, 3) curve in one spline
-    curves = ParitySpline(np.stack([x_l, z_l, x_e, z_e], axis=-1), shape.half_length,
-                          np.tile(_CURVE_POLE, 2), np.tile(_CURVE_EQUATOR, 2))
-    arcs = cumulative_arc_length(curves, label)
+    # both curves in one spline (x columns odd/even, z columns even/odd: two parity groups)
+    curves = ParitySpline(moved, shape.half_length, _MOVED_POLE, _MOVED_EQUATOR)
+    h = label[1] - label[0]
+    tangent = curves.at_fractions(GL_NODES, 1, count=n - 1)[1]  # (N, 6 Gauss points, 4)
+    speed = np.hypot(tangent[:, :, :2], tangent[:, :, 2:])
+    arcs = np.zeros((n, 2))
+    np.cumsum(h * np.einsum("ikc,k->ic", speed, GL_WEIGHTS), axis=0, out=arcs[1:])
     arc_l, arc_e = arcs[:, 0], arcs[:, 1]
     new_half_length = float(arc_l[-1])
     arc_e *= new_half_length / arc_e[-1]
-    targets = np.linspace(0.0, new_half_length, label.size)
+    targets = np.linspace(0.0, new_half_length, n)
     labels = invert_arc_length(arcs, label, np.stack([targets, targets], axis=1))
     label_l, label_e = labels[:, 0], labels[:, 1]
     if zeta_spline is None:
         zeta_spline = ParitySpline(zeta, shape.half_length, EVEN, EVEN)
-    # x_l, z_l at label_l and zeta at label_e in one pass (columns 0, 1 of the curves, then zeta's)
-    n = label.size
-    values = joined(curves, zeta_spline).evaluate(np.concatenate([label_l, label_l, label_e]), 0,
-                                                  columns=_final_columns(n))[0]
-    new_shape = Shape(values[:n], values[n:2 * n], new_half_length)
-    return new_shape, values[2 * n:]
+    # x_l, z_l at label_l (columns 0 and 2 of the curves) and zeta at label_e
+    xz = curves.values_at(np.concatenate([label_l, label_l]), _final_columns(n))
+    new_zeta = zeta_spline.values_at(label_e)
+    new_shape = Shape(xz[:n], xz[n:], new_half_length)
+    return new_shape, new_zeta
 
 
+@functools.lru_cache(maxsize=8)
 def _final_columns(n: int) -> np.ndarray:
-    return np.repeat(np.array([0, 1, 4]), n)
+    out = np.repeat(np.array([0, 2]), n)
+    out.flags.writeable = False
+    return out
