@@ -42,8 +42,9 @@ import functools
 import numpy as np
 from scipy.linalg import lapack
 
+from . import kernels
 from .ode import N_STATE, Q, V, VN, VS, W, Viscosities, deformable_coefficients, fixed_coefficients
-from .shape import Shape
+from .shape import Geometry, Shape
 from .splines import ParitySpline
 
 __all__ = ["CollocationSystem", "HermiteSolution", "band_widths"]
@@ -183,27 +184,44 @@ class CollocationSystem:
             offset = _LOBATTO_OFFSET * self.h
             sets += [middle - offset, middle + offset]
         c = self._coefficients(np.concatenate(sets))
-        bounds = np.cumsum([0] + [x.size for x in sets])
-        parts = [tuple(None if v is None else v[lo:hi] for v in c[:5]) for lo, hi in zip(bounds[:-1], bounds[1:])]
-        (self.a_nodes, self.b_nodes, self.d_nodes, self.flux_nodes, self.zeta_nodes) = parts[0]
-        (self.a_mid, self.b_mid, self.d_mid, self.flux_mid, self.zeta_mid) = parts[1]
-        self.geom_nodes = _slice_geometry(c[5], slice(bounds[0], bounds[1]))
-        self.geom_mid = _slice_geometry(c[5], slice(bounds[1], bounds[2]))
-        self._lobatto = parts[2:] if lobatto else None
+        bounds = [0, n, 2 * n - 1, 3 * n - 2, 4 * n - 3][:len(sets) + 1]
+        (self.a_nodes, self.b_nodes, self.d_nodes, self.flux_nodes, self.zeta_nodes) = (
+            None if v is None else v[:n] for v in c[:5])
+        (self.a_mid, self.b_mid, self.d_mid, self.flux_mid, self.zeta_mid) = (
+            None if v is None else v[n:2 * n - 1] for v in c[:5])
+        self._geometry = c[5]  # at all the points (nodes, midpoints[, Lobatto points])
+        self._lobatto = ([tuple(None if v is None else v[lo:hi] for v in c[:5])
+                          for lo, hi in ((bounds[2], bounds[3]), (bounds[3], bounds[4]))] if lobatto else None)
         # both inner Lobatto point sets as one block (2 (n-1) points: t = 1/2 - offset, then 1/2 + offset)
         self._lobatto_both = (tuple(None if v is None else v[bounds[2]:bounds[4]] for v in c[:4])
                               if lobatto else None)
         # where the shape's knots are mesh nodes (to round-off), their node indices
         knots = shape.s
-        index = np.clip(np.searchsorted(self.mesh, knots - 1e-12 * shape.half_length), 0, n - 1)
+        index = np.searchsorted(self.mesh, knots - 1e-12 * shape.half_length)
+        np.minimum(index, n - 1, out=index)
         self.knot_index = index if np.all(np.abs(self.mesh[index] - knots) <= 1e-10 * shape.half_length) else None
         self._knot_geometry = None
+        self._geom_nodes = self._geom_mid = None
+
+    @property
+    def geom_nodes(self):
+        """Geometry at the mesh nodes."""
+        if self._geom_nodes is None:
+            self._geom_nodes = _slice_geometry(self._geometry, slice(0, self.n))
+        return self._geom_nodes
+
+    @property
+    def geom_mid(self):
+        """Geometry at the interval midpoints."""
+        if self._geom_mid is None:
+            self._geom_mid = _slice_geometry(self._geometry, slice(self.n, 2 * self.n - 1))
+        return self._geom_mid
 
     def knot_geometry(self):
         """The shape's Geometry at its knots (a slice of the nodes' where the knots are nodes)."""
         if self._knot_geometry is None:
             if self.knot_index is not None:
-                self._knot_geometry = _slice_geometry(self.geom_nodes, self.knot_index)
+                self._knot_geometry = _slice_geometry(self._geometry, self.knot_index)
             else:
                 self._knot_geometry = self.shape.geometry(self.shape.s)
         return self._knot_geometry
@@ -217,6 +235,10 @@ class CollocationSystem:
     # ------------------------------------------------------------------ coefficients
     def _coefficients(self, s: np.ndarray):
         """(J A (m, k, k), J b (m, k), J d (m, k) or None, flux (m,) or None, zeta (m,), Geometry)."""
+        if not self.fixed:
+            fast = _compiled_coefficients(self.shape, self.zeta, s, self.visc)
+            if fast is not None:
+                return fast
         geom, zeta = self.shape.geometry(s, also=self.zeta)  # one spline pass for both
         if self.fixed:
             A, b = fixed_coefficients(geom, zeta, self.visc)
@@ -396,6 +418,22 @@ class CollocationSystem:
         r = (dy - fy) / (scale + np.abs(fy))
         r *= r
         return np.sqrt(0.5 * 49.0 / 90.0 * r.sum(axis=(0, 2)))
+
+
+def _compiled_coefficients(shape: Shape, zeta: ParitySpline, s: np.ndarray, visc: Viscosities):
+    """CollocationSystem._coefficients of the deformable shell by the compiled kernel
+    (:mod:`cortex.axisym.kernels`), or None where it does not apply (no numba; a tension spline
+    that is not an even scalar one on the shape's knots; points inside the pole regularisation zone)."""
+    spline = shape._xz_spline
+    if (zeta._polynomials.ndim != 2 or np.ndim(zeta.pole) != 0 or zeta.pole != 1 or zeta._n != spline._n or zeta.spacing != spline.spacing
+            or np.any((s > 0.0) & (s < shape._pole_cutoff))):
+        return None
+    result = kernels.deformable_geometry_coefficients(s, spline.spacing, spline._n, spline._polynomials,
+                                                      zeta._polynomials, spline._pole_zone, visc)
+    if result is None:
+        return None
+    A, b, d, flux, zeta_values, geometry = result
+    return A, b, d, flux, zeta_values, Geometry(**geometry)
 
 
 def _matvec(a: np.ndarray, x: np.ndarray) -> np.ndarray:

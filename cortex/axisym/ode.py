@@ -59,6 +59,8 @@ eta_cb v^s H', a relative effect of order eta_cb.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .shape import Geometry
@@ -107,55 +109,97 @@ def deformable_coefficients(geom: Geometry, zeta: np.ndarray, visc: Viscosities,
     e, r, K, eta_cb = visc.e, visc.r, visc.K, visc.eta_cb
     c, c1, c2 = geom.c, geom.c1, geom.c2
     n = N_STATE - 1 if without_volume else N_STATE
-    A = np.zeros((m, n, n))
-    b = np.zeros((m, n))
-    d = np.zeros((m, n))
+    # the non-zero entries, one contiguous row each (then one multiplication by J and one scatter
+    # into A: the same numbers as filling A entry by entry and multiplying A by J)
+    entries = _A_ENTRIES if without_volume else _A_ENTRIES_V
+    E = np.empty((len(entries) + 4, m))
     # v^s' = (T - zeta - C1 M)/e - r (c v^s + C2 v^n) - C1 v^n
-    A[:, VS, VS] = -r * c
-    A[:, VS, T] = 1.0 / e
-    A[:, VS, VN] = -r * c2 - c1
-    A[:, VS, M] = -c1 / e
-    b[:, VS] = -zeta / e
+    np.multiply(-r, c, out=E[0])  # VS, VS
+    E[1] = 1.0 / e  # VS, T
+    E[2] = -r * c2 - c1  # VS, VN
+    np.divide(-c1, e, out=E[3])  # VS, M
     # T' = -c [(1 - r)(T - zeta - C1 M) + (C1 - C2) M - K (c v^s + C2 v^n)] - C1 Q
-    A[:, T, VS] = K * c * c
-    A[:, T, T] = -(1.0 - r) * c
-    A[:, T, VN] = K * c * c2
-    A[:, T, M] = -c * ((c1 - c2) - (1.0 - r) * c1)
-    A[:, T, Q] = -c1
-    b[:, T] = (1.0 - r) * c * zeta
+    E[4] = K * c * c  # T, VS
+    np.multiply(-(1.0 - r), c, out=E[5])  # T, T
+    E[6] = K * c * c2  # T, VN
+    E[7] = -c * ((c1 - c2) - (1.0 - r) * c1)  # T, M
+    np.negative(c1, out=E[8])  # T, Q
     # v^n' = w
-    A[:, VN, W] = 1.0
+    E[9] = 1.0  # VN, W
     # w' = -c w - (C1^2 + C2^2) v^n + H' v^s - M / eta_cb
-    A[:, W, W] = -c
-    A[:, W, VN] = -(c1 * c1 + c2 * c2)
-    A[:, W, VS] = geom.dH
-    A[:, W, M] = -1.0 / eta_cb
+    np.negative(c, out=E[10])  # W, W
+    E[11] = -(c1 * c1 + c2 * c2)  # W, VN
+    E[12] = geom.dH  # W, VS
+    E[13] = -1.0 / eta_cb  # W, M
     # M' = Q
-    A[:, M, Q] = 1.0
+    E[14] = 1.0  # M, Q
     # Q' = C1 T + C2 [zeta + C2 M + r (T - zeta - C1 M) + K (c v^s + C2 v^n)] - P - c Q
-    A[:, Q, T] = c1 + r * c2
-    A[:, Q, M] = c2 * (c2 - r * c1)
-    A[:, Q, VS] = K * c * c2
-    A[:, Q, VN] = K * c2 * c2
-    A[:, Q, Q] = -c
-    b[:, Q] = (1.0 - r) * c2 * zeta
-    d[:, Q] = -1.0
+    E[15] = c1 + r * c2  # Q, T
+    E[16] = c2 * (c2 - r * c1)  # Q, M
+    E[17] = K * c * c2  # Q, VS
+    E[18] = K * c2 * c2  # Q, VN
+    np.negative(c, out=E[19])  # Q, Q
     # V' = 2 pi x v^n
     flux = 2.0 * np.pi * geom.x
     if not without_volume:
-        A[:, V, VN] = flux
+        E[20] = flux  # V, VN
+    nb = len(entries)
+    # the sources: b (VS, T, Q rows) and d (Q row)
+    np.divide(-zeta, e, out=E[nb])  # b VS
+    E[nb + 1] = (1.0 - r) * c * zeta  # b T
+    E[nb + 2] = (1.0 - r) * c2 * zeta  # b Q
+    E[nb + 3] = -1.0  # d Q
     if np.any(geom.pole):
-        _pole_limits(A, b, d, geom.pole, c1, zeta, visc)
+        _pole_limits_entries(E, entries, geom.pole, c1, zeta, visc)
         flux = np.where(geom.pole, 0.0, flux)  # the pole row V' = 0 (x = 0 there anyway)
     jac = geom.jac
-    A *= jac[:, None, None]
-    b *= jac[:, None]
-    d *= jac[:, None]
+    E *= jac
+    A = np.zeros((m, n * n))
+    A[:, _flat_index(entries, n)] = E[:nb].T
+    A = A.reshape(m, n, n)
+    b = np.zeros((m, n))
+    d = np.zeros((m, n))
+    b[:, (VS, T, Q)] = E[nb:nb + 3].T
+    d[:, Q] = E[nb + 3]
     if without_volume:
         return A, b, d, flux * jac
     if points_first:
         return A, b, d
     return np.moveaxis(A, 0, 2), b.T, d.T
+
+
+#: (row, column) of the non-zero entries of A, in the order deformable_coefficients fills them
+_A_ENTRIES = ((VS, VS), (VS, T), (VS, VN), (VS, M), (T, VS), (T, T), (T, VN), (T, M), (T, Q), (VN, W), (W, W),
+              (W, VN), (W, VS), (W, M), (M, Q), (Q, T), (Q, M), (Q, VS), (Q, VN), (Q, Q))
+_A_ENTRIES_V = _A_ENTRIES + ((V, VN),)
+
+
+@functools.lru_cache(maxsize=4)
+def _flat_index(entries: tuple, n: int) -> np.ndarray:
+    out = np.array([i * n + j for i, j in entries])
+    out.flags.writeable = False
+    return out
+
+
+def _pole_limits_entries(E, entries, pole, kappa_all, zeta_all, visc: Viscosities) -> None:
+    """The regular pole limits (as :func:`_pole_limits`) in the entry rows of deformable_coefficients."""
+    pole = np.flatnonzero(pole)
+    kappa = kappa_all[pole]
+    zeta = zeta_all[pole]
+    two_eta_b = 2.0 * visc.eta_b
+    nb = len(entries)
+    where = {entry: i for i, entry in enumerate(entries)}
+    E[:, pole] = 0.0
+    E[where[VS, T], pole] = 1.0 / two_eta_b
+    E[where[VS, M], pole] = -kappa / two_eta_b
+    E[where[VS, VN], pole] = -kappa
+    E[nb, pole] = -zeta / two_eta_b  # b VS
+    E[where[VN, W], pole] = 1.0
+    E[where[W, VN], pole] = -kappa * kappa
+    E[where[W, M], pole] = -0.5 / visc.eta_cb
+    E[where[M, Q], pole] = 1.0
+    E[where[Q, T], pole] = kappa
+    E[nb + 3, pole] = -0.5  # d Q
 
 
 def _pole_limits(A, b, d, pole, kappa_all, zeta_all, visc: Viscosities) -> None:

@@ -1,0 +1,200 @@
+"""Compiled kernels of the 1D step (optional: numba), with the numpy code as the fallback.
+
+The explicit furrow step spends most of its time in numpy calls on arrays of a few hundred
+points (issue 10: ~1000 calls per step). The hottest piece, the geometry and the ODE
+coefficients of a collocation system at its ~4n points (nodes, midpoints, two Lobatto points
+per interval; :meth:`cortex.axisym.collocation.CollocationSystem._coefficients`), is one loop
+over the points here: the parity-spline evaluation (the exact odd/even part within three knot
+spacings of the pole, as :meth:`cortex.axisym.splines.ParitySpline.evaluate`), the geometry of
+:meth:`cortex.axisym.shape.Shape.geometry` and the coefficients of
+:func:`cortex.axisym.ode.deformable_coefficients` (the pole limits included). The same formulas
+in the same order, so the results equal the numpy path's to round-off (the spline derivatives
+are summed in Horner's order instead of a matrix product).
+
+numba is used when it is installed and ``CORTEX_NUMBA`` is not ``0``; it is imported (and the
+kernel compiled, or loaded from its cache) on the first use only. Without it every caller takes
+the numpy path: the same results to round-off, about 0.5 ms more per step of the furrow run.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+__all__ = ["available", "deformable_geometry_coefficients"]
+
+_STATE = {"checked": False, "kernel": None}
+
+
+def available() -> bool:
+    """Whether the compiled kernels are used (numba importable and CORTEX_NUMBA != "0")."""
+    return _kernel() is not None
+
+
+def _kernel():
+    if not _STATE["checked"]:
+        _STATE["checked"] = True
+        if os.environ.get("CORTEX_NUMBA", "1").strip() not in ("0", "false", "no", "off"):
+            try:
+                _STATE["kernel"] = _compile()
+            except Exception:  # numba missing or unusable: the numpy path
+                _STATE["kernel"] = None
+    return _STATE["kernel"]
+
+
+def deformable_geometry_coefficients(s, spacing, n_intervals, xz_poly, zeta_poly, pole_zone, visc):
+    """Geometry and deformable-shell coefficients (6 states, without V) at the points s, or None
+    when the kernel is not available.
+
+    Parameters: s (m,) in [0, L_h]; the knot spacing and N of the splines; xz_poly (N + 4, 6, 2)
+    and zeta_poly (N + 4, 6) the interval polynomials of the shape's (x, z) spline and of the
+    active tension (ParitySpline._polynomials); pole_zone = 3 spacings; visc: Viscosities.
+
+    Returns (A (m, 6, 6), b (m, 6), d (m, 6), flux (m,), zeta (m,), geometry dict) as
+    CollocationSystem._coefficients (before the Geometry is built).
+    """
+    kernel = _kernel()
+    if kernel is None:
+        return None
+    m = s.size
+    A = np.zeros((m, 6, 6))
+    b = np.zeros((m, 6))
+    d = np.zeros((m, 6))
+    out = np.empty((11, m))  # flux, zeta, x, z, jac, cos, sin, c1, c2, dH, c
+    kernel(s, float(spacing), int(n_intervals), xz_poly, zeta_poly, float(pole_zone), visc.e, visc.r, visc.K,
+           visc.eta_b, visc.eta_cb, A, b, d, out)
+    flux, zeta, x, z, jac, cos_psi, sin_psi, c1, c2, dH, c = out
+    geometry = dict(s=s, x=x, z=z, jac=jac, cos_psi=cos_psi, sin_psi=sin_psi, c1=c1, c2=c2, dH=dH, c=c,
+                    pole=s <= 0.0)
+    return A, b, d, flux, zeta, geometry
+
+
+def _compile():
+    import numba
+
+    @numba.njit(cache=True, nogil=True)
+    def evaluate(poly, col, j, t, spacing, out):  # pragma: no cover - compiled
+        """Derivatives 0..3 of the raw periodic spline (interval j + 3 of the table, column col)."""
+        a0 = poly[j, 0, col]
+        a1 = poly[j, 1, col]
+        a2 = poly[j, 2, col]
+        a3 = poly[j, 3, col]
+        a4 = poly[j, 4, col]
+        a5 = poly[j, 5, col]
+        out[0] = a0 + t * (a1 + t * (a2 + t * (a3 + t * (a4 + t * a5))))
+        out[1] = (a1 + t * (2.0 * a2 + t * (3.0 * a3 + t * (4.0 * a4 + t * 5.0 * a5)))) / spacing
+        out[2] = (2.0 * a2 + t * (6.0 * a3 + t * (12.0 * a4 + t * 20.0 * a5))) / (spacing * spacing)
+        out[3] = (6.0 * a3 + t * (24.0 * a4 + t * 60.0 * a5)) / (spacing * spacing * spacing)
+
+    @numba.njit(cache=True, nogil=True)
+    def kernel(s, spacing, n, xz_poly, zeta_poly, pole_zone, e, r, K, eta_b, eta_cb, A, b, d,
+               out):  # pragma: no cover - compiled
+        m = s.size
+        zp3 = np.empty((zeta_poly.shape[0], 6, 1))
+        zp3[:, :, 0] = zeta_poly
+        vx = np.empty(4)
+        vz = np.empty(4)
+        vzeta = np.empty(4)
+        mx = np.empty(4)
+        mz = np.empty(4)
+        mzeta = np.empty(4)
+        for i in range(m):
+            si = s[i]
+            u = si / spacing
+            jf = np.floor(u)
+            t = u - jf
+            j = int(jf) + 3
+            if j > n + 3:
+                j = n + 3
+            evaluate(xz_poly, 0, j, t, spacing, vx)
+            evaluate(xz_poly, 1, j, t, spacing, vz)
+            evaluate(zp3, 0, j, t, spacing, vzeta)
+            if abs(si) < pole_zone:  # the exact odd (x) / even (z, zeta) part about the pole
+                u = -si / spacing
+                jf = np.floor(u)
+                t = u - jf
+                j = int(jf) + 3
+                evaluate(xz_poly, 0, j, t, spacing, mx)
+                evaluate(xz_poly, 1, j, t, spacing, mz)
+                evaluate(zp3, 0, j, t, spacing, mzeta)
+                sign = 1.0
+                for nu in range(4):  # d^nu/ds^nu f(-s) = (-1)^nu f^(nu)(-s)
+                    vx[nu] = 0.5 * (vx[nu] + (-sign) * mx[nu])
+                    vz[nu] = 0.5 * (vz[nu] + sign * mz[nu])
+                    vzeta[nu] = 0.5 * (vzeta[nu] + sign * mzeta[nu])
+                    sign = -sign
+            x, xp, xpp, xppp = vx[0], vx[1], vx[2], vx[3]
+            z, zp, zpp, zppp = vz[0], vz[1], vz[2], vz[3]
+            zeta = vzeta[0]
+            # the geometry (Shape.geometry)
+            jac = np.hypot(xp, zp)
+            cos_psi = xp / jac
+            sin_psi = zp / jac
+            cross = xp * zpp - zp * xpp
+            jac3 = jac ** 3.0
+            c1 = cross / jac3
+            dc1_label = (xp * zppp - zp * xppp) / jac3 - 3.0 * cross * (xp * xpp + zp * zpp) / jac ** 5.0
+            dc1 = dc1_label / jac
+            pole = si <= 0.0
+            if pole:
+                c = 0.0
+                c2 = c1
+            else:
+                c = xp / (jac * x)
+                c2 = sin_psi / x
+            dH = dc1 + c * (c1 - c2)
+            flux = 2.0 * np.pi * x
+            if pole:
+                kappa = c1
+                two_eta_b = 2.0 * eta_b
+                A[i, 0, 1] = 1.0 / two_eta_b * jac
+                A[i, 0, 4] = -kappa / two_eta_b * jac
+                A[i, 0, 2] = -kappa * jac
+                b[i, 0] = -zeta / two_eta_b * jac
+                A[i, 2, 3] = 1.0 * jac
+                A[i, 3, 2] = -kappa * kappa * jac
+                A[i, 3, 4] = -0.5 / eta_cb * jac
+                A[i, 4, 5] = 1.0 * jac
+                A[i, 5, 1] = kappa * jac
+                d[i, 5] = -0.5 * jac
+                flux = 0.0
+            else:
+                # (ode.deformable_coefficients, then times J)
+                A[i, 0, 0] = (-r * c) * jac
+                A[i, 0, 1] = (1.0 / e) * jac
+                A[i, 0, 2] = (-r * c2 - c1) * jac
+                A[i, 0, 4] = (-c1 / e) * jac
+                A[i, 1, 0] = (K * c * c) * jac
+                A[i, 1, 1] = (-(1.0 - r) * c) * jac
+                A[i, 1, 2] = (K * c * c2) * jac
+                A[i, 1, 4] = (-c * ((c1 - c2) - (1.0 - r) * c1)) * jac
+                A[i, 1, 5] = (-c1) * jac
+                A[i, 2, 3] = jac
+                A[i, 3, 3] = (-c) * jac
+                A[i, 3, 2] = (-(c1 * c1 + c2 * c2)) * jac
+                A[i, 3, 0] = dH * jac
+                A[i, 3, 4] = (-1.0 / eta_cb) * jac
+                A[i, 4, 5] = jac
+                A[i, 5, 1] = (c1 + r * c2) * jac
+                A[i, 5, 4] = (c2 * (c2 - r * c1)) * jac
+                A[i, 5, 0] = (K * c * c2) * jac
+                A[i, 5, 2] = (K * c2 * c2) * jac
+                A[i, 5, 5] = (-c) * jac
+                b[i, 0] = (-zeta / e) * jac
+                b[i, 1] = ((1.0 - r) * c * zeta) * jac
+                b[i, 5] = ((1.0 - r) * c2 * zeta) * jac
+                d[i, 5] = -jac
+            out[0, i] = flux * jac
+            out[1, i] = zeta
+            out[2, i] = x
+            out[3, i] = z
+            out[4, i] = jac
+            out[5, i] = cos_psi
+            out[6, i] = sin_psi
+            out[7, i] = c1
+            out[8, i] = c2
+            out[9, i] = dH
+            out[10, i] = c
+
+    return kernel
