@@ -65,6 +65,7 @@ def _hermite_lobatto_weights() -> np.ndarray:
 
 
 _HERMITE_LOBATTO = _hermite_lobatto_weights()
+_HERMITE_LOBATTO_2D = np.ascontiguousarray(_HERMITE_LOBATTO[:, :, 0, 0])
 
 # boundary conditions (state components set to zero) at the pole and at the equator (S4.7, S4.8);
 # V(0) = 0 is the start of the flux quadrature, V(L_h) = 0 fixes P
@@ -104,6 +105,17 @@ def _band_index(n: int, k: int, pole_bc: tuple, equator_bc: tuple):
     for arr in (left, right, bc):
         arr.flags.writeable = False
     return left, right, bc, (ldab, n_unknowns)
+
+
+@functools.lru_cache(maxsize=32)
+def _bc_entries(n: int, k: int, pole_bc: tuple, equator_bc: tuple):
+    """(rows, columns) of the unit boundary-condition entries of the collocation matrix."""
+    p = len(pole_bc)
+    rows = np.concatenate([np.arange(p), p + k * (n - 1) + np.arange(len(equator_bc))])
+    cols = np.concatenate([np.asarray(pole_bc), k * (n - 1) + np.asarray(equator_bc)])
+    for arr in (rows, cols):
+        arr.flags.writeable = False
+    return rows, cols
 
 
 class HermiteSolution:
@@ -265,6 +277,17 @@ class CollocationSystem:
         if shift is not None:
             a_nodes = a_nodes + shift[0]
             a_mid = a_mid + shift[1]
+        kl, ku = band_widths(self.k, len(self.bc[0]))
+        ab = kernels.band_matrix(a_nodes, a_mid, self.h, kl, ku, len(self.bc[0]), *_bc_entries(self.n, self.k, *self.bc))
+        if ab is None:
+            ab = self._band_matrix(a_nodes, a_mid)
+        lu, piv, info = lapack.dgbtrf(ab, kl, ku, overwrite_ab=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"collocation matrix is singular (dgbtrf info={info})")
+        return {"lu": lu, "piv": piv, "kl": kl, "ku": ku, "a_nodes": a_nodes, "a_mid": a_mid}
+
+    def _band_matrix(self, a_nodes, a_mid):
+        """The collocation matrix in LAPACK band storage (numpy; kernels.band_matrix is the same)."""
         h = self.h[:, None, None]
         ai, aj = a_nodes[:-1], a_nodes[1:]
         eye = np.eye(self.k)
@@ -288,11 +311,7 @@ class CollocationSystem:
         flat[idx_left] = left
         flat[idx_right] = right
         flat[idx_bc] = 1.0
-        kl, ku = band_widths(self.k, len(self.bc[0]))
-        lu, piv, info = lapack.dgbtrf(ab, kl, ku, overwrite_ab=1)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"collocation matrix is singular (dgbtrf info={info})")
-        return {"lu": lu, "piv": piv, "kl": kl, "ku": ku, "a_nodes": a_nodes, "a_mid": a_mid}
+        return ab
 
     def _back_substitute(self, factors, sources):
         """Solutions (y (n, k), f (n, k)) for sources [(b_nodes, b_mid), ...], one dgbtrs for all."""
@@ -304,11 +323,13 @@ class CollocationSystem:
         else:
             b_nodes = np.stack([src[0] for src in sources], axis=-1)  # (n, k, c)
             b_mid = np.stack([src[1] for src in sources], axis=-1)
-        h = self.h[:, None, None]
-        bi, bj = b_nodes[:-1], b_nodes[1:]
-        const = h / 6.0 * (bi + bj + 4.0 * b_mid - 0.5 * h * (a_mid @ (bj - bi)))  # (n-1, k, c)
-        rhs = np.zeros((k * n, c))
-        rhs[p:p + k * (n - 1)] = const.reshape(-1, c)
+        rhs = kernels.interval_sources(a_mid, b_nodes, b_mid, self.h, p)
+        if rhs is None:
+            h = self.h[:, None, None]
+            bi, bj = b_nodes[:-1], b_nodes[1:]
+            const = h / 6.0 * (bi + bj + 4.0 * b_mid - 0.5 * h * (a_mid @ (bj - bi)))  # (n-1, k, c)
+            rhs = np.zeros((k * n, c))
+            rhs[p:p + k * (n - 1)] = const.reshape(-1, c)
         x, info = lapack.dgbtrs(factors["lu"], factors["kl"], factors["ku"], rhs, factors["piv"], overwrite_b=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"dgbtrs failed (info={info})")
@@ -374,6 +395,9 @@ class CollocationSystem:
         collocated states: the round-off of the banded solve (the discrete force balance), ~1e-12.
         """
         k = self.k
+        fast = kernels.equation_residual(y, f, self.h, self.a_mid, self.b_mid, None if self.fixed else self.d_mid, k)
+        if fast is not None:
+            return fast
         ym = self.midpoint_state(y[:k], f[:k])
         fm = _matvec(self.a_mid, ym.T).T + self.b_mid.T
         if not self.fixed:
@@ -402,6 +426,9 @@ class CollocationSystem:
         # the cubic Hermite interpolant at the fractions 1/2 -+ offset of every interval (fixed weights),
         # both fractions at once in the points-first layout (2, n-1, rows)
         a, b, d, flux = self._lobatto_both
+        fast = kernels.rms_residuals(y, f, self.h, a, b, d, flux, scale, rows, _HERMITE_LOBATTO_2D)
+        if fast is not None:
+            return fast
         yt, ft = y[:rows].T, f[:rows].T  # (n, rows) views
         h = self.h[:, None]
         y0, y1 = yt[:-1], yt[1:]

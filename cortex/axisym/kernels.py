@@ -22,7 +22,8 @@ import os
 
 import numpy as np
 
-__all__ = ["available", "deformable_geometry_coefficients"]
+__all__ = ["available", "deformable_geometry_coefficients", "band_matrix", "interval_sources", "rms_residuals",
+           "equation_residual"]
 
 _STATE = {"checked": False, "kernel": None}
 
@@ -54,20 +55,69 @@ def deformable_geometry_coefficients(s, spacing, n_intervals, xz_poly, zeta_poly
     Returns (A (m, 6, 6), b (m, 6), d (m, 6), flux (m,), zeta (m,), geometry dict) as
     CollocationSystem._coefficients (before the Geometry is built).
     """
-    kernel = _kernel()
-    if kernel is None:
+    kernels = _kernel()
+    if kernels is None:
         return None
     m = s.size
     A = np.zeros((m, 6, 6))
     b = np.zeros((m, 6))
     d = np.zeros((m, 6))
     out = np.empty((11, m))  # flux, zeta, x, z, jac, cos, sin, c1, c2, dH, c
-    kernel(s, float(spacing), int(n_intervals), xz_poly, zeta_poly, float(pole_zone), visc.e, visc.r, visc.K,
-           visc.eta_b, visc.eta_cb, A, b, d, out)
+    kernels["coefficients"](s, float(spacing), int(n_intervals), xz_poly, zeta_poly, float(pole_zone), visc.e,
+                            visc.r, visc.K, visc.eta_b, visc.eta_cb, A, b, d, out)
     flux, zeta, x, z, jac, cos_psi, sin_psi, c1, c2, dH, c = out
     geometry = dict(s=s, x=x, z=z, jac=jac, cos_psi=cos_psi, sin_psi=sin_psi, c1=c1, c2=c2, dH=dH, c=c,
                     pole=s <= 0.0)
     return A, b, d, flux, zeta, geometry
+
+
+def band_matrix(a_nodes, a_mid, h, kl, ku, p, bc_rows, bc_cols):
+    """The collocation matrix in LAPACK band storage (2 kl + ku + 1, k n), as
+    CollocationSystem._factor_only assembles it; None without the kernels."""
+    kernels = _kernel()
+    if kernels is None:
+        return None
+    n, k = a_nodes.shape[0], a_nodes.shape[1]
+    ab = np.zeros((2 * kl + ku + 1, k * n))
+    kernels["band"](a_nodes, a_mid, h, kl, ku, p, bc_rows, bc_cols, ab)
+    return ab
+
+
+def interval_sources(a_mid, b_nodes, b_mid, h, p):
+    """Right-hand sides (k n, c) of the collocation equations for sources b (n, k, c), b_mid
+    (n-1, k, c), as CollocationSystem._back_substitute; None without the kernels."""
+    kernels = _kernel()
+    if kernels is None:
+        return None
+    n, k, c = b_nodes.shape
+    rhs = np.zeros((k * n, c), order="F")
+    kernels["sources"](a_mid, b_nodes, b_mid, h, p, rhs)
+    return rhs
+
+
+def rms_residuals(y, f, h, a, b, d, flux, scale, rows, weights):
+    """CollocationSystem.rms_residuals (the two Lobatto blocks a, b, d, flux of 2 (n-1) points;
+    d, flux None for a fixed shape); None without the kernels."""
+    kernels = _kernel()
+    if kernels is None:
+        return None
+    m = h.size
+    out = np.empty(m)
+    k = a.shape[1]
+    deformable = d is not None
+    kernels["rms"](y, f, h, a, b, d if deformable else np.zeros((1, k)), flux if deformable else np.zeros(1),
+                   float(scale), int(rows), deformable, weights, out)
+    return out
+
+
+def equation_residual(y, f, h, a_mid, b_mid, d_mid, k):
+    """CollocationSystem.equation_residual; None without the kernels."""
+    kernels = _kernel()
+    if kernels is None:
+        return None
+    deformable = d_mid is not None
+    return float(kernels["equation"](y, f, h, a_mid, b_mid, d_mid if deformable else np.zeros((1, k)), int(k),
+                                     deformable))
 
 
 def _compile():
@@ -197,4 +247,108 @@ def _compile():
             out[9, i] = dH
             out[10, i] = c
 
-    return kernel
+    @numba.njit(cache=True, nogil=True)
+    def band(a_nodes, a_mid, h, kl, ku, p, bc_rows, bc_cols, ab):  # pragma: no cover - compiled
+        """left = -I - h/6 (A_i + 2 A_m + h/2 A_m A_i), right = I - h/6 (A_j + 2 A_m - h/2 A_m A_j)."""
+        n, k = a_nodes.shape[0], a_nodes.shape[1]
+        top = kl + ku
+        for i in range(n - 1):
+            hi = h[i]
+            half = 0.5 * hi
+            sixth = -hi / 6.0
+            for r in range(k):
+                row = p + k * i + r
+                for c in range(k):
+                    left = 0.0
+                    right = 0.0
+                    for q in range(k):
+                        left += a_mid[i, r, q] * a_nodes[i, q, c]
+                        right += a_mid[i, r, q] * a_nodes[i + 1, q, c]
+                    mid2 = 2.0 * a_mid[i, r, c]
+                    left = (left * half + a_nodes[i, r, c] + mid2) * sixth
+                    right = (right * -half + a_nodes[i + 1, r, c] + mid2) * sixth
+                    if r == c:
+                        left -= 1.0
+                        right += 1.0
+                    col = k * i + c
+                    ab[top + row - col, col] = left
+                    ab[top + row - col - k, col + k] = right
+        for m in range(bc_rows.size):
+            ab[top + bc_rows[m] - bc_cols[m], bc_cols[m]] = 1.0
+
+    @numba.njit(cache=True, nogil=True)
+    def sources(a_mid, b_nodes, b_mid, h, p, rhs):  # pragma: no cover - compiled
+        """h/6 (b_i + b_j + 4 b_m - h/2 A_m (b_j - b_i)) per interval and source column."""
+        n, k, nc = b_nodes.shape
+        for i in range(n - 1):
+            hi = h[i]
+            for c in range(nc):
+                for r in range(k):
+                    prod = 0.0
+                    for q in range(k):
+                        prod += a_mid[i, r, q] * (b_nodes[i + 1, q, c] - b_nodes[i, q, c])
+                    rhs[p + k * i + r, c] = hi / 6.0 * (b_nodes[i, r, c] + b_nodes[i + 1, r, c] + 4.0 * b_mid[i, r, c]
+                                                        - 0.5 * hi * prod)
+
+    @numba.njit(cache=True, nogil=True)
+    def rms(y, f, h, a, b, d, flux, scale, rows, deformable, w, out):  # pragma: no cover - compiled
+        m = h.size
+        k = a.shape[1]
+        pressure = y[y.shape[0] - 1, 0]
+        yy = np.empty(rows)
+        dy = np.empty(rows)
+        for i in range(m):
+            hi = h[i]
+            total = 0.0
+            for side in range(2):
+                point = side * m + i
+                for r in range(rows):
+                    y0, y1 = y[r, i], y[r, i + 1]
+                    hf0, hf1 = f[r, i] * hi, f[r, i + 1] * hi
+                    yy[r] = w[0, side] * y0 + w[1, side] * hf0 + w[2, side] * y1 + w[3, side] * hf1
+                    dy[r] = w[4, side] * ((y0 - y1) / hi) + (w[5, side] * hf0 + w[6, side] * hf1) / hi
+                for r in range(rows):
+                    if r < k:
+                        fr = 0.0
+                        for q in range(k):
+                            fr += a[point, r, q] * yy[q]
+                        fr += b[point, r]
+                        if deformable:
+                            fr += d[point, r] * pressure
+                    else:  # V' = flux v^n
+                        fr = flux[point] * yy[2]
+                    res = (dy[r] - fr) / (scale + abs(fr))
+                    total += res * res
+            out[i] = np.sqrt(0.5 * 49.0 / 90.0 * total)
+
+    @numba.njit(cache=True, nogil=True)
+    def equation(y, f, h, a_mid, b_mid, d_mid, k, deformable):  # pragma: no cover - compiled
+        n = y.shape[1]
+        pressure = y[y.shape[0] - 1, 0]
+        ym = np.empty(k)
+        worst = np.zeros(k)
+        scale = np.zeros(k)
+        for r in range(k):
+            for i in range(n - 1):
+                step = abs(y[r, i + 1] - y[r, i])
+                if step > scale[r]:
+                    scale[r] = step
+            if scale[r] <= 0.0:
+                scale[r] = 1.0
+        for i in range(n - 1):
+            hi = h[i]
+            for r in range(k):
+                ym[r] = 0.5 * (y[r, i] + y[r, i + 1]) - hi / 8.0 * (f[r, i + 1] - f[r, i])
+            for r in range(k):
+                fm = 0.0
+                for q in range(k):
+                    fm += a_mid[i, r, q] * ym[q]
+                fm += b_mid[i, r]
+                if deformable:
+                    fm += d_mid[i, r] * pressure
+                res = abs(y[r, i + 1] - y[r, i] - hi / 6.0 * (f[r, i] + 4.0 * fm + f[r, i + 1])) / scale[r]
+                if res > worst[r]:
+                    worst[r] = res
+        return worst.max()
+
+    return {"coefficients": kernel, "band": band, "sources": sources, "rms": rms, "equation": equation}
