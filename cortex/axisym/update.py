@@ -26,6 +26,7 @@ import functools
 
 import numpy as np
 
+from . import kernels
 from .shape import GL_NODES, GL_WEIGHTS, Shape
 from .solve import FlowSolution
 from .splines import EVEN, ODD, ParitySpline
@@ -79,6 +80,16 @@ def invert_arc_length(arc: np.ndarray, label: np.ndarray, targets: np.ndarray,
         lab = np.stack([np.interp(targets[:, c], arc[:, c], label) for c in range(arc.shape[1])], axis=1)
     columns = None if arc.ndim == 1 else _column_labels(*arc.shape)
     step = label[1] - label[0]
+    if arc.ndim == 2 and spl_d._polynomials.ndim == 3:
+        lab = np.ascontiguousarray(lab)
+        done = kernels.newton_labels(spl_d, lab, np.ascontiguousarray(targets, dtype=float),
+                                     np.broadcast_to(ratio, (arc.shape[1],)), tol * label[-1], max_iter,
+                                     -step, label[-1] + step)
+        if done is not None and done != 0:
+            if 0 < done <= max_iter:
+                lab[0], lab[-1] = 0.0, label[-1]
+                return lab
+            raise ValueError("arc-length inversion did not converge (the time step moves points too far)")
     for _ in range(max_iter):
         if np.min(lab) >= -step and np.max(lab) <= label[-1] + step:
             d, dd = (v.reshape(lab.shape) for v in spl_d.values_and_slopes(lab.reshape(-1), columns))
@@ -150,11 +161,13 @@ def advance_shape(shape: Shape, zeta: np.ndarray, flow: FlowSolution, dt: float,
     label = shape.s
     # both curves in one spline (x columns odd/even, z columns even/odd: two parity groups)
     curves = ParitySpline(moved, shape.half_length, _MOVED_POLE, _MOVED_EQUATOR)
-    h = label[1] - label[0]
-    tangent = curves.at_fractions(GL_NODES, 1, count=n - 1)[1]  # (N, 6 Gauss points, 4)
-    speed = np.hypot(tangent[:, :, :2], tangent[:, :, 2:])
-    arcs = np.zeros((n, 2))
-    np.cumsum(h * np.einsum("ikc,k->ic", speed, GL_WEIGHTS), axis=0, out=arcs[1:])
+    arcs = kernels.moved_arc_lengths(curves, GL_NODES, GL_WEIGHTS)
+    if arcs is None:
+        h = label[1] - label[0]
+        tangent = curves.at_fractions(GL_NODES, 1, count=n - 1)[1]  # (N, 6 Gauss points, 4)
+        speed = np.hypot(tangent[:, :, :2], tangent[:, :, 2:])
+        arcs = np.zeros((n, 2))
+        np.cumsum(h * np.einsum("ikc,k->ic", speed, GL_WEIGHTS), axis=0, out=arcs[1:])
     arc_l, arc_e = arcs[:, 0], arcs[:, 1]
     new_half_length = float(arc_l[-1])
     arc_e *= new_half_length / arc_e[-1]
