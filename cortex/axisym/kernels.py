@@ -78,7 +78,7 @@ def band_matrix(a_nodes, a_mid, h, kl, ku, p, bc_rows, bc_cols):
     if kernels is None:
         return None
     n, k = a_nodes.shape[0], a_nodes.shape[1]
-    ab = np.zeros((2 * kl + ku + 1, k * n))
+    ab = np.zeros((2 * kl + ku + 1, k * n), order="F")  # LAPACK's layout: dgbtrf works in place
     kernels["band"](a_nodes, a_mid, h, kl, ku, p, bc_rows, bc_cols, ab)
     return ab
 

@@ -25,7 +25,6 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-from scipy.integrate import solve_bvp
 
 from .collocation import CollocationSystem, HermiteSolution, refined_mesh
 from .ode import N_STATE, Q, STATE_NAMES, V, VN, VS, W, Viscosities, deformable_coefficients, fixed_coefficients
@@ -376,6 +375,8 @@ def solve_flow(shape: Shape, zeta, *, eta_s: float = 1.0, eta_b: float = 1.0, et
     mesh = _initial_mesh(shape, guess) if mesh is None else _checked_mesh(shape, mesh)
     if method == "linear":
         return _solve_linear(shape, zeta_spline, visc, bool(fixed), float(rtol), float(atol), int(max_nodes), mesh)
+    from scipy.integrate import solve_bvp  # here: scipy.integrate costs ~0.4 s of import (scipy.special)
+
     n_state = 2 if fixed else N_STATE
     start = time.perf_counter()
     cache = _CoefficientCache(shape, zeta_spline, visc, fixed)
