@@ -8,8 +8,8 @@ import pytest
 
 from cortex.axisym import kernels
 from cortex.axisym.collocation import CollocationSystem, band_widths, _bc_entries
-from cortex.axisym.model import AxisymmetricModel
-from cortex.axisym.shape import GL_NODES, GL_WEIGHTS, shape_from_samples
+from cortex.axisym.model import AxisymmetricModel, volume_and_area
+from cortex.axisym.shape import GL_NODES, GL_WEIGHTS, shape_from_samples, sphere
 from cortex.axisym.splines import ODD, ParitySpline
 from cortex.axisym.update import _MOVED_EQUATOR, _MOVED_POLE, invert_arc_length
 from cortex.simulation import run
@@ -118,6 +118,16 @@ def test_arc_lengths_and_newton_inversion_equal_the_numpy_path(furrowed, monkeyp
         dev[0] = dev[-1] = 0.0
         residual = fast[:, c] / ratio + ParitySpline(dev, shape.s[-1], ODD, ODD)(fast[:, c]) - targets[:, c]
         assert np.max(np.abs(residual)) < 1e-13
+
+
+def test_volume_and_area_equal_the_numpy_path(furrowed, monkeypatch):
+    _, shape, _, _ = furrowed
+    fast = volume_and_area(shape)
+    on_sphere = volume_and_area(sphere(1.0, 40))
+    monkeypatch.setitem(kernels._STATE, "kernel", None)
+    monkeypatch.setitem(kernels._STATE, "checked", True)
+    np.testing.assert_allclose(fast, volume_and_area(shape), rtol=1e-14)
+    np.testing.assert_allclose(on_sphere, (4.0 * np.pi / 3.0, 4.0 * np.pi), rtol=1e-10)  # the Gauss rule's error
 
 
 def _trajectory():

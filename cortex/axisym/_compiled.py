@@ -308,3 +308,20 @@ def newton_labels(poly, spacing, pole_zone, lab, targets, ratio, tol, max_iter, 
         if change <= tol:
             return it + 1
     return max_iter + 1
+
+
+@numba.njit(cache=True, nogil=True)
+def volume_area(poly, spacing, n, pole_zone, nodes, weights):  # pragma: no cover - compiled
+    """(2 pi sum w x^2 z', 4 pi sum w x |X'|) over the 6 Gauss points of every knot interval of the
+    (x odd, z even) shape spline: model.volume_and_area."""
+    volume = 0.0
+    area = 0.0
+    for j in range(n):
+        for q in range(nodes.size):
+            s = (j + nodes[q]) * spacing
+            w = spacing * weights[q]
+            x, xp = _value_slope(poly, 0, -1.0, s, spacing, pole_zone)
+            _, zp = _value_slope(poly, 1, 1.0, s, spacing, pole_zone)
+            volume += w * x * x * zp
+            area += w * x * np.hypot(xp, zp)
+    return 2.0 * np.pi * volume, 4.0 * np.pi * area

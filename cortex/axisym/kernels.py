@@ -23,7 +23,7 @@ import os
 import numpy as np
 
 __all__ = ["available", "deformable_geometry_coefficients", "band_matrix", "interval_sources", "rms_residuals",
-           "equation_residual", "moved_arc_lengths", "newton_labels"]
+           "equation_residual", "moved_arc_lengths", "newton_labels", "volume_and_area"]
 
 _STATE = {"checked": False, "kernel": None}
 
@@ -142,9 +142,19 @@ def newton_labels(spline, lab, targets, ratio, tol, max_iter, lower, upper):
                                  float(upper)))
 
 
+def volume_and_area(spline, nodes, weights):
+    """(volume, area) of a shape's (x, z) spline by 6-point Gauss per knot interval, as
+    cortex.axisym.model.volume_and_area; None without the kernels."""
+    kernels = _kernel()
+    if kernels is None:
+        return None
+    volume, area = kernels["volume"](spline._polynomials, spline.spacing, spline._n, spline._pole_zone, nodes, weights)
+    return float(volume), float(area)
+
+
 def _compile():
     from . import _compiled
 
     return {"coefficients": _compiled.coefficients, "band": _compiled.band, "sources": _compiled.sources,
             "rms": _compiled.rms, "equation": _compiled.equation, "arc": _compiled.arc_lengths,
-            "newton": _compiled.newton_labels}
+            "newton": _compiled.newton_labels, "volume": _compiled.volume_area}

@@ -31,7 +31,8 @@ import numpy as np
 from cortex import checks, scenes, trajectory
 from cortex.simulation import Model
 
-from .shape import Shape, sphere
+from . import kernels
+from .shape import GL_NODES, GL_WEIGHTS, Shape, sphere
 from .solve import (DEFAULT_ATOL, DEFAULT_MAX_NODES, DEFAULT_METHOD, DEFAULT_RTOL, METHODS, CollocationSystem,
                     FlowSolution, _solve_linear, active_tension_spline, check_viscosities, solve_flow)
 from .splines import EVEN, ParitySpline
@@ -349,6 +350,9 @@ class AxisymmetricModel(Model):
 
 def volume_and_area(shape: Shape) -> tuple[float, float]:
     """Enclosed volume 2 pi int x^2 z' and area 4 pi int x J (both halves; R^3, R^2) in one evaluation."""
+    fast = kernels.volume_and_area(shape._xz_spline, GL_NODES, GL_WEIGHTS)
+    if fast is not None:
+        return fast
     wts = shape.quadrature_weights()
     (x, xp), (_, zp) = shape.gauss_derivatives(1)
     return float(2.0 * np.pi * np.sum(wts * x * x * zp)), float(4.0 * np.pi * np.sum(wts * x * np.hypot(xp, zp)))
