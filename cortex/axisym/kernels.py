@@ -1,19 +1,26 @@
 """Compiled kernels of the 1D step (optional: numba), with the numpy code as the fallback.
 
-The explicit furrow step spends most of its time in numpy calls on arrays of a few hundred
-points (issue 10: ~1000 calls per step). The hottest piece, the geometry and the ODE
-coefficients of a collocation system at its ~4n points (nodes, midpoints, two Lobatto points
-per interval; :meth:`cortex.axisym.collocation.CollocationSystem._coefficients`), is one loop
-over the points here: the parity-spline evaluation (the exact odd/even part within three knot
-spacings of the pole, as :meth:`cortex.axisym.splines.ParitySpline.evaluate`), the geometry of
-:meth:`cortex.axisym.shape.Shape.geometry` and the coefficients of
-:func:`cortex.axisym.ode.deformable_coefficients` (the pole limits included). The same formulas
-in the same order, so the results equal the numpy path's to round-off (the spline derivatives
-are summed in Horner's order instead of a matrix product).
+The explicit furrow step spent most of its time in numpy calls on arrays of a few hundred
+points (issue 10: ~1000 calls per step). The loops that carried most of them are compiled here,
+each the same formulas in the same order as the numpy code it replaces (the results equal to
+round-off: spline derivatives are summed in Horner's order, products of 6 x 6 blocks and sums
+over points in loop order):
 
-numba is used when it is installed and ``CORTEX_NUMBA`` is not ``0``; it is imported (and the
-kernel compiled, or loaded from its cache) on the first use only. Without it every caller takes
-the numpy path: the same results to round-off, about 0.5 ms more per step of the furrow run.
+* the geometry and the deformable-shell coefficients of a collocation system at its ~4n points
+  (nodes, midpoints, two Lobatto points per interval): the parity-spline evaluation with the
+  exact odd/even part within three knot spacings of the pole (ParitySpline.evaluate),
+  Shape.geometry and ode.deformable_coefficients with the pole limits;
+* the collocation matrix in LAPACK band storage and the interval sources of the back-substitution
+  (CollocationSystem._factor_only / _back_substitute; the LU itself stays LAPACK's dgbtrf/dgbtrs);
+* the rms residual estimate and the equation residual of a solution;
+* the arc lengths of the two moved curves and Newton's arc-length inversion of advance_shape;
+* the volume and area of a shape (the per-step diagnostics, the volume correction's target).
+
+numba is used when it is installed (``pip install -e ".[fast]"``) and ``CORTEX_NUMBA`` is not
+``0``; it is imported, and the kernels loaded from numba's on-disk cache (compiled on the very
+first use, ~10 s once), on the first call only: about 0.3-0.5 s of start-up per process. Without
+it every caller takes the numpy path, with the same results to round-off and about 1.2 ms more
+per step of the dt = 1e-3 furrow run.
 """
 
 from __future__ import annotations
