@@ -120,6 +120,23 @@ def test_arc_lengths_and_newton_inversion_equal_the_numpy_path(furrowed, monkeyp
         assert np.max(np.abs(residual)) < 1e-13
 
 
+def test_spline_values_equal_the_numpy_path(furrowed, monkeypatch):
+    _, shape, zeta, _ = furrowed
+    rng = np.random.default_rng(2)
+    s = np.concatenate([[0.0, 1e-3 * shape.half_length, shape.half_length],
+                        rng.uniform(0.0, shape.half_length, 200)])
+    columns = rng.integers(0, 2, s.size)
+    fast = shape._xz_spline.values_at(s, columns), zeta.values_at(s)
+    monkeypatch.setitem(kernels._STATE, "kernel", None)
+    monkeypatch.setitem(kernels._STATE, "checked", True)
+    slow = shape._xz_spline.values_at(s, columns), zeta.values_at(s)
+    for a, b in zip(fast, slow):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-15 * np.max(np.abs(b)))
+    assert fast[0][0] == 0.0 or columns[0] == 1  # x(0) = 0 exactly (odd part)
+    reference = shape._xz_spline.evaluate(s, 0)[0]  # the general evaluation
+    np.testing.assert_allclose(fast[0], reference[np.arange(s.size), columns], rtol=0, atol=1e-14)
+
+
 def test_volume_and_area_equal_the_numpy_path(furrowed, monkeypatch):
     _, shape, _, _ = furrowed
     fast = volume_and_area(shape)

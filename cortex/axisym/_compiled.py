@@ -325,3 +325,26 @@ def volume_area(poly, spacing, n, pole_zone, nodes, weights):  # pragma: no cove
             volume += w * x * x * zp
             area += w * x * np.hypot(xp, zp)
     return 2.0 * np.pi * volume, 4.0 * np.pi * area
+
+
+@numba.njit(cache=True, nogil=True)
+def values_at(poly, s, columns, pole, spacing, pole_zone, out):  # pragma: no cover - compiled
+    """ParitySpline.values_at: column columns[i] (parity pole[i] at the pole) at s[i], into out."""
+    for i in range(s.size):
+        si = s[i]
+        c = columns[i]
+        u = si / spacing
+        jf = np.floor(u)
+        t = u - jf
+        j = int(jf) + 3
+        value = poly[j, 0, c] + t * (poly[j, 1, c] + t * (poly[j, 2, c] + t * (poly[j, 3, c] + t * (
+            poly[j, 4, c] + t * poly[j, 5, c]))))
+        if abs(si) < pole_zone:
+            u = -si / spacing
+            jf = np.floor(u)
+            t = u - jf
+            j = int(jf) + 3
+            mirror = poly[j, 0, c] + t * (poly[j, 1, c] + t * (poly[j, 2, c] + t * (poly[j, 3, c] + t * (
+                poly[j, 4, c] + t * poly[j, 5, c]))))
+            value = 0.5 * (value + pole[i] * mirror)
+        out[i] = value

@@ -30,7 +30,7 @@ import os
 import numpy as np
 
 __all__ = ["available", "deformable_geometry_coefficients", "band_matrix", "interval_sources", "rms_residuals",
-           "equation_residual", "moved_arc_lengths", "newton_labels", "volume_and_area"]
+           "equation_residual", "moved_arc_lengths", "newton_labels", "volume_and_area", "spline_values"]
 
 _STATE = {"checked": False, "kernel": None}
 
@@ -159,9 +159,26 @@ def volume_and_area(spline, nodes, weights):
     return float(volume), float(area)
 
 
+def spline_values(spline, s, columns=None):
+    """ParitySpline.values_at (s in [-h, L_h + h]); None without the kernels."""
+    kernels = _kernel()
+    if kernels is None:
+        return None
+    poly = spline._polynomials
+    if poly.ndim == 2:
+        poly = poly[:, :, None]
+        columns = np.zeros(s.size, dtype=np.intp)
+        pole = np.full(s.size, float(spline.pole))
+    else:
+        pole = np.broadcast_to(np.asarray(spline.pole, dtype=float), (poly.shape[2],))[columns]
+    out = np.empty(s.size)
+    kernels["values"](poly, s, columns, pole, spline.spacing, spline._pole_zone, out)
+    return out
+
+
 def _compile():
     from . import _compiled
 
     return {"coefficients": _compiled.coefficients, "band": _compiled.band, "sources": _compiled.sources,
             "rms": _compiled.rms, "equation": _compiled.equation, "arc": _compiled.arc_lengths,
-            "newton": _compiled.newton_labels, "volume": _compiled.volume_area}
+            "newton": _compiled.newton_labels, "volume": _compiled.volume_area, "values": _compiled.values_at}

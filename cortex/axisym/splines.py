@@ -385,7 +385,15 @@ class ParitySpline:
         return self._horner(s, columns, True)
 
     def values_at(self, s: np.ndarray, columns: np.ndarray | None = None) -> np.ndarray:
-        """The values alone, as :meth:`values_and_slopes`."""
+        """The values alone, as :meth:`values_and_slopes` (compiled where cortex.axisym.kernels is)."""
+        n_cols = self._polynomials.shape[2] if self._polynomials.ndim == 3 else None
+        if (n_cols is None) == (columns is None) and s.size and -self.spacing <= s.min() and \
+                s.max() <= self.half_length + self.spacing:
+            from . import kernels
+
+            fast = kernels.spline_values(self, s, columns)
+            if fast is not None:
+                return fast
         return self._horner(s, columns, False)[0]
 
     def _horner(self, s: np.ndarray, columns, slopes: bool):

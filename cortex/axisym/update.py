@@ -83,7 +83,7 @@ def invert_arc_length(arc: np.ndarray, label: np.ndarray, targets: np.ndarray,
     if arc.ndim == 2 and spl_d._polynomials.ndim == 3:
         lab = np.ascontiguousarray(lab)
         done = kernels.newton_labels(spl_d, lab, np.ascontiguousarray(targets, dtype=float),
-                                     np.broadcast_to(ratio, (arc.shape[1],)), tol * label[-1], max_iter,
+                                     ratio, tol * label[-1], max_iter,
                                      -step, label[-1] + step)
         if done is not None and done != 0:
             if 0 < done <= max_iter:
@@ -138,8 +138,8 @@ def advance_shape(shape: Shape, zeta: np.ndarray, flow: FlowSolution, dt: float,
     """
     system = flow.system
     if system is not None and system.shape is shape and system.knot_index is not None:
-        geom = system.knot_geometry()  # the solve's geometry at the knots (they are mesh nodes)
-        cos_psi, sin_psi = geom.cos_psi, geom.sin_psi
+        geom, index = system._geometry, system.knot_index  # the solve's geometry at the knots (mesh nodes)
+        cos_psi, sin_psi = geom.cos_psi[index], geom.sin_psi[index]
     else:
         (_, xp), (_, zp) = shape.knot_derivatives(1)
         jac = np.hypot(xp, zp)
