@@ -93,7 +93,8 @@ def test_band_matrix_sources_and_residuals_equal_the_numpy_path(furrowed, monkey
 def test_arc_lengths_and_newton_inversion_equal_the_numpy_path(furrowed, monkeypatch):
     _, shape, _, _ = furrowed
     rng = np.random.default_rng(5)
-    moved = np.stack([shape.x, shape.x, shape.z, shape.z], axis=-1) * (1.0 + 1e-3 * rng.standard_normal((shape.s.size, 4)))
+    noise = 1.0 + 1e-3 * rng.standard_normal((shape.s.size, 4))
+    moved = np.stack([shape.x, shape.x, shape.z, shape.z], axis=-1) * noise
     moved[0, :2] = 0.0
     moved[-1, 2:] = 0.0
     curves = ParitySpline(moved, shape.half_length, _MOVED_POLE, _MOVED_EQUATOR)

@@ -263,6 +263,27 @@ def _value_slope(poly, col, pole, s, spacing, pole_zone):  # pragma: no cover - 
 
 
 @numba.njit(cache=True, nogil=True)
+def _at_fraction(poly, row, col, t, spacing):  # pragma: no cover - compiled
+    """Value and slope of column col of interval table row ``row`` at the fraction t."""
+    a1, a2, a3, a4, a5 = poly[row, 1, col], poly[row, 2, col], poly[row, 3, col], poly[row, 4, col], poly[row, 5, col]
+    value = poly[row, 0, col] + t * (a1 + t * (a2 + t * (a3 + t * (a4 + t * a5))))
+    slope = (a1 + t * (2.0 * a2 + t * (3.0 * a3 + t * (4.0 * a4 + t * 5.0 * a5)))) / spacing
+    return value, slope
+
+
+@numba.njit(cache=True, nogil=True)
+def _gauss_point(poly, col, pole, j, t, spacing):  # pragma: no cover - compiled
+    """Value and slope at s = (j + t) h, 0 < t < 1, as ParitySpline.at_fractions: within three
+    spacings of the pole the exact odd/even part, the mirror point -s in interval -j-1 at 1 - t."""
+    value, slope = _at_fraction(poly, j + 3, col, t, spacing)
+    if j < 3:
+        mvalue, mslope = _at_fraction(poly, 2 - j, col, 1.0 - t, spacing)
+        value = 0.5 * (value + pole * mvalue)
+        slope = 0.5 * (slope - pole * mslope)
+    return value, slope
+
+
+@numba.njit(cache=True, nogil=True)
 def arc_lengths(poly, spacing, n, pole_zone, nodes, weights, out):  # pragma: no cover - compiled
     """Cumulative arc lengths (N + 1, 2) of the curves (columns x_l, x_e, z_l, z_e; x odd, z even at
     the pole) at the knots: per interval h sum_k w_k |X'(s_j + h t_k)|, summed up (6-point Gauss)."""
@@ -272,11 +293,11 @@ def arc_lengths(poly, spacing, n, pole_zone, nodes, weights, out):  # pragma: no
         total_l = 0.0
         total_e = 0.0
         for q in range(nodes.size):
-            s = (j + nodes[q]) * spacing
-            _, xl = _value_slope(poly, 0, -1.0, s, spacing, pole_zone)
-            _, xe = _value_slope(poly, 1, -1.0, s, spacing, pole_zone)
-            _, zl = _value_slope(poly, 2, 1.0, s, spacing, pole_zone)
-            _, ze = _value_slope(poly, 3, 1.0, s, spacing, pole_zone)
+            t = nodes[q]
+            _, xl = _gauss_point(poly, 0, -1.0, j, t, spacing)
+            _, xe = _gauss_point(poly, 1, -1.0, j, t, spacing)
+            _, zl = _gauss_point(poly, 2, 1.0, j, t, spacing)
+            _, ze = _gauss_point(poly, 3, 1.0, j, t, spacing)
             total_l += np.hypot(xl, zl) * weights[q]
             total_e += np.hypot(xe, ze) * weights[q]
         out[j + 1, 0] = out[j, 0] + spacing * total_l
@@ -318,10 +339,9 @@ def volume_area(poly, spacing, n, pole_zone, nodes, weights):  # pragma: no cove
     area = 0.0
     for j in range(n):
         for q in range(nodes.size):
-            s = (j + nodes[q]) * spacing
             w = spacing * weights[q]
-            x, xp = _value_slope(poly, 0, -1.0, s, spacing, pole_zone)
-            _, zp = _value_slope(poly, 1, 1.0, s, spacing, pole_zone)
+            x, xp = _gauss_point(poly, 0, -1.0, j, nodes[q], spacing)
+            _, zp = _gauss_point(poly, 1, 1.0, j, nodes[q], spacing)
             volume += w * x * x * zp
             area += w * x * np.hypot(xp, zp)
     return 2.0 * np.pi * volume, 4.0 * np.pi * area

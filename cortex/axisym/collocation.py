@@ -278,7 +278,8 @@ class CollocationSystem:
             a_nodes = a_nodes + shift[0]
             a_mid = a_mid + shift[1]
         kl, ku = band_widths(self.k, len(self.bc[0]))
-        ab = kernels.band_matrix(a_nodes, a_mid, self.h, kl, ku, len(self.bc[0]), *_bc_entries(self.n, self.k, *self.bc))
+        bc_rows, bc_cols = _bc_entries(self.n, self.k, *self.bc)
+        ab = kernels.band_matrix(a_nodes, a_mid, self.h, kl, ku, len(self.bc[0]), bc_rows, bc_cols)
         if ab is None:
             ab = self._band_matrix(a_nodes, a_mid)
         lu, piv, info = lapack.dgbtrf(ab, kl, ku, overwrite_ab=1)
@@ -452,7 +453,8 @@ def _compiled_coefficients(shape: Shape, zeta: ParitySpline, s: np.ndarray, visc
     (:mod:`cortex.axisym.kernels`), or None where it does not apply (no numba; a tension spline
     that is not an even scalar one on the shape's knots; points inside the pole regularisation zone)."""
     spline = shape._xz_spline
-    if (zeta._polynomials.ndim != 2 or np.ndim(zeta.pole) != 0 or zeta.pole != 1 or zeta._n != spline._n or zeta.spacing != spline.spacing
+    if (zeta._polynomials.ndim != 2 or np.ndim(zeta.pole) != 0 or zeta.pole != 1 or zeta._n != spline._n
+            or zeta.spacing != spline.spacing
             or np.any((s > 0.0) & (s < shape._pole_cutoff))):
         return None
     result = kernels.deformable_geometry_coefficients(s, spline.spacing, spline._n, spline._polynomials,
