@@ -42,13 +42,30 @@ import functools
 import numpy as np
 from scipy.linalg import lapack
 
+from . import kernels
 from .ode import N_STATE, Q, V, VN, VS, W, Viscosities, deformable_coefficients, fixed_coefficients
-from .shape import Shape
+from .shape import Geometry, Shape
 from .splines import ParitySpline
 
 __all__ = ["CollocationSystem", "HermiteSolution", "band_widths"]
 
 _LOBATTO_OFFSET = 0.5 * (3.0 / 7.0) ** 0.5  # inner 5-point Lobatto nodes at the midpoint +- this * h
+
+
+def _hermite_lobatto_weights() -> np.ndarray:
+    """(7, 2, 1, 1): the cubic Hermite weights of y0, h f0, y1, h f1 for the value and of (y0 - y1)/h,
+    h f0, h f1 for the derivative (times h), at the inner Lobatto fractions t = 1/2 -+ offset."""
+    t = np.array([0.5 - _LOBATTO_OFFSET, 0.5 + _LOBATTO_OFFSET])
+    t2, t3 = t * t, t * t * t
+    w = np.stack([2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + t, 3 * t2 - 2 * t3, t3 - t2,
+                  6 * t2 - 6 * t, 3 * t2 - 4 * t + 1, 3 * t2 - 2 * t])
+    w = w[:, :, None, None]
+    w.flags.writeable = False
+    return w
+
+
+_HERMITE_LOBATTO = _hermite_lobatto_weights()
+_HERMITE_LOBATTO_2D = np.ascontiguousarray(_HERMITE_LOBATTO[:, :, 0, 0])
 
 # boundary conditions (state components set to zero) at the pole and at the equator (S4.7, S4.8);
 # V(0) = 0 is the start of the flux quadrature, V(L_h) = 0 fixes P
@@ -88,6 +105,17 @@ def _band_index(n: int, k: int, pole_bc: tuple, equator_bc: tuple):
     for arr in (left, right, bc):
         arr.flags.writeable = False
     return left, right, bc, (ldab, n_unknowns)
+
+
+@functools.lru_cache(maxsize=32)
+def _bc_entries(n: int, k: int, pole_bc: tuple, equator_bc: tuple):
+    """(rows, columns) of the unit boundary-condition entries of the collocation matrix."""
+    p = len(pole_bc)
+    rows = np.concatenate([np.arange(p), p + k * (n - 1) + np.arange(len(equator_bc))])
+    cols = np.concatenate([np.asarray(pole_bc), k * (n - 1) + np.asarray(equator_bc)])
+    for arr in (rows, cols):
+        arr.flags.writeable = False
+    return rows, cols
 
 
 class HermiteSolution:
@@ -168,24 +196,44 @@ class CollocationSystem:
             offset = _LOBATTO_OFFSET * self.h
             sets += [middle - offset, middle + offset]
         c = self._coefficients(np.concatenate(sets))
-        bounds = np.cumsum([0] + [x.size for x in sets])
-        parts = [tuple(None if v is None else v[lo:hi] for v in c[:5]) for lo, hi in zip(bounds[:-1], bounds[1:])]
-        (self.a_nodes, self.b_nodes, self.d_nodes, self.flux_nodes, self.zeta_nodes) = parts[0]
-        (self.a_mid, self.b_mid, self.d_mid, self.flux_mid, self.zeta_mid) = parts[1]
-        self.geom_nodes = _slice_geometry(c[5], slice(bounds[0], bounds[1]))
-        self.geom_mid = _slice_geometry(c[5], slice(bounds[1], bounds[2]))
-        self._lobatto = parts[2:] if lobatto else None
+        bounds = [0, n, 2 * n - 1, 3 * n - 2, 4 * n - 3][:len(sets) + 1]
+        (self.a_nodes, self.b_nodes, self.d_nodes, self.flux_nodes, self.zeta_nodes) = (
+            None if v is None else v[:n] for v in c[:5])
+        (self.a_mid, self.b_mid, self.d_mid, self.flux_mid, self.zeta_mid) = (
+            None if v is None else v[n:2 * n - 1] for v in c[:5])
+        self._geometry = c[5]  # at all the points (nodes, midpoints[, Lobatto points])
+        self._lobatto = ([tuple(None if v is None else v[lo:hi] for v in c[:5])
+                          for lo, hi in ((bounds[2], bounds[3]), (bounds[3], bounds[4]))] if lobatto else None)
+        # both inner Lobatto point sets as one block (2 (n-1) points: t = 1/2 - offset, then 1/2 + offset)
+        self._lobatto_both = (tuple(None if v is None else v[bounds[2]:bounds[4]] for v in c[:4])
+                              if lobatto else None)
         # where the shape's knots are mesh nodes (to round-off), their node indices
         knots = shape.s
-        index = np.clip(np.searchsorted(self.mesh, knots - 1e-12 * shape.half_length), 0, n - 1)
+        index = np.searchsorted(self.mesh, knots - 1e-12 * shape.half_length)
+        np.minimum(index, n - 1, out=index)
         self.knot_index = index if np.all(np.abs(self.mesh[index] - knots) <= 1e-10 * shape.half_length) else None
         self._knot_geometry = None
+        self._geom_nodes = self._geom_mid = None
+
+    @property
+    def geom_nodes(self):
+        """Geometry at the mesh nodes."""
+        if self._geom_nodes is None:
+            self._geom_nodes = _slice_geometry(self._geometry, slice(0, self.n))
+        return self._geom_nodes
+
+    @property
+    def geom_mid(self):
+        """Geometry at the interval midpoints."""
+        if self._geom_mid is None:
+            self._geom_mid = _slice_geometry(self._geometry, slice(self.n, 2 * self.n - 1))
+        return self._geom_mid
 
     def knot_geometry(self):
         """The shape's Geometry at its knots (a slice of the nodes' where the knots are nodes)."""
         if self._knot_geometry is None:
             if self.knot_index is not None:
-                self._knot_geometry = _slice_geometry(self.geom_nodes, self.knot_index)
+                self._knot_geometry = _slice_geometry(self._geometry, self.knot_index)
             else:
                 self._knot_geometry = self.shape.geometry(self.shape.s)
         return self._knot_geometry
@@ -199,6 +247,10 @@ class CollocationSystem:
     # ------------------------------------------------------------------ coefficients
     def _coefficients(self, s: np.ndarray):
         """(J A (m, k, k), J b (m, k), J d (m, k) or None, flux (m,) or None, zeta (m,), Geometry)."""
+        if not self.fixed:
+            fast = _compiled_coefficients(self.shape, self.zeta, s, self.visc)
+            if fast is not None:
+                return fast
         geom, zeta = self.shape.geometry(s, also=self.zeta)  # one spline pass for both
         if self.fixed:
             A, b = fixed_coefficients(geom, zeta, self.visc)
@@ -225,6 +277,18 @@ class CollocationSystem:
         if shift is not None:
             a_nodes = a_nodes + shift[0]
             a_mid = a_mid + shift[1]
+        kl, ku = band_widths(self.k, len(self.bc[0]))
+        bc_rows, bc_cols = _bc_entries(self.n, self.k, *self.bc)
+        ab = kernels.band_matrix(a_nodes, a_mid, self.h, kl, ku, len(self.bc[0]), bc_rows, bc_cols)
+        if ab is None:
+            ab = self._band_matrix(a_nodes, a_mid)
+        lu, piv, info = lapack.dgbtrf(ab, kl, ku, overwrite_ab=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"collocation matrix is singular (dgbtrf info={info})")
+        return {"lu": lu, "piv": piv, "kl": kl, "ku": ku, "a_nodes": a_nodes, "a_mid": a_mid}
+
+    def _band_matrix(self, a_nodes, a_mid):
+        """The collocation matrix in LAPACK band storage (numpy; kernels.band_matrix is the same)."""
         h = self.h[:, None, None]
         ai, aj = a_nodes[:-1], a_nodes[1:]
         eye = np.eye(self.k)
@@ -248,30 +312,31 @@ class CollocationSystem:
         flat[idx_left] = left
         flat[idx_right] = right
         flat[idx_bc] = 1.0
-        kl, ku = band_widths(self.k, len(self.bc[0]))
-        lu, piv, info = lapack.dgbtrf(ab, kl, ku, overwrite_ab=1)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"collocation matrix is singular (dgbtrf info={info})")
-        return {"lu": lu, "piv": piv, "kl": kl, "ku": ku, "a_nodes": a_nodes, "a_mid": a_mid}
+        return ab
 
     def _back_substitute(self, factors, sources):
         """Solutions (y (n, k), f (n, k)) for sources [(b_nodes, b_mid), ...], one dgbtrs for all."""
         a_mid = factors["a_mid"]
-        h = self.h[:, None]
+        k, n, c = self.k, self.n, len(sources)
         p = len(self.bc[0])
-        rhs = np.zeros((self.k * self.n, len(sources)))
-        for column, (b_nodes, b_mid) in enumerate(sources):
+        if c == 1:
+            b_nodes, b_mid = sources[0][0][:, :, None], sources[0][1][:, :, None]
+        else:
+            b_nodes = np.stack([src[0] for src in sources], axis=-1)  # (n, k, c)
+            b_mid = np.stack([src[1] for src in sources], axis=-1)
+        rhs = kernels.interval_sources(a_mid, b_nodes, b_mid, self.h, p)
+        if rhs is None:
+            h = self.h[:, None, None]
             bi, bj = b_nodes[:-1], b_nodes[1:]
-            const = h / 6.0 * (bi + bj + 4.0 * b_mid - 0.5 * h * _matvec(a_mid, bj - bi))
-            rhs[p:p + self.k * (self.n - 1), column] = const.reshape(-1)
-        x, info = lapack.dgbtrs(factors["lu"], factors["kl"], factors["ku"], rhs, factors["piv"])
+            const = h / 6.0 * (bi + bj + 4.0 * b_mid - 0.5 * h * (a_mid @ (bj - bi)))  # (n-1, k, c)
+            rhs = np.zeros((k * n, c))
+            rhs[p:p + k * (n - 1)] = const.reshape(-1, c)
+        x, info = lapack.dgbtrs(factors["lu"], factors["kl"], factors["ku"], rhs, factors["piv"], overwrite_b=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"dgbtrs failed (info={info})")
-        out = []
-        for column, (b_nodes, _) in enumerate(sources):
-            y = x[:, column].reshape(self.n, self.k)
-            out.append((y, _matvec(factors["a_nodes"], y) + b_nodes))
-        return out
+        y = x.reshape(n, k, c)
+        f = factors["a_nodes"] @ y + b_nodes
+        return [(y[:, :, i], f[:, :, i]) for i in range(c)]
 
     def _flux_integral(self, y, f):
         """Cumulative V(s_i) = int_0^s_i 2 pi J x v^n (Simpson with the collocation midpoint), (n,)."""
@@ -331,6 +396,9 @@ class CollocationSystem:
         collocated states: the round-off of the banded solve (the discrete force balance), ~1e-12.
         """
         k = self.k
+        fast = kernels.equation_residual(y, f, self.h, self.a_mid, self.b_mid, None if self.fixed else self.d_mid, k)
+        if fast is not None:
+            return fast
         ym = self.midpoint_state(y[:k], f[:k])
         fm = _matvec(self.a_mid, ym.T).T + self.b_mid.T
         if not self.fixed:
@@ -355,22 +423,46 @@ class CollocationSystem:
         if self._lobatto is None:
             raise ValueError("rms_residuals: the system was built with lobatto=False")
         rows = self.k if self.fixed else self.k + 1
-        # the cubic Hermite interpolant at the fractions 1/2 -+ offset of every interval: fixed weights
-        y0, y1 = y[:rows, :-1], y[:rows, 1:]
-        hf0, hf1 = f[:rows, :-1] * self.h, f[:rows, 1:] * self.h
-        jump = (y0 - y1) / self.h
-        r2 = []
-        for (a, b, d, flux, _), t in zip(self._lobatto, (0.5 - _LOBATTO_OFFSET, 0.5 + _LOBATTO_OFFSET)):
-            t2, t3 = t * t, t * t * t
-            yy = (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * hf0 + (3 * t2 - 2 * t3) * y1 + (t3 - t2) * hf1
-            dy = (6 * t2 - 6 * t) * jump + ((3 * t2 - 4 * t + 1) * hf0 + (3 * t2 - 2 * t) * hf1) / self.h
-            fy = _matvec(a, yy[:self.k].T).T + b.T
-            if not self.fixed:
-                fy = fy + d.T * y[-1, 0]
-                fy = np.concatenate([fy, (flux * yy[VN])[None]])
-            r = (dy - fy) / (scale + np.abs(fy))
-            r2.append(np.sum(r * r, axis=0))
-        return np.sqrt(0.5 * 49.0 / 90.0 * (r2[0] + r2[1]))
+        k, m = self.k, self.n - 1
+        # the cubic Hermite interpolant at the fractions 1/2 -+ offset of every interval (fixed weights),
+        # both fractions at once in the points-first layout (2, n-1, rows)
+        a, b, d, flux = self._lobatto_both
+        fast = kernels.rms_residuals(y, f, self.h, a, b, d, flux, scale, rows, _HERMITE_LOBATTO_2D)
+        if fast is not None:
+            return fast
+        yt, ft = y[:rows].T, f[:rows].T  # (n, rows) views
+        h = self.h[:, None]
+        y0, y1 = yt[:-1], yt[1:]
+        hf0, hf1 = ft[:-1] * h, ft[1:] * h
+        w = _HERMITE_LOBATTO
+        yy = w[0] * y0 + w[1] * hf0 + w[2] * y1 + w[3] * hf1  # (2, n-1, rows)
+        dy = w[4] * ((y0 - y1) / h) + (w[5] * hf0 + w[6] * hf1) / h
+        fy = np.empty_like(yy)
+        fk = _matvec(a, yy[:, :, :k].reshape(2 * m, k)) + b
+        if not self.fixed:
+            fk += d * y[-1, 0]
+            fy[:, :, k] = flux.reshape(2, m) * yy[:, :, VN]
+        fy[:, :, :k] = fk.reshape(2, m, k)
+        r = (dy - fy) / (scale + np.abs(fy))
+        r *= r
+        return np.sqrt(0.5 * 49.0 / 90.0 * r.sum(axis=(0, 2)))
+
+
+def _compiled_coefficients(shape: Shape, zeta: ParitySpline, s: np.ndarray, visc: Viscosities):
+    """CollocationSystem._coefficients of the deformable shell by the compiled kernel
+    (:mod:`cortex.axisym.kernels`), or None where it does not apply (no numba; a tension spline
+    that is not an even scalar one on the shape's knots; points inside the pole regularisation zone)."""
+    spline = shape._xz_spline
+    if (zeta._polynomials.ndim != 2 or np.ndim(zeta.pole) != 0 or zeta.pole != 1 or zeta._n != spline._n
+            or zeta.spacing != spline.spacing
+            or np.any((s > 0.0) & (s < shape._pole_cutoff))):
+        return None
+    result = kernels.deformable_geometry_coefficients(s, spline.spacing, spline._n, spline._polynomials,
+                                                      zeta._polynomials, spline._pole_zone, visc)
+    if result is None:
+        return None
+    A, b, d, flux, zeta_values, geometry = result
+    return A, b, d, flux, zeta_values, Geometry(**geometry)
 
 
 def _matvec(a: np.ndarray, x: np.ndarray) -> np.ndarray:
