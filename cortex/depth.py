@@ -4,8 +4,9 @@ without tangential mesh regularisation (``mesh.regularisation``, :mod:`cortex.re
 A depth run is a furrow trajectory run until it fails, reaches ``time.furrow_stop`` (0.1 R in the
 study) or ``time.t_end``.  :func:`reachable_depth` makes one row per run (dimension ``run``):
 
-* ``n_nodes``, ``integrator``, ``dt``, ``regularisation`` — the run (``isotropic-flips``: the
-  method with ``mesh.regularisation.flips``);
+* ``n_nodes``, ``integrator``, ``dt``, ``fit``, ``regularisation`` — the run (``fit`` e.g.
+  ``quadratic 1-ring collocation``; ``isotropic-flips``: the method with
+  ``mesh.regularisation.flips``);
 * ``status``, ``reason``, ``end_time`` [t_a], ``furrow_radius`` [R] — where and why it ended
   (the furrow radius of its last step: the reachable depth);
 * ``min_triangle_quality``, ``max_fit_condition``, ``max_volume_drift`` — the mesh at the end;
@@ -15,7 +16,7 @@ study) or ``time.t_end``.  :func:`reachable_depth` makes one row per run (dimens
   deep furrow, R_f < 0.35, it rises again, as the 1D reference's does: a conservative cutoff
   there); NaN if never;
 * ``curve_difference`` — for a regularised run, the largest relative difference of its furrow
-  radius from the unregularised run of the same (N, integrator, Δt) over the times both ran
+  radius from the unregularised run of the same (N, integrator, Δt, fit) over the times both ran
   and before either had a growing mode (t < ``compared_until``), and ``agrees_until``, the last
   time up to which the two agree within AGREEMENT (0.5 %); NaN for the unregularised runs;
 * with an axisymmetric ``reference`` run of the same physics: ``furrow_radius_1d``, its furrow
@@ -61,6 +62,15 @@ def _regularisation(ds) -> str:
     return method + "-flips" if int(ds.attrs.get("mesh_regularisation_flips", 0) or 0) else method
 
 
+def _fit(ds) -> str:
+    """The run's surface fit and solve, e.g. ``quadratic 1-ring collocation``: a regularised run is
+    compared with the unregularised run of the same fit (a quartic run is not paired with a
+    quadratic one)."""
+    degree = int(ds.attrs.get("solver_fit_degree", 2))
+    name = {2: "quadratic", 3: "cubic", 4: "quartic"}.get(degree, f"degree-{degree}")
+    return f"{name} {int(ds.attrs.get('solver_fit_rings', 1))}-ring {ds.attrs.get('solver_method', 'collocation')}"
+
+
 def load_run(run):
     """A trajectory Dataset from a path (or the Dataset itself)."""
     import xarray as xr
@@ -81,7 +91,7 @@ def reachable_depth(runs, reference=None):
         speed = furrow_curve(ds, "max_normal_speed")[1]
         rows.append(dict(
             n_nodes=int(ds.attrs["n_nodes"]), integrator=str(ds.attrs["integrator"]), dt=float(ds.attrs["time_dt"]),
-            regularisation=_regularisation(ds), status=str(ds.attrs["status"]), reason=str(ds.attrs["status_reason"]),
+            fit=_fit(ds), regularisation=_regularisation(ds), status=str(ds.attrs["status"]), reason=str(ds.attrs["status_reason"]),
             end_time=float(t[-1]), furrow_radius=float(r[-1]),
             min_triangle_quality=float(np.nanmin(ds["triangle_quality"].values)),
             max_fit_condition=float(np.nanmax(ds["fit_condition"].values)),
@@ -96,7 +106,8 @@ def reachable_depth(runs, reference=None):
         if row["regularisation"] == "none":
             continue
         partner = [p for p in rows if p["regularisation"] == "none" and
-                   (p["n_nodes"], p["integrator"], p["dt"]) == (row["n_nodes"], row["integrator"], row["dt"])]
+                   (p["n_nodes"], p["integrator"], p["dt"], p["fit"]) == (row["n_nodes"], row["integrator"], row["dt"],
+                                                                          row["fit"])]
         if not partner:
             continue
         p = partner[0]

@@ -140,7 +140,7 @@ def test_resumed_regularised_bdf2_run_repeats_the_uninterrupted_one(tmp_path):
     assert deterministic(resumed).drop_attrs().identical(deterministic(full).drop_attrs())
 
 
-def fake_run(reg, radius, speed, status="completed", reason="t_end", n_nodes=642):
+def fake_run(reg, radius, speed, status="completed", reason="t_end", n_nodes=642, fit_degree=2, fit_rings=1):
     import xarray as xr
 
     t = np.arange(len(radius)) * 0.1
@@ -149,7 +149,8 @@ def fake_run(reg, radius, speed, status="completed", reason="t_end", n_nodes=642
                        "triangle_quality": ("time", 0.5 * ones), "fit_condition": ("time", 10 * ones),
                        "volume_drift": ("time", 1e-6 * ones)}, coords={"time": t},
                       attrs=dict(n_nodes=n_nodes, integrator="bdf2", time_dt=0.1, mesh_regularisation_method=reg,
-                                 status=status, status_reason=reason))
+                                 status=status, status_reason=reason, solver_fit_degree=fit_degree,
+                                 solver_fit_rings=fit_rings, solver_method="collocation"))
 
 
 def test_reachable_depth_table_compares_before_a_growing_mode():
@@ -167,3 +168,16 @@ def test_reachable_depth_table_compares_before_a_growing_mode():
     assert table.curve_difference.values[1] == pytest.approx(0.004, rel=1e-9)  # before t = 0.4 (0.6 against 0.5 at 0.4)
     assert np.isnan(table.curve_difference.values[0])
     assert table.agrees_until.values[1] == pytest.approx(0.3)  # 0.4 % at t = 0.2, 0.29 % at 0.3
+
+
+def test_reachable_depth_pairs_a_regularised_run_with_the_unregularised_run_of_its_own_fit():
+    from cortex.depth import reachable_depth
+
+    quadratic = fake_run("none", [1.0, 0.9, 0.8, 0.7], [3, 2, 1, 0.9])
+    quartic = fake_run("none", [1.0, 0.8, 0.6, 0.4], [3, 2, 1, 0.9], fit_degree=4, fit_rings=2)
+    regularised = fake_run("isotropic", [1.0, 0.8, 0.6 * 1.002, 0.4], [3, 2, 1, 0.9], fit_degree=4, fit_rings=2)
+    table = reachable_depth([quadratic, quartic, regularised])
+    assert table.fit.values.tolist() == ["quadratic 1-ring collocation", "quartic 2-ring collocation",
+                                         "quartic 2-ring collocation"]
+    # against the quartic partner (0.2 %), not the quadratic one (25 % at t = 0.3)
+    assert table.curve_difference.values[2] == pytest.approx(0.002, rel=1e-9)
