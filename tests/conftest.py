@@ -72,3 +72,15 @@ def interrupted_and_resumed(resolved: dict, folder, at: int):
     out = folder / "part.nc"
     assert run(resolved, output=out, progress=interrupt).attrs["status"] == "interrupted"
     return full, run(resolved, output=out, resume=True, log=lambda line: None)
+
+
+def furrowed_meridian(n_intervals: int = 64):
+    """A furrowed, non-uniformly labelled meridian (R_f ~ 0.55) and a furrow tension ζ on its knots
+    (the axisymmetric fast-path and compiled-kernel tests compare two codes on it)."""
+    from cortex.axisym.shape import shape_from_samples
+
+    theta = np.linspace(0.0, 0.5 * np.pi, 400)
+    r = 1.0 - 0.45 * np.exp(-12.0 * (theta - 0.5 * np.pi) ** 2)
+    shape = shape_from_samples(r * np.sin(theta), -1.3 * r * np.cos(theta), n_intervals=n_intervals)
+    zeta = 1.0 + 9.0 * np.exp(-10.0 * (shape.s - shape.half_length) ** 2)
+    return shape, zeta

@@ -9,19 +9,16 @@ import pytest
 from cortex.axisym.collocation import _LOBATTO_OFFSET, CollocationSystem, HermiteSolution
 from cortex.axisym.model import AxisymmetricModel
 from cortex.axisym.ode import VN
-from cortex.axisym.shape import GL_NODES, GL_WEIGHTS, shape_from_samples
+from cortex.axisym.shape import GL_NODES, GL_WEIGHTS
 from cortex.axisym.splines import EVEN, ODD, ParitySpline, joined
 from cortex.axisym.update import invert_arc_length
+from conftest import furrowed_meridian
 
 
 @pytest.fixture(scope="module")
 def furrowed():
     """A furrowed, non-uniformly labelled meridian (R_f ~ 0.55) and a furrow tension on it."""
-    theta = np.linspace(0.0, 0.5 * np.pi, 400)
-    r = 1.0 - 0.45 * np.exp(-12.0 * (theta - 0.5 * np.pi) ** 2)
-    shape = shape_from_samples(r * np.sin(theta), -1.3 * r * np.cos(theta), n_intervals=64)
-    zeta = 1.0 + 9.0 * np.exp(-10.0 * (shape.s - shape.half_length) ** 2)
-    return shape, zeta
+    return furrowed_meridian()
 
 
 def test_at_fractions_equals_evaluate(furrowed):

@@ -9,10 +9,11 @@ import pytest
 from cortex.axisym import kernels
 from cortex.axisym.collocation import CollocationSystem, band_widths, _bc_entries
 from cortex.axisym.model import AxisymmetricModel, volume_and_area
-from cortex.axisym.shape import GL_NODES, GL_WEIGHTS, shape_from_samples, sphere
+from cortex.axisym.shape import GL_NODES, GL_WEIGHTS, sphere
 from cortex.axisym.splines import ODD, ParitySpline
 from cortex.axisym.update import _MOVED_EQUATOR, _MOVED_POLE, invert_arc_length
 from cortex.simulation import run
+from conftest import furrowed_meridian
 
 pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba not installed (the numpy path is tested "
                                                                  "everywhere else)")
@@ -21,10 +22,7 @@ pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba not insta
 @pytest.fixture(scope="module")
 def furrowed():
     """A furrowed, non-uniformly labelled meridian (R_f ~ 0.55), a furrow tension and a refined mesh."""
-    theta = np.linspace(0.0, 0.5 * np.pi, 400)
-    r = 1.0 - 0.45 * np.exp(-12.0 * (theta - 0.5 * np.pi) ** 2)
-    shape = shape_from_samples(r * np.sin(theta), -1.3 * r * np.cos(theta), n_intervals=64)
-    zeta = 1.0 + 9.0 * np.exp(-10.0 * (shape.s - shape.half_length) ** 2)
+    shape, zeta = furrowed_meridian()
     model = AxisymmetricModel({"mesh": {"n_intervals": shape.n_intervals}}, shape=shape, zeta=zeta)
     mesh = np.sort(np.concatenate([shape.s, shape.s[:-1] + 0.37 * np.diff(shape.s)]))
     return model, shape, model.zeta_spline(shape, model.initial_zeta), mesh
