@@ -201,3 +201,19 @@ def test_ordering_from_the_environment(monkeypatch):
         solve.default_ordering()
     monkeypatch.delenv("CORTEX_ORDERING")
     assert solve.default_ordering() == ("metis" if solve.metis_available() else "geometric")
+
+
+@pytest.mark.skipif(not solve.metis_available(), reason="pymetis not installed")
+def test_metis_ordering_is_the_same_in_another_process():
+    """Identical reruns and resumed runs need the same ordering in every process (METIS's fixed
+    default seed)."""
+    import subprocess
+    import sys
+
+    from cortex.mesh import icosphere
+
+    here = solve.node_order(icosphere(642), 2, "metis")
+    code = ("import numpy as np; from cortex import solve; from cortex.mesh import icosphere; "
+            "print(','.join(map(str, solve.node_order(icosphere(642), 2, 'metis'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert np.array_equal(np.array(out.strip().split(","), dtype=np.int64), here)
