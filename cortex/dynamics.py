@@ -18,7 +18,8 @@ sparsity pattern) is computed on the first step and shared by every moved mesh
 
 Diagnostics of every step: ``volume``, ``area``, ``furrow_radius``, ``pole_distance``,
 ``pressure``, ``max_speed``, ``max_normal_speed``, ``residual``, ``fit_condition``,
-``triangle_quality``, ``grid_mode``, ``solve_time`` (see :data:`cortex.trajectory.VARIABLES`),
+``fit_fallbacks`` (the nodes whose fit of degree > 2 fell back to a lower degree,
+:data:`cortex.fit.FALLBACK_CONDITION`), ``triangle_quality``, ``grid_mode``, ``solve_time`` (see :data:`cortex.trajectory.VARIABLES`),
 plus the scene's observables (:data:`cortex.scenes.OBSERVABLES`): ``orientation`` —
 ``division_axis(time, xyz)``, ``long_axis(time, xyz)``, ``axis_angle``,
 ``long_axis_inclination``, ``division_axis_inclination`` (and the furrow radius and pole
@@ -451,6 +452,7 @@ class SurfaceModel(Model):
             max_speed=float(np.max(np.linalg.norm(solution.velocity, axis=1))),
             max_normal_speed=float(np.max(np.abs(vn))),
             residual=float(solution.residual), fit_condition=float(np.max(geo.fit.condition)),
+            fit_fallbacks=geo.fit.fallbacks,
             triangle_quality=triangle_quality(mesh), grid_mode=grid_mode(mesh, vn),
             solve_time=float(sum(timings.get(k, 0.0) for k in ("geometry", "assembly", "solve"))),
             geometry_time=float(timings.get("geometry", 0.0)), assembly_time=float(timings.get("assembly", 0.0)),

@@ -99,7 +99,19 @@ def local_frames(normals: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return np.stack([xi, eta, n], axis=1)
 
 
-def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: int = 2, check: bool = True):
+#: Fits of degree > 2 fall back to the next lower degree (down to the quadratic) at the nodes where
+#: the equilibrated condition number of the normal matrix (the ``condition`` of :func:`fit_weights`)
+#: exceeds this (or the matrix is singular).  Measured: the healthy meshes stay far below (quartic
+#: 2-ring, 2562 icosphere 5.8e2, 642 icosphere 5.4e2, a 300-node irregular sphere 1.7e3; cubic
+#: 2-ring 86, 66, 1.4e2); THRESHOLD_MEASUREMENT.
+FALLBACK_CONDITION = 1.0e6
+#: A normal matrix whose smallest equilibrated eigenvalue is below this fraction of its largest is
+#: singular: the stencil does not determine the coefficients (an error at degree 2).
+SINGULAR = 1e-12
+
+
+def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: int = 2, check: bool = True,
+                nodes: np.ndarray | None = None):
     """Least-squares polynomial-fit weights from local in-plane coordinates.
 
     Parameters
@@ -107,43 +119,83 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
     local : (N, K+1, 2) in-plane coordinates (ξ, η) of the stencil nodes (column 0: the node, 0).
     mask : (N, K+1) bool, valid stencil entries (column 0 is excluded from the fit itself).
     scale : (N,) a length of the stencil size, used to keep the normal matrix well scaled.
-    degree : polynomial degree (2: the seed's quadratic; 3, 4 need 2-ring stencils).
+    degree : polynomial degree (2: the seed's quadratic; 3, 4 need 2-ring stencils).  Where a
+        degree-3 or 4 normal matrix is singular or its condition exceeds
+        :data:`FALLBACK_CONDITION` (a stretched stencil on too few rows of nodes), the node's
+        weights are those of the fit of the next lower degree on the same stencil (down to 2).
+    nodes : (N,) the node numbers of the rows, for the error message (default 0..N−1).
 
     Returns
     -------
     weights : (N, 6, K+1) derivative weights (see module docstring).
-    condition : (N,) condition number of the normal matrix α of S1.7 with unit diagonal (None with
-        ``check=False``: the eigenvalues are then skipped unless the solve fails, a fit whose
-        weights are only an intermediate, e.g. the first pass of :func:`fit_surface`).
+    condition : (N,) condition number of the normal matrix α of S1.7 with unit diagonal, of the fit
+        each node uses (None with ``check=False`` at degree 2: the eigenvalues are then skipped
+        unless the solve fails, a fit whose weights are only an intermediate).
+    degrees : (N,) int, the degree of each node's fit (below ``degree`` where it fell back).
     """
+    n = local.shape[0]
+    nodes = np.arange(n) if nodes is None else nodes
+    degrees = np.full(n, degree, dtype=np.int64)
+    basis, basis_t, alpha = _normal_matrices(local, mask, scale, degree)
+    condition = None
+    if check or degree > 2:  # the condition numbers: the fallback, a clear error for a singular fit
+        condition, singular = _equilibrated_condition(alpha)
+        if degree > 2:
+            low = ~(condition <= FALLBACK_CONDITION)  # NaN falls back too
+            if np.any(low):
+                high = np.flatnonzero(~low)
+                low = np.flatnonzero(low)
+                weights = np.empty((n, N_DERIV, local.shape[1]))
+                weights[high] = _solve_weights(basis[high], basis_t[high], alpha[high], scale[high], check, nodes[high])
+                weights[low], condition[low], degrees[low] = fit_weights(local[low], mask[low], scale[low],
+                                                                         degree - 1, True, nodes[low])
+                return weights, condition, degrees
+        elif np.any(singular):
+            _raise_singular(degree, nodes[singular], basis.shape[-1])
+    return _solve_weights(basis, basis_t, alpha, scale, check, nodes), condition, degrees
+
+
+def _normal_matrices(local, mask, scale, degree):
+    """Basis Φ (N, K+1, n_coeff) of the scaled monomials at the stencil nodes (rows of the node
+    itself and of padding entries zeroed), Φᵀ and α = ΦᵀΦ (S1.4, S1.7)."""
     basis = _monomials(local[..., 0] / scale[:, None], local[..., 1] / scale[:, None], degree)
-    # (N, K+1, n_coeff): S1.4 for degree 2; rows of the node itself and of padding entries zeroed
     fit_mask = mask.copy()
     fit_mask[:, 0] = False
     basis = basis * fit_mask[..., None]
     basis_t = np.swapaxes(basis, 1, 2)
-    alpha = np.matmul(basis_t, basis)  # (N, 5, 5), S1.7
-    condition = None
-    coeff = None
-    if check:  # the condition numbers, a clear error for a singular fit
-        # equilibrated (unit diagonal): the monomials' own scales (u⁴/24 against 1) are no part of
-        # how well the stencil determines the fit, and the number is the same for every degree's
-        # basis scaling (quartic 2-ring on the 2562 icosphere: 3.5e5 raw, 5.8e2 equilibrated)
-        d = np.sqrt(np.maximum(np.einsum("nii->ni", alpha), np.finfo(float).tiny))
-        eig = np.linalg.eigvalsh(alpha / (d[:, :, None] * d[:, None, :]))
-        condition = eig[:, -1] / np.maximum(eig[:, 0], np.finfo(float).tiny)
-        if np.any(eig[:, 0] <= 1e-12 * eig[:, -1]):
-            bad = np.flatnonzero(eig[:, 0] <= 1e-12 * eig[:, -1])
-            raise ValueError(
-                f"degree-{degree} fit is singular at nodes {bad[:10].tolist()}: their stencils do not "
-                f"determine the {basis.shape[-1]} coefficients (degenerate or too small neighbourhood)"
-            )
+    return basis, basis_t, np.matmul(basis_t, basis)
+
+
+def _equilibrated_condition(alpha):
+    """Condition number (N,) of each α scaled to unit diagonal, and the singular ones (N,) bool.
+
+    Equilibrated: the monomials' own scales (u⁴/24 against 1) are no part of how well the stencil
+    determines the fit, and the number is the same for every degree's basis scaling (quartic
+    2-ring on the 2562 icosphere: 3.5e5 raw, 5.8e2 equilibrated)."""
+    d = np.sqrt(np.maximum(np.einsum("nii->ni", alpha), np.finfo(float).tiny))
+    eig = np.linalg.eigvalsh(alpha / (d[:, :, None] * d[:, None, :]))
+    condition = eig[:, -1] / np.maximum(eig[:, 0], np.finfo(float).tiny)
+    return condition, eig[:, 0] <= SINGULAR * eig[:, -1]
+
+
+def _raise_singular(degree, bad, n_coeff):
+    raise ValueError(
+        f"degree-{degree} fit is singular at nodes {bad[:10].tolist()}: their stencils do not "
+        f"determine the {n_coeff} coefficients (degenerate or too small neighbourhood)"
+    )
+
+
+def _solve_weights(basis, basis_t, alpha, scale, check, nodes):
+    """The derivative weights (N, 6, K+1) of the fits with normal matrices α (S1.8, S1.14)."""
     inv5 = _inverse_rows(alpha, 5)  # (N, 5, n_coeff): the first five rows of α⁻¹
+    coeff = None
     if inv5 is not None:
         coeff = np.matmul(inv5, basis_t)  # (N, 5, K+1): β·Φᵀ, S1.8
     if coeff is None or not np.all(np.isfinite(coeff)):  # (nearly) singular: LAPACK decides
         if not check:
-            return fit_weights(local, mask, scale, degree, check=True)
+            _, singular = _equilibrated_condition(alpha)
+            if np.any(singular):  # check=False is a degree-2 fit (higher degrees have checked already)
+                _raise_singular(2, nodes[singular], basis.shape[-1])
         coeff = np.linalg.solve(alpha, basis_t)[:, :5]
     # f_ν enters through (f_a − f_ν): its weight is minus the sum of the others (S1.14).
     coeff[:, :, 0] = -coeff[:, :, 1:].sum(axis=2)
@@ -152,7 +204,7 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
     coeff[:, 2:5] *= (inv * inv)[..., None]
     value = np.zeros_like(coeff[:, :1])
     value[:, 0, 0] = 1.0
-    return np.concatenate([value, coeff], axis=1), condition
+    return np.concatenate([value, coeff], axis=1)
 
 
 def _monomials(u: np.ndarray, w: np.ndarray, degree: int) -> np.ndarray:
@@ -193,17 +245,24 @@ class LocalFit:
     mask: np.ndarray  # (N, K+1) valid entries
     frame: np.ndarray  # (N, 3, 3) rows ξ̂, η̂, n̂₀
     weights: np.ndarray  # (N, 6, K+1) derivative weights
-    condition: np.ndarray  # (N,) condition number of α
+    condition: np.ndarray  # (N,) condition number of α of the fit each node uses
     shape: np.ndarray  # (N, 6) height h and its fitted derivatives (h, A, B, C, D, E)
     rings: int = 1  # the stencil's rings (1: 1-ring, widened where the valence is small; 2: 2-ring)
+    degree: int = 2  # the requested degree
+    degrees: np.ndarray | None = None  # (N,) the degree of each node's fit (lower where it fell back)
+
+    @property
+    def fallbacks(self) -> int:
+        """Number of nodes whose fit fell back to a lower degree (:data:`FALLBACK_CONDITION`)."""
+        return 0 if self.degrees is None else int(np.count_nonzero(self.degrees < self.degree))
 
 
 def _fit_in_frame(points, stencil, mask, frame, scale, degree, check=True, rings=1) -> LocalFit:
     offsets = points[stencil] - points[:, None, :]  # (N, K+1, 3)
     local = np.matmul(offsets, np.swapaxes(frame, 1, 2))  # (N, K+1, 3): ξ, η, h
-    weights, condition = fit_weights(local[..., :2], mask, scale, degree, check)
+    weights, condition, degrees = fit_weights(local[..., :2], mask, scale, degree, check)
     shape = np.einsum("nka,na->nk", weights, local[..., 2] * mask)
-    return LocalFit(stencil, mask, frame, weights, condition, shape, rings)
+    return LocalFit(stencil, mask, frame, weights, condition, shape, rings, degree, degrees)
 
 
 def fit_surface(mesh, reference_neighbour: int = 0, realign: bool = True, degree: int = 2, rings: int = 1) -> LocalFit:
@@ -246,20 +305,43 @@ def fit_surface(mesh, reference_neighbour: int = 0, realign: bool = True, degree
 def _fitted_slope(points, stencil, mask, frame, scale, degree) -> np.ndarray | None:
     """The fitted first derivatives (A, B) of the height over the frame's tangent plane, in the
     slots D_XI, D_ETA of an (N, 6) shape array (the others 0) — what :func:`chart_normals` needs
-    of a first pass; the same least-squares fit as :func:`fit_weights`, solved for the one
-    right-hand side Φᵀh.  None where LAPACK finds α singular or the result is not finite."""
+    of a first pass; the same least-squares fit as :func:`fit_weights` (with its fallback to a
+    lower degree), solved for the one right-hand side Φᵀh.  None where LAPACK finds α singular
+    or the result is not finite."""
     offsets = points[stencil] - points[:, None, :]
     local = np.matmul(offsets, np.swapaxes(frame, 1, 2))  # (N, K+1, 3): ξ, η, h
-    basis = _monomials(local[..., 0] / scale[:, None], local[..., 1] / scale[:, None], degree)
-    fit_mask = mask.copy()
-    fit_mask[:, 0] = False
-    basis = basis * fit_mask[..., None]
-    basis_t = np.swapaxes(basis, 1, 2)
+    return _slope_from_local(local, mask, scale, degree)
+
+
+def _slope_from_local(local, mask, scale, degree) -> np.ndarray | None:
+    basis, basis_t, alpha = _normal_matrices(local, mask, scale, degree)
+    shape = np.zeros((local.shape[0], N_DERIV))
+    if degree > 2:
+        condition, _ = _equilibrated_condition(alpha)
+        low = ~(condition <= FALLBACK_CONDITION)
+        if np.any(low):
+            high = np.flatnonzero(~low)
+            low = np.flatnonzero(low)
+            for rows, part in ((high, _slope_solve(basis[high], basis_t[high], alpha[high], local[high], mask[high],
+                                                   scale[high])),
+                               (low, _slope_from_local(local[low], mask[low], scale[low], degree - 1))):
+                if part is None:
+                    return None
+                shape[rows] = part
+            return shape
+    part = _slope_solve(basis, basis_t, alpha, local, mask, scale)
+    if part is None:
+        return None
+    shape[:] = part
+    return shape
+
+
+def _slope_solve(basis, basis_t, alpha, local, mask, scale) -> np.ndarray | None:
     try:
-        coeff = np.linalg.solve(np.matmul(basis_t, basis), np.matmul(basis_t, (local[..., 2] * mask)[..., None]))
+        coeff = np.linalg.solve(alpha, np.matmul(basis_t, (local[..., 2] * mask)[..., None]))
     except np.linalg.LinAlgError:
         return None
-    shape = np.zeros((len(points), N_DERIV))
+    shape = np.zeros((local.shape[0], N_DERIV))
     shape[:, D_XI : D_ETA + 1] = coeff[:, 0:2, 0] / scale[:, None]
     return shape if np.all(np.isfinite(shape)) else None
 
