@@ -174,7 +174,8 @@ def _equilibrated_condition(alpha):
     2-ring on the 2562 icosphere: 3.5e5 raw, 5.8e2 equilibrated)."""
     d = np.sqrt(np.maximum(np.einsum("nii->ni", alpha), np.finfo(float).tiny))
     eig = np.linalg.eigvalsh(alpha / (d[:, :, None] * d[:, None, :]))
-    condition = eig[:, -1] / np.maximum(eig[:, 0], np.finfo(float).tiny)
+    with np.errstate(over="ignore"):  # a singular α: inf
+        condition = eig[:, -1] / np.maximum(eig[:, 0], np.finfo(float).tiny)
     return condition, eig[:, 0] <= SINGULAR * eig[:, -1]
 
 

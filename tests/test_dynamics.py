@@ -172,3 +172,21 @@ def test_explicit_step_far_above_its_limit_ends_unstable_with_the_data(tmp_path)
     back = xr.open_dataset(out)
     assert back.sizes["time"] == ds.sizes["time"] >= 3
     assert back.attrs["status"] == "unstable" and back.sizes["frame"] >= 2
+
+
+def test_fit_fallbacks_are_recorded_per_step(monkeypatch):
+    """``fit_fallbacks``: 0 on the icosphere; with a threshold below its quartic conditions (max
+    5.4e2 at 642 nodes) the flagged nodes are counted and ``fit_condition`` is that of the fits used."""
+    from cortex import fit
+
+    cfg = {"mesh": {"n_nodes": 642}, "solver": {"fit_degree": 4, "fit_rings": 2},
+           "time": {"integrator": "bdf2", "dt": 1e-2, "t_end": 0.03}}
+    ds = cortex.simulate(cfg)
+    assert ds.fit_fallbacks.dims == ("time",) and ds.fit_fallbacks.attrs["units"] == "1"
+    assert "fell back" in ds.fit_fallbacks.attrs["long_name"] and "fallback" in ds.fit_condition.attrs["long_name"]
+    assert ds.sizes["time"] == 4 and np.all(ds.fit_fallbacks.values == 0)
+    assert np.all(ds.fit_condition.values > 400.0)
+    monkeypatch.setattr(fit, "FALLBACK_CONDITION", 400.0)
+    low = cortex.simulate(cfg)
+    assert np.all(low.fit_fallbacks.values > 0) and np.all(low.fit_fallbacks.values < 642)
+    assert np.all(low.fit_condition.values <= 400.0)

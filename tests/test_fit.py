@@ -114,3 +114,90 @@ def test_sparse_derivative_operators_match_the_fit():
         np.testing.assert_allclose(op @ f, d[:, k], atol=1e-12)
     # each row couples a node only to its stencil (1-ring, 2-ring at valence < 5)
     assert geo.operators[1].getnnz(axis=1).max() <= geo.fit.stencil.shape[1]
+
+
+# ---- fallback of the fits of degree > 2 (cortex.fit.FALLBACK_CONDITION) --------------------------
+def _stencil_on_lines(xs, per=5):
+    """In-plane points on the lines ξ = x (x in ``xs``), ``per`` points each, the node (0, 0) left out."""
+    pts = np.array([(x, y) for x in xs for y in np.linspace(-1.0, 1.0, per) + 0.1 * x])
+    return pts[np.abs(pts).sum(axis=1) > 1e-12]
+
+
+def _padded(stencils):
+    """(local, mask, scale) of a batch of hand-made stencils (column 0: the node at the origin)."""
+    width = 1 + max(len(p) for p in stencils)
+    local = np.zeros((len(stencils), width, 2))
+    mask = np.zeros((len(stencils), width), dtype=bool)
+    mask[:, 0] = True
+    for i, p in enumerate(stencils):
+        local[i, 1 : 1 + len(p)] = p
+        mask[i, 1 : 1 + len(p)] = True
+    scale = np.array([np.abs(p).max() for p in stencils])
+    return local, mask, scale
+
+
+def _healthy_stencil(seed=3):
+    rng = np.random.default_rng(seed)
+    ang = np.linspace(0.0, 2 * np.pi, 7)[:-1]
+    rings = [r * np.c_[np.cos(ang + a), np.sin(ang + a)] for r, a in ((1.0, 0.0), (2.0, 0.3), (1.7, 0.6))]
+    return np.concatenate(rings) + 0.05 * rng.normal(size=(18, 2))
+
+
+def test_fallback_where_the_quartic_is_singular():
+    """Points on three lines ξ = −1, 0, 1: ξ³ − ξ vanishes there (cubic and quartic singular, the
+    quadratic determined); on four lines ξ = −1, 0, 1, 2 only the quartic is singular
+    (ξ(ξ² − 1)(ξ − 2)).  Those nodes get the lower-degree weights, the healthy node the quartic's."""
+    from cortex.fit import FALLBACK_CONDITION, fit_weights
+
+    stencils = [_healthy_stencil(), _stencil_on_lines([-1.0, 0.0, 1.0]), _stencil_on_lines([-1.0, 0.0, 1.0, 2.0])]
+    local, mask, scale = _padded(stencils)
+    weights, condition, degrees = fit_weights(local, mask, scale, degree=4)
+    assert weights.shape == (3, 6, local.shape[1]) and condition.shape == (3,)
+    assert degrees.tolist() == [4, 2, 3]
+    for i, d in enumerate([4, 2, 3]):  # each node alone at its own degree: the same weights and condition
+        w, c, _ = fit_weights(local[i : i + 1], mask[i : i + 1], scale[i : i + 1], degree=d)
+        np.testing.assert_allclose(weights[i], w[0], rtol=1e-12, atol=1e-12)
+        assert condition[i] == pytest.approx(c[0], rel=1e-12)
+    assert np.all(condition <= FALLBACK_CONDITION)  # the condition of the fits used
+    # the fallen-back quadratic is exact on a quadratic field: ∂ of f = 1 + 2ξ − η + 3ξ² − ξη + 0.5η²
+    for i in (1, 2):
+        xi, eta = local[i, :, 0], local[i, :, 1]
+        f = 1 + 2 * xi - eta + 3 * xi**2 - xi * eta + 0.5 * eta**2
+        np.testing.assert_allclose(weights[i] @ (f * mask[i]), [1, 2, -1, 6, 1, -1], atol=1e-11)
+    # with only quadratic fits left, a singular stencil is an error naming the node
+    on_a_line = np.c_[np.linspace(-1, 1, 9)[np.arange(9) != 4], np.zeros(8)]
+    local, mask, scale = _padded([_healthy_stencil(), on_a_line])
+    with pytest.raises(ValueError, match=r"degree-2 fit is singular at nodes \[1\]"):
+        fit_weights(local, mask, scale, degree=4)
+
+
+@pytest.mark.parametrize("mesh", [icosphere(2562), irregular_sphere(300, seed=2)], ids=["ico2562", "irregular300"])
+def test_healthy_mesh_has_no_fallback_and_the_same_fit(mesh, monkeypatch):
+    from cortex import fit
+
+    geo = Geometry(mesh, degree=4, rings=2)
+    assert geo.fit.fallbacks == 0 and np.all(geo.fit.degrees == 4)
+    assert geo.fit.condition.max() < 1e-2 * fit.FALLBACK_CONDITION  # measured 5.8e2, 1.7e3
+    monkeypatch.setattr(fit, "FALLBACK_CONDITION", np.inf)  # no fallback anywhere: the fit of before
+    plain = Geometry(mesh, degree=4, rings=2)
+    assert np.array_equal(plain.fit.weights, geo.fit.weights)
+    assert np.array_equal(plain.fit.frame, geo.fit.frame)
+    assert np.array_equal(plain.mean_curvature, geo.mean_curvature)
+
+
+def test_geometry_fallback_uses_the_lower_degree_at_the_flagged_nodes(monkeypatch):
+    """A threshold below the icosphere's quartic conditions (5.4e2 at 642 nodes) makes some nodes
+    fall back: their weights are those of the cubic (or quadratic) fit, the others' unchanged."""
+    from cortex import fit
+
+    mesh = icosphere(642)
+    quartic = Geometry(mesh, degree=4, rings=2)
+    cubic = Geometry(mesh, degree=3, rings=2)
+    monkeypatch.setattr(fit, "FALLBACK_CONDITION", 400.0)
+    mixed = Geometry(mesh, degree=4, rings=2)
+    low = quartic.fit.condition > 400.0
+    assert 0 < low.sum() < mesh.n_nodes and mixed.fit.fallbacks == low.sum()
+    np.testing.assert_array_equal(mixed.fit.degrees, np.where(low, 3, 4))
+    np.testing.assert_array_equal(mixed.fit.weights[~low], quartic.fit.weights[~low])
+    np.testing.assert_array_equal(mixed.fit.weights[low], cubic.fit.weights[low])
+    assert mixed.fit.condition.max() <= 400.0
