@@ -21,6 +21,12 @@ every Cartesian quantity built from it is independent of the reference neighbour
 After a first fit the frame is re-aligned with the fitted normal and the fit repeated, which
 makes the chart nearly orthonormal at the node (A, B ≈ 0).
 
+Fits of degree 3 and 4 (2-ring stencils, ``solver.fit_degree``) fall back node by node to the
+next lower degree, down to the quadratic, where the stencil does not determine the
+higher-degree coefficients well (:data:`FALLBACK_CONDITION`; a stretched 2-ring stencil of a
+deep furrow lying on too few rows of nodes); :attr:`LocalFit.degrees` says which degree each
+node uses, :attr:`LocalFit.fallbacks` how many fell back.
+
 All arrays are vectorised over nodes: shapes are (N, …).  Lengths in the mesh's units.
 """
 
@@ -101,9 +107,13 @@ def local_frames(normals: np.ndarray, reference: np.ndarray) -> np.ndarray:
 
 #: Fits of degree > 2 fall back to the next lower degree (down to the quadratic) at the nodes where
 #: the equilibrated condition number of the normal matrix (the ``condition`` of :func:`fit_weights`)
-#: exceeds this (or the matrix is singular).  Measured: the healthy meshes stay far below (quartic
-#: 2-ring, 2562 icosphere 5.8e2, 642 icosphere 5.4e2, a 300-node irregular sphere 1.7e3; cubic
-#: 2-ring 86, 66, 1.4e2); THRESHOLD_MEASUREMENT.
+#: exceeds this (or the matrix is singular).  Measured, quartic 2-ring: healthy meshes 5.8e2 (2562
+#: icosphere), 5.4e2 (642), 1.7e3 (300-node irregular sphere); the stretched furrow stencils of the
+#: 2562-node furrow (ζ̂ = 9, bdf2, Δt = 1/66, isotropic regularisation) grow smoothly to 1.0e5 by
+#: t = 2.2, while the stencils that fail are singular, ≥ 1e16 (the valence-4 nodes that edge flips
+#: make on the equator, 13–15 nodes for 14 coefficients; cubic there ≤ 6e2).  The threshold sits
+#: in that gap: a lower one, 3e4, made 16–120 stretched furrow nodes cubic and ended the isotropic
+#: run earlier (invalid shape at t = 1.61 instead of 2.24).
 FALLBACK_CONDITION = 1.0e6
 #: A normal matrix whose smallest equilibrated eigenvalue is below this fraction of its largest is
 #: singular: the stencil does not determine the coefficients (an error at degree 2).
