@@ -22,7 +22,7 @@ After a first fit the frame is re-aligned with the fitted normal and the fit rep
 makes the chart nearly orthonormal at the node (A, B ≈ 0).
 
 Fits of degree 3 and 4 (2-ring stencils, ``solver.fit_degree``) fall back node by node to the
-next lower degree, down to the quadratic, where the stencil does not determine the
+quadratic (:data:`FALLBACK_DEGREE`) where the stencil does not determine the
 higher-degree coefficients well (:data:`FALLBACK_CONDITION`; a stretched 2-ring stencil of a
 deep furrow lying on too few rows of nodes); :attr:`LocalFit.degrees` says which degree each
 node uses, :attr:`LocalFit.fallbacks` how many fell back.
@@ -105,7 +105,7 @@ def local_frames(normals: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return np.stack([xi, eta, n], axis=1)
 
 
-#: Fits of degree > 2 fall back to the next lower degree (down to the quadratic) at the nodes where
+#: Fits of degree > 2 fall back to a lower degree (:data:`FALLBACK_DEGREE`) at the nodes where
 #: the equilibrated condition number of the normal matrix (the ``condition`` of :func:`fit_weights`)
 #: exceeds this (or the matrix is singular).  Measured, quartic 2-ring: healthy meshes 5.8e2 (2562
 #: icosphere), 5.4e2 (642), 1.7e3 (300-node irregular sphere); the stretched furrow stencils of the
@@ -115,6 +115,12 @@ def local_frames(normals: np.ndarray, reference: np.ndarray) -> np.ndarray:
 #: in that gap: a lower one, 3e4, made 16–120 stretched furrow nodes cubic and ended the isotropic
 #: run earlier (invalid shape at t = 1.61 instead of 2.24).
 FALLBACK_CONDITION = 1.0e6
+#: The degree a flagged node falls back to (with 3, a quartic falls back to the cubic and, where
+#: that is flagged too, to the quadratic).  Measured on the same furrow with edge flips
+#: (``mesh.regularisation.flips``): falling back to the cubic at the flipped valence-4 nodes, the
+#: run went unstable (grid mode) at t = 2.11, R_f = 0.411; straight to the quadratic at t = 3.20,
+#: R_f = 0.291.
+FALLBACK_DEGREE = 2
 #: A normal matrix whose smallest equilibrated eigenvalue is below this fraction of its largest is
 #: singular: the stencil does not determine the coefficients (an error at degree 2).
 SINGULAR = 1e-12
@@ -132,7 +138,7 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
     degree : polynomial degree (2: the seed's quadratic; 3, 4 need 2-ring stencils).  Where a
         degree-3 or 4 normal matrix is singular or its condition exceeds
         :data:`FALLBACK_CONDITION` (a stretched stencil on too few rows of nodes), the node's
-        weights are those of the fit of the next lower degree on the same stencil (down to 2).
+        weights are those of the fit of degree :data:`FALLBACK_DEGREE` on the same stencil.
     nodes : (N,) the node numbers of the rows, for the error message (default 0..N−1).
 
     Returns
@@ -158,11 +164,16 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
                 weights = np.empty((n, N_DERIV, local.shape[1]))
                 weights[high] = _solve_weights(basis[high], basis_t[high], alpha[high], scale[high], check, nodes[high])
                 weights[low], condition[low], degrees[low] = fit_weights(local[low], mask[low], scale[low],
-                                                                         degree - 1, True, nodes[low])
+                                                                         _lower(degree), True, nodes[low])
                 return weights, condition, degrees
         elif np.any(singular):
             _raise_singular(degree, nodes[singular], basis.shape[-1])
     return _solve_weights(basis, basis_t, alpha, scale, check, nodes), condition, degrees
+
+
+def _lower(degree: int) -> int:
+    """The degree a flagged fit of ``degree`` (> 2) falls back to."""
+    return min(FALLBACK_DEGREE, degree - 1)
 
 
 def _normal_matrices(local, mask, scale, degree):
@@ -335,7 +346,7 @@ def _slope_from_local(local, mask, scale, degree) -> np.ndarray | None:
             low = np.flatnonzero(low)
             for rows, part in ((high, _slope_solve(basis[high], basis_t[high], alpha[high], local[high], mask[high],
                                                    scale[high])),
-                               (low, _slope_from_local(local[low], mask[low], scale[low], degree - 1))):
+                               (low, _slope_from_local(local[low], mask[low], scale[low], _lower(degree)))):
                 if part is None:
                     return None
                 shape[rows] = part

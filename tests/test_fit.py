@@ -143,18 +143,22 @@ def _healthy_stencil(seed=3):
     return np.concatenate(rings) + 0.05 * rng.normal(size=(18, 2))
 
 
-def test_fallback_where_the_quartic_is_singular():
+@pytest.mark.parametrize("fallback_degree, expected", [(2, [4, 2, 2]), (3, [4, 2, 3])])
+def test_fallback_where_the_quartic_is_singular(fallback_degree, expected, monkeypatch):
     """Points on three lines ξ = −1, 0, 1: ξ³ − ξ vanishes there (cubic and quartic singular, the
     quadratic determined); on four lines ξ = −1, 0, 1, 2 only the quartic is singular
-    (ξ(ξ² − 1)(ξ − 2)).  Those nodes get the lower-degree weights, the healthy node the quartic's."""
+    (ξ(ξ² − 1)(ξ − 2)).  Those nodes get the quadratic weights (with FALLBACK_DEGREE 3: the
+    cubic's where that is determined), the healthy node the quartic's."""
+    from cortex import fit
     from cortex.fit import FALLBACK_CONDITION, fit_weights
 
+    monkeypatch.setattr(fit, "FALLBACK_DEGREE", fallback_degree)
     stencils = [_healthy_stencil(), _stencil_on_lines([-1.0, 0.0, 1.0]), _stencil_on_lines([-1.0, 0.0, 1.0, 2.0])]
     local, mask, scale = _padded(stencils)
     weights, condition, degrees = fit_weights(local, mask, scale, degree=4)
     assert weights.shape == (3, 6, local.shape[1]) and condition.shape == (3,)
-    assert degrees.tolist() == [4, 2, 3]
-    for i, d in enumerate([4, 2, 3]):  # each node alone at its own degree: the same weights and condition
+    assert degrees.tolist() == expected
+    for i, d in enumerate(expected):  # each node alone at its own degree: the same weights and condition
         w, c, _ = fit_weights(local[i : i + 1], mask[i : i + 1], scale[i : i + 1], degree=d)
         np.testing.assert_allclose(weights[i], w[0], rtol=1e-12, atol=1e-12)
         assert condition[i] == pytest.approx(c[0], rel=1e-12)
@@ -187,17 +191,19 @@ def test_healthy_mesh_has_no_fallback_and_the_same_fit(mesh, monkeypatch):
 
 def test_geometry_fallback_uses_the_lower_degree_at_the_flagged_nodes(monkeypatch):
     """A threshold below the icosphere's quartic conditions (5.4e2 at 642 nodes) makes some nodes
-    fall back: their weights are those of the cubic (or quadratic) fit, the others' unchanged."""
+    fall back: their weights are those of the quadratic fit on the same 2-ring stencil (both
+    passes), the others' unchanged."""
     from cortex import fit
 
     mesh = icosphere(642)
     quartic = Geometry(mesh, degree=4, rings=2)
-    cubic = Geometry(mesh, degree=3, rings=2)
+    quadratic = Geometry(mesh, degree=2, rings=2)
     monkeypatch.setattr(fit, "FALLBACK_CONDITION", 400.0)
     mixed = Geometry(mesh, degree=4, rings=2)
     low = quartic.fit.condition > 400.0
     assert 0 < low.sum() < mesh.n_nodes and mixed.fit.fallbacks == low.sum()
-    np.testing.assert_array_equal(mixed.fit.degrees, np.where(low, 3, 4))
+    np.testing.assert_array_equal(mixed.fit.degrees, np.where(low, 2, 4))
     np.testing.assert_array_equal(mixed.fit.weights[~low], quartic.fit.weights[~low])
-    np.testing.assert_array_equal(mixed.fit.weights[low], cubic.fit.weights[low])
+    np.testing.assert_array_equal(mixed.fit.weights[low], quadratic.fit.weights[low])
+    np.testing.assert_array_equal(mixed.mean_curvature[low], quadratic.mean_curvature[low])
     assert mixed.fit.condition.max() <= 400.0
