@@ -340,7 +340,7 @@ properties:
             exclusiveMinimum: 0
             default: 1.0e-6
           fit_condition:
-            description: Largest condition number of a local surface fit.
+            description: Largest condition number (normal matrix scaled to unit diagonal) of the local surface fits the nodes use, after any fallback of a fit of degree > 2 to the quadratic (cortex.fit.FALLBACK_CONDITION).
             type: number
             exclusiveMinimum: 0
             default: 1.0e+8
