@@ -280,8 +280,11 @@ class LocalFit:
 
 
 def _fit_in_frame(points, stencil, mask, frame, scale, degree, check=True, rings=1) -> LocalFit:
-    """The fit of every node in the given frames (no realignment)."""
-    return _fit_local(points[stencil] - points[:, None, :], stencil, mask, frame, scale, degree, check, rings)
+    offsets = points[stencil] - points[:, None, :]  # (N, K+1, 3)
+    local = np.matmul(offsets, np.swapaxes(frame, 1, 2))  # (N, K+1, 3): ξ, η, h
+    weights, condition, degrees = fit_weights(local[..., :2], mask, scale, degree, check)
+    shape = np.einsum("nka,na->nk", weights, local[..., 2] * mask)
+    return LocalFit(stencil, mask, frame, weights, condition, shape, rings, degree, degrees)
 
 
 def fit_surface(mesh, reference_neighbour: int = 0, realign: bool = True, degree: int = 2, rings: int = 1) -> LocalFit:
@@ -307,67 +310,58 @@ def fit_surface(mesh, reference_neighbour: int = 0, realign: bool = True, degree
         if cache is not None:
             cache[key] = (stencil, mask)
     reference = reference_directions(mesh, int(reference_neighbour))
-    offsets = mesh.points[stencil] - mesh.points[:, None, :]  # (N, K+1, 3)
-    scale = np.where(mask, np.linalg.norm(offsets, axis=2), 0.0).max(axis=1)
+    dist = np.linalg.norm(mesh.points[stencil] - mesh.points[:, None, :], axis=2)
+    scale = np.where(mask, dist, 0.0).max(axis=1)
     first_frame = local_frames(mesh.vertex_normals, reference)
     if not realign:
-        return _fit_local(offsets, stencil, mask, first_frame, scale, degree, rings=rings)
-    return _realigned_fit(offsets, stencil, mask, first_frame, scale, reference, degree, rings,
-                          np.arange(mesh.n_nodes))
-
-
-def _realigned_fit(offsets, stencil, mask, first_frame, scale, reference, degree, rings, nodes) -> LocalFit:
-    """The fit of :func:`fit_surface` (realigned) of the nodes ``nodes`` whose stencil offsets are
-    ``offsets`` (n, K+1, 3).
-
-    The first pass only orients the frame of the second (its conditioning is checked there), and
-    only its fitted slope (A, B) is used: one solve of α against Φᵀh per node instead of the
-    weights.  Where the second pass falls back to a lower degree (:data:`FALLBACK_CONDITION`), both
-    passes are repeated at that degree for those nodes only (their first pass, at the full degree,
-    was as ill-determined as the second), so that a node that falls back has the lower-degree fit
-    of its own frame; the classification costs no eigenvalues beyond the second pass's.
-    """
-    slope = _slope_from_local(_in_frame(offsets, first_frame), mask, scale, degree)
-    if slope is None:  # singular or non-finite: the full, checked fit (with its fallback, or naming the nodes)
-        slope = _fit_local(offsets, stencil, mask, first_frame, scale, degree, nodes=nodes).shape
-    frame = local_frames(chart_normals(first_frame, slope), reference)
-    fit = _fit_local(offsets, stencil, mask, frame, scale, degree, rings=rings, nodes=nodes)
-    if not fit.fallbacks:
-        return fit
-    low = np.flatnonzero(fit.degrees < degree)
-    sub = _realigned_fit(offsets[low], stencil[low], mask[low], first_frame[low], scale[low], reference[low],
-                         _lower(degree), rings, nodes[low])
-    arrays = {name: np.array(getattr(fit, name)) for name in ("frame", "weights", "condition", "shape", "degrees")}
-    for name, values in arrays.items():
-        values[low] = getattr(sub, name)
-    return LocalFit(stencil, mask, arrays["frame"], arrays["weights"], arrays["condition"], arrays["shape"], rings,
-                    degree, arrays["degrees"])
-
-
-def _in_frame(offsets, frame):
-    """Stencil offsets (N, K+1, 3) in each node's frame: ξ, η, h."""
-    return np.matmul(offsets, np.swapaxes(frame, 1, 2))
-
-
-def _fit_local(offsets, stencil, mask, frame, scale, degree, check=True, rings=1, nodes=None) -> LocalFit:
-    local = _in_frame(offsets, frame)  # (N, K+1, 3): ξ, η, h
-    weights, condition, degrees = fit_weights(local[..., :2], mask, scale, degree, check, nodes)
-    shape = np.einsum("nka,na->nk", weights, local[..., 2] * mask)
-    return LocalFit(stencil, mask, frame, weights, condition, shape, rings, degree, degrees)
+        return _fit_in_frame(mesh.points, stencil, mask, first_frame, scale, degree, check=True, rings=rings)
+    # the first pass only orients the frame of the second (its conditioning is checked there), and
+    # only its fitted slope (A, B) is used: one solve of α against Φᵀh per node instead of the weights
+    slope = _fitted_slope(mesh.points, stencil, mask, first_frame, scale, degree)
+    if slope is None:  # singular or non-finite: the full, checked fit names the nodes
+        slope = _fit_in_frame(mesh.points, stencil, mask, first_frame, scale, degree, check=True).shape
+    normal = chart_normals(first_frame, slope)
+    return _fit_in_frame(mesh.points, stencil, mask, local_frames(normal, reference), scale, degree, rings=rings)
 
 
 def _fitted_slope(points, stencil, mask, frame, scale, degree) -> np.ndarray | None:
     """The fitted first derivatives (A, B) of the height over the frame's tangent plane, in the
     slots D_XI, D_ETA of an (N, 6) shape array (the others 0) — what :func:`chart_normals` needs
-    of a first pass; the same least-squares fit as :func:`fit_weights` (without its fallback: see
-    :func:`_realigned_fit`), solved for the one right-hand side Φᵀh.  None where LAPACK finds α
-    singular or the result is not finite."""
-    return _slope_from_local(_in_frame(points[stencil] - points[:, None, :], frame), mask, scale, degree)
+    of a first pass; the same least-squares fit as :func:`fit_weights` (with its fallback to a
+    lower degree), solved for the one right-hand side Φᵀh.  None where LAPACK finds α singular
+    or the result is not finite."""
+    offsets = points[stencil] - points[:, None, :]
+    local = np.matmul(offsets, np.swapaxes(frame, 1, 2))  # (N, K+1, 3): ξ, η, h
+    return _slope_from_local(local, mask, scale, degree)
 
 
 def _slope_from_local(local, mask, scale, degree) -> np.ndarray | None:
+    """The first pass's slope with the fallback of :func:`fit_weights` decided in the first pass's
+    own frame.  (Its eigenvalues cost 20 ms of the quartic 2562-node geometry, 63 → 83 ms median.
+    Measured without them — the fallback decided in the second pass only, both passes repeated at
+    the lower degree for the flagged nodes — the 2562-node flipped furrow ended at t = 2.27,
+    R_f = 0.393 instead of t = 3.20, R_f = 0.291: nodes whose frame an ill-determined quartic
+    first pass had oriented kept their quartic fit just below the threshold, condition 9.4e5.)"""
     basis, basis_t, alpha = _normal_matrices(local, mask, scale, degree)
-    return _slope_solve(basis, basis_t, alpha, local, mask, scale)
+    shape = np.zeros((local.shape[0], N_DERIV))
+    if degree > 2:
+        condition, _ = _equilibrated_condition(alpha)
+        low = ~(condition <= FALLBACK_CONDITION)
+        if np.any(low):
+            high = np.flatnonzero(~low)
+            low = np.flatnonzero(low)
+            for rows, part in ((high, _slope_solve(basis[high], basis_t[high], alpha[high], local[high], mask[high],
+                                                   scale[high])),
+                               (low, _slope_from_local(local[low], mask[low], scale[low], _lower(degree)))):
+                if part is None:
+                    return None
+                shape[rows] = part
+            return shape
+    part = _slope_solve(basis, basis_t, alpha, local, mask, scale)
+    if part is None:
+        return None
+    shape[:] = part
+    return shape
 
 
 def _slope_solve(basis, basis_t, alpha, local, mask, scale) -> np.ndarray | None:
