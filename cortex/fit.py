@@ -112,8 +112,11 @@ def local_frames(normals: np.ndarray, reference: np.ndarray) -> np.ndarray:
 #: 2562-node furrow (ζ̂ = 9, bdf2, Δt = 1/66, isotropic regularisation) grow smoothly to 1.0e5 by
 #: t = 2.2, while the stencils that fail are singular, ≥ 1e16 (the valence-4 nodes that edge flips
 #: make on the equator, 13–15 nodes for 14 coefficients; cubic there ≤ 6e2).  The threshold sits
-#: in that gap: a lower one, 3e4, made 16–120 stretched furrow nodes cubic and ended the isotropic
-#: run earlier (invalid shape at t = 1.61 instead of 2.24).
+#: in that gap.  Later in the flipped run (t = 2.6–3.1) the gap narrows: a few stencils lie at
+#: 1e5–1e6 and the flagged ones at 2e6–3e9.  Lower thresholds measured worse: 3e4 (falling back to
+#: the cubic) made 16–120 stretched furrow nodes cubic and ended the isotropic run at t = 1.61
+#: instead of 2.24 (invalid shape); 1e5 ended the flipped run at t = 3.02, R_f = 0.314 instead of
+#: t = 3.20, R_f = 0.291 (grid mode; single runs).
 FALLBACK_CONDITION = 1.0e6
 #: The degree a flagged node falls back to (with 3, a quartic falls back to the cubic and, where
 #: that is flagged too, to the quadratic).  Measured on the same furrow with edge flips
