@@ -15,7 +15,7 @@ from cortex.axisym import integrators as axi
 from cortex.axisym import simulate, solve_flow, sphere
 from cortex.axisym.evolve import furrow_tension
 from cortex.axisym.integrators import _labelled_values, _stage_system
-from cortex.axisym.model import AxisymmetricModel, State, volume_and_area
+from cortex.axisym.model import AxisymmetricModel, State
 from cortex.axisym.stepping import frozen_tensions, knot_rates, normal_force_rhs
 
 #: REFERENCE.md, zeta_hat = 9: Delta t -> 0 furrow radius (independent re-derivation column)

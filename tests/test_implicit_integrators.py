@@ -9,7 +9,6 @@ import pytest
 
 import cortex
 from cortex import integrators
-from cortex.mesh import icosphere
 
 IMPLICIT = ("linearly-implicit", "implicit-midpoint", "bdf2")
 

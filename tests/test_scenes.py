@@ -4,7 +4,6 @@ meshes from files, reopening (mesh_at, export-vtk) and the 3D-vs-1D comparison."
 from __future__ import annotations
 
 import functools
-import os
 import warnings
 
 import numpy as np
