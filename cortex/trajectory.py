@@ -49,9 +49,11 @@ VARIABLES: dict[str, tuple[str, str]] = {
     "max_normal_speed": ("largest |v^n| (outward normal velocity) in units of R/t_a", "1"),
     "residual": ("relative 2-norm of the discrete force-balance residual", "1"),
     "fit_condition": ("worst condition number (normal matrix scaled to unit diagonal) of the local surface "
-                      "fits the nodes use (after any fallback to a lower degree)", "1"),
+                      "fits the nodes use (after any fallback to a lower degree), on the shape the step's flow "
+                      "was solved on (an implicit step's predicted shape)", "1"),
     "fit_fallbacks": ("number of nodes whose surface fit of degree > 2 fell back to a lower degree "
-                      "(normal matrix singular or its condition above cortex.fit.FALLBACK_CONDITION)", "1"),
+                      "(normal matrix singular or its condition above cortex.fit.FALLBACK_CONDITION), on the shape "
+                      "the step's flow was solved on (an implicit step's predicted shape)", "1"),
     "triangle_quality": ("worst triangle quality 4 sqrt(3) area / sum of squared edge lengths "
                          "(1 equilateral, 0 degenerate)", "1"),
     "grid_mode": ("grid-scale normal-mode indicator max|v^n - its 1-ring mean| / max|v^n|", "1"),
