@@ -177,6 +177,19 @@ def sources(a_mid, b_nodes, b_mid, h, p, rhs):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
+def _ode_rhs(a, b, d, point, r, k, y, pressure, deformable):  # pragma: no cover - compiled
+    """Row r of the linear ODE's right-hand side at ``point``: Σ_q a[point, r, q] y_q + b[point, r]
+    (+ d[point, r] p for the deformable shell)."""
+    out = 0.0
+    for q in range(k):
+        out += a[point, r, q] * y[q]
+    out += b[point, r]
+    if deformable:
+        out += d[point, r] * pressure
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
 def rms(y, f, h, a, b, d, flux, scale, rows, deformable, w, out):  # pragma: no cover - compiled
     m = h.size
     k = a.shape[1]
@@ -195,12 +208,7 @@ def rms(y, f, h, a, b, d, flux, scale, rows, deformable, w, out):  # pragma: no 
                 dy[r] = w[4, side] * ((y0 - y1) / hi) + (w[5, side] * hf0 + w[6, side] * hf1) / hi
             for r in range(rows):
                 if r < k:
-                    fr = 0.0
-                    for q in range(k):
-                        fr += a[point, r, q] * yy[q]
-                    fr += b[point, r]
-                    if deformable:
-                        fr += d[point, r] * pressure
+                    fr = _ode_rhs(a, b, d, point, r, k, yy, pressure, deformable)
                 else:  # V' = flux v^n
                     fr = flux[point] * yy[2]
                 res = (dy[r] - fr) / (scale + abs(fr))
@@ -227,12 +235,7 @@ def equation(y, f, h, a_mid, b_mid, d_mid, k, deformable):  # pragma: no cover -
         for r in range(k):
             ym[r] = 0.5 * (y[r, i] + y[r, i + 1]) - hi / 8.0 * (f[r, i + 1] - f[r, i])
         for r in range(k):
-            fm = 0.0
-            for q in range(k):
-                fm += a_mid[i, r, q] * ym[q]
-            fm += b_mid[i, r]
-            if deformable:
-                fm += d_mid[i, r] * pressure
+            fm = _ode_rhs(a_mid, b_mid, d_mid, i, r, k, ym, pressure, deformable)
             res = abs(y[r, i + 1] - y[r, i] - hi / 6.0 * (f[r, i] + 4.0 * fm + f[r, i + 1])) / scale[r]
             if res > worst[r]:
                 worst[r] = res
