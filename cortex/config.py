@@ -614,8 +614,7 @@ def choose_model(resolved: Mapping, user: Mapping) -> tuple[str, str]:
     """
     scene = resolved["scene"]
     physics, active = resolved["physics"], resolved["active"]
-    keys = _model_keys()
-    given = {model: [k for k in keys.get(model, ()) if _given(user, k)] for model in ("3d", "axisymmetric")}
+    given_3d = [k for k in _model_keys().get("3d", ()) if _given(user, k)]  # (the other way: _refuse_other_model_keys)
     integrator = resolved["time"]["integrator"]
     supported = None
     if integrator != "auto":
@@ -646,8 +645,8 @@ def choose_model(resolved: Mapping, user: Mapping) -> tuple[str, str]:
     elif rings is not None and not _mirror_symmetric(rings):
         choice, reason = "3d", ("active.rings are not mirror-symmetric about the equator (the axisymmetric "
                                 "model is up-down symmetric): the 3D surface model")
-    elif given["3d"]:
-        choice, reason = "3d", f"{given['3d'][0]} given (a key only the 3d model reads): the 3D surface model"
+    elif given_3d:
+        choice, reason = "3d", f"{given_3d[0]} given (a key only the 3d model reads): the 3D surface model"
     elif supported is not None and len(supported) == 1:
         choice = supported[0]
         reason = f"time.integrator {integrator} exists only in the {choice} model"

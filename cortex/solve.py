@@ -20,6 +20,7 @@ Two methods:
 from __future__ import annotations
 
 import functools
+import importlib
 import os
 import time
 import weakref
@@ -105,14 +106,19 @@ def matrix_reach(method: str, rings: int = 1) -> int:
 ORDERINGS = ("metis", "geometric")
 
 
-@functools.lru_cache(maxsize=1)
-def metis_available() -> bool:
-    """True when the ``pymetis`` package (METIS) can be loaded."""
+@functools.lru_cache(maxsize=None)
+def _loadable(module: str) -> bool:
+    """True when the (optional) package ``module`` imports (its shared library loads)."""
     try:
-        import pymetis  # noqa: F401
+        importlib.import_module(module)
     except (ImportError, OSError):
         return False
     return True
+
+
+def metis_available() -> bool:
+    """True when the ``pymetis`` package (METIS) can be loaded."""
+    return _loadable("pymetis")
 
 
 def default_ordering() -> str:
@@ -252,14 +258,9 @@ class SingularSystem(np.linalg.LinAlgError):
 BACKENDS = ("superlu", "pardiso")
 
 
-@functools.lru_cache(maxsize=1)
 def pardiso_available() -> bool:
     """True when the optional ``pypardiso`` package (MKL PARDISO) can be loaded."""
-    try:
-        import pypardiso  # noqa: F401
-    except (ImportError, OSError):
-        return False
-    return True
+    return _loadable("pypardiso")
 
 
 class PardisoFactorisation:
