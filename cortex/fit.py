@@ -160,10 +160,9 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
     if check or degree > 2:  # the condition numbers: the fallback, a clear error for a singular fit
         condition, singular = _equilibrated_condition(alpha)
         if degree > 2:
-            low = ~(condition <= FALLBACK_CONDITION)  # NaN falls back too
-            if np.any(low):
-                high = np.flatnonzero(~low)
-                low = np.flatnonzero(low)
+            split = _fallback_rows(condition)
+            if split is not None:
+                high, low = split
                 weights = np.empty((n, N_DERIV, local.shape[1]))
                 weights[high] = _solve_weights(basis[high], basis_t[high], alpha[high], scale[high], check, nodes[high])
                 weights[low], condition[low], degrees[low] = fit_weights(local[low], mask[low], scale[low],
@@ -172,6 +171,13 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
         elif np.any(singular):
             _raise_singular(degree, nodes[singular], basis.shape[-1])
     return _solve_weights(basis, basis_t, alpha, scale, check, nodes), condition, degrees
+
+
+def _fallback_rows(condition):
+    """(rows kept, rows that fall back) of a fit of degree > 2 from its condition numbers
+    (:data:`FALLBACK_CONDITION`; NaN falls back too), or None when no row falls back."""
+    low = ~(condition <= FALLBACK_CONDITION)
+    return (np.flatnonzero(~low), np.flatnonzero(low)) if np.any(low) else None
 
 
 def _lower(degree: int) -> int:
@@ -346,25 +352,18 @@ def _slope_from_local(local, mask, scale, degree) -> np.ndarray | None:
     R_f = 0.393 instead of t = 3.20, R_f = 0.291: nodes whose frame an ill-determined quartic
     first pass had oriented kept their quartic fit just below the threshold, condition 9.4e5.)"""
     basis, basis_t, alpha = _normal_matrices(local, mask, scale, degree)
-    shape = np.zeros((local.shape[0], N_DERIV))
-    if degree > 2:
-        condition, _ = _equilibrated_condition(alpha)
-        low = ~(condition <= FALLBACK_CONDITION)
-        if np.any(low):
-            high = np.flatnonzero(~low)
-            low = np.flatnonzero(low)
-            for rows, part in ((high, _slope_solve(basis[high], basis_t[high], alpha[high], local[high], mask[high],
-                                                   scale[high])),
-                               (low, _slope_from_local(local[low], mask[low], scale[low], _lower(degree)))):
-                if part is None:
-                    return None
-                shape[rows] = part
-            return shape
-    part = _slope_solve(basis, basis_t, alpha, local, mask, scale)
-    if part is None:
-        return None
-    shape[:] = part
-    return shape
+    split = _fallback_rows(_equilibrated_condition(alpha)[0]) if degree > 2 else None
+    if split is not None:
+        high, low = split
+        shape = np.zeros((local.shape[0], N_DERIV))
+        for rows, part in ((high, _slope_solve(basis[high], basis_t[high], alpha[high], local[high], mask[high],
+                                               scale[high])),
+                           (low, _slope_from_local(local[low], mask[low], scale[low], _lower(degree)))):
+            if part is None:
+                return None
+            shape[rows] = part
+        return shape
+    return _slope_solve(basis, basis_t, alpha, local, mask, scale)
 
 
 def _slope_solve(basis, basis_t, alpha, local, mask, scale) -> np.ndarray | None:
