@@ -83,6 +83,11 @@ def main(argv=None) -> int:
     from threadpoolctl import threadpool_limits
 
     import cortex
+    # load every BLAS (numpy's and scipy's OpenBLAS) before limiting them: threadpool_limits only
+    # limits the libraries loaded when it is entered (before, scipy's ran on two threads here)
+    import cortex.bench
+    import cortex.dynamics
+    import cortex.flow  # noqa: F401
 
     rows = {"cortex": os.path.dirname(cortex.__file__), "lu": os.environ.get("CORTEX_LU", "") or "default"}
     with threadpool_limits(limits=1):

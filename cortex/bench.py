@@ -389,10 +389,10 @@ def bench_solvers(sizes=(642, 2562, 10242), steps: int = 16, backends=None, csv_
         backends = ("superlu", "pardiso") if pardiso_available() else ("superlu",)
     if csv_path is not None:
         _check_writable(csv_path)
-    from threadpoolctl import threadpool_limits
+    from cortex.solve import single_threaded
 
     rows = []
-    with threadpool_limits(limits=1):  # as in cortex.simulate
+    with single_threaded():  # as in cortex.simulate
         for n in sizes:
             rows += _solver_rows(n, steps, backends, progress)
     if csv_path is not None:
@@ -453,9 +453,9 @@ SCALING_FIELDS = ["n_nodes", "unknowns", "dt", "steps", "flow_s", "flow_geometry
 def _scaling_cell(n_nodes: int, steps: int, repeats: int) -> dict:
     """One size of the scaling study; meant to run in a freshly spawned process (its own ru_maxrss).
     BLAS runs single-threaded, as in :func:`cortex.simulate`."""
-    from threadpoolctl import threadpool_limits
+    from cortex.solve import single_threaded
 
-    with threadpool_limits(limits=1):
+    with single_threaded():
         return _scaling_cell_run(n_nodes, steps, repeats)
 
 
@@ -586,11 +586,11 @@ def profile_furrow(n_nodes: int, steps: int = 5, interval: float = 0.002) -> str
     """A pyinstrument profile (text) of ``steps`` warm furrow steps at ``n_nodes`` (needs the
     optional ``pyinstrument``: ``pip install 'cortex[profile]'``; BLAS single-threaded)."""
     from pyinstrument import Profiler
-    from threadpoolctl import threadpool_limits
+    from cortex.solve import single_threaded
 
     model, dt = _furrow_model(n_nodes)
     reuse: dict = {}
-    with threadpool_limits(limits=1):  # as in cortex.simulate
+    with single_threaded():  # as in cortex.simulate
         state, _, _ = _step(model, model.initial_state(), dt, reuse)
         profiler = Profiler(interval=interval)
         profiler.start()

@@ -245,7 +245,7 @@ def run(resolved: dict, *, output=None, progress=None, model=None, resume: bool 
     checkpoint is deleted after the run ends (except when interrupted).  A failing run returns
     a Dataset too (status ``unstable``/``failed``/``interrupted``); only a bad config raises.
     """
-    from threadpoolctl import threadpool_limits
+    from cortex.solve import single_threaded
 
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     tcfg = resolved["time"]
@@ -284,7 +284,7 @@ def run(resolved: dict, *, output=None, progress=None, model=None, resume: bool 
     state = None
     resumed_from = None
     # one BLAS thread: reproducible sums, and no oversubscription when a pipeline runs jobs in parallel
-    with _Interrupt(), threadpool_limits(limits=1):
+    with _Interrupt(), single_threaded():
         try:
             if resume and ckpt is not None:
                 state, recorder, resumed_from = _load_checkpoint(ckpt, digest, model, integrator, history, log)

@@ -477,7 +477,9 @@ REUSE_MAX_ITERATIONS = 30
 REUSE_MIN_UNKNOWNS = {"superlu": 2000, "pardiso": 20000}
 #: measured (furrow, 2562 nodes, 40 steps, CPU mean per solve in one run): refresh above 8
 #: iterations 66 ms, above 10 64 ms, above 14 77 ms (the iterations grow by ~0.5 per step after a
-#: factorisation; at 10242 nodes, Δt = 8e-5, they stay below 9 for 30 steps)
+#: factorisation; at 10242 nodes, Δt = 8e-5, they stay below 9 for 30 steps).  Again with the
+#: own GMRES cycle (:func:`_gmres_cycle`, 42 steps, one run, load 1.3): above 10, 11, 12, 13
+#: iterations 32.7, 32.2, 32.2, 31.8 ms — flat; 10 kept.
 REUSE_REFRESH_ITERATIONS = 10
 #: relative residual (force and constraint, as in :func:`_relative_residuals`) a Krylov solve
 #: must reach; 10× tighter than the default ``tolerance`` so that its velocities match a fresh
@@ -513,6 +515,22 @@ def _krylov_solution(system, precondition, max_iterations: int, converged: float
         return _gmres_solution(system, precondition, max_iterations, converged, guess)
 
 
+def single_threaded():
+    """A context in which numpy's and scipy's BLAS (and any OpenMP runtime) run on one thread, as
+    runs and benchmarks do: reproducible sums, no oversubscription when jobs run in parallel.
+
+    ``threadpoolctl.threadpool_limits`` limits only the libraries already loaded when it is
+    entered; importing this module has loaded both BLAS libraries (numpy's and scipy's OpenBLAS),
+    so none escapes (a benchmark that imported scipy inside the limits ran scipy's on two threads).
+
+    >>> from threadpoolctl import threadpool_info
+    >>> with single_threaded():
+    ...     sorted({lib["num_threads"] for lib in threadpool_info()})
+    [1]
+    """
+    return _thread_controller().limit(limits=1)
+
+
 @functools.lru_cache(maxsize=1)
 def _thread_controller():
     """One threadpoolctl controller per process: ``threadpool_limits`` inspects the loaded libraries
@@ -523,41 +541,79 @@ def _thread_controller():
 
 
 def _gmres_solution(system, precondition, max_iterations, converged, guess):
+    """Right-preconditioned GMRES (restarted, at most ``max_iterations`` in all) on the bordered
+    system, keeping the preconditioned directions z_j = M⁻¹v_j (as flexible GMRES does) so that
+    the update x = x₀ + Z y costs no further preconditioner solve; Arnoldi by classical
+    Gram–Schmidt applied twice (two BLAS products a step, orthogonal to round-off).  An iteration
+    is one preconditioner solve.
+
+    Against scipy's ``gmres`` (a Richardson step from the guess before it and one more
+    preconditioner solve for the update after it), measured on the 2562-node furrow (42 explicit
+    steps, one run): 6.6 instead of 9.4 preconditioner solves a step, solve median 27.0 against
+    36.5 ms, mean 32.7 against 39.2 ms (factorisations included), the same positions to 2e-13."""
     k, g, b, rhs = system.matrix, system.multipliers, system.constraints, system.rhs
     n, m = k.shape[0], g.shape[1]
-    if guess is None:
-        x, p = precondition(rhs, np.zeros(m))
-    else:  # a guess (extrapolated from earlier steps), corrected once by the preconditioner
-        x, p = guess
-        res_f, res_c, _, _ = _relative_residuals(system, x, p)
-        dx, dp = precondition(res_f, res_c)
-        x, p = x + dx, p + dp
+    # the start: a guess extrapolated from earlier steps, or the preconditioner's answer (the
+    # constraint-row weight below needs a non-zero x)
+    x, p = precondition(rhs, np.zeros(m)) if guess is None else guess
     res_f, res_c, force_rel, worst = _relative_residuals(system, x, p)
     iterations = 0
     while worst > converged and iterations < max_iterations:
         scale_f = max(np.linalg.norm(rhs), np.linalg.norm(k @ x), np.finfo(float).tiny)
         scale_c = max(float(np.max(np.abs(b) @ np.abs(x), initial=0.0)), np.finfo(float).tiny)
-        weight = scale_f / scale_c  # constraint-row weight
-
-        def apply(y):
-            dx, dp = precondition(y[:n], y[n:] / weight)
-            return np.concatenate([k @ dx + g @ dp, weight * (b @ dx)])
-
-        op = spla.LinearOperator((n + m, n + m), matvec=apply, dtype=float)
-        count = [0]
-
-        def callback(_):
-            count[0] += 1
-
+        weight = scale_f / scale_c  # constraint-row weight: the 2-norm bounds both relative residuals
         # a little below the target: the final check recomputes the residual from scratch
-        y, _ = spla.gmres(op, np.concatenate([res_f, weight * res_c]), rtol=0.0,
-                          atol=0.3 * converged * scale_f, restart=max_iterations - iterations, maxiter=1,
-                          callback=callback, callback_type="pr_norm")
-        iterations += max(count[0], 1)
-        dx, dp = precondition(y[:n], y[n:] / weight)
+        target = 0.3 * converged * scale_f
+        dx, dp, steps = _gmres_cycle(k, g, b, weight, precondition, np.concatenate([res_f, weight * res_c]), n,
+                                     max_iterations - iterations, target)
+        iterations += max(steps, 1)
         x, p = x + dx, p + dp
         res_f, res_c, force_rel, worst = _relative_residuals(system, x, p)
     return x, p, force_rel, worst, iterations
+
+
+def _gmres_cycle(k, g, b, weight, precondition, r0, n, max_steps, target):
+    """One GMRES cycle from the residual ``r0`` of the weighted bordered system: returns
+    (dx, dp, steps) with (dx, dp) = Z y minimising ‖r0 − A Z y‖ over the Krylov space."""
+    beta = float(np.linalg.norm(r0))
+    size = len(r0)
+    basis = np.empty((max_steps + 1, size))
+    zx = np.empty((max_steps, n))
+    zp = np.empty((max_steps, size - n))
+    hess = np.zeros((max_steps + 1, max_steps))
+    cs, sn = np.zeros(max_steps), np.zeros(max_steps)
+    e = np.zeros(max_steps + 1)
+    e[0] = beta
+    basis[0] = r0 / beta if beta > 0 else r0
+    steps = 0
+    for j in range(max_steps):
+        if abs(e[j]) <= target:
+            break
+        zx[j], dpj = precondition(basis[j, :n], basis[j, n:] / weight)
+        zp[j] = dpj
+        w = np.concatenate([k @ zx[j] + g @ dpj, weight * (b @ zx[j])])
+        h = basis[: j + 1] @ w
+        w -= h @ basis[: j + 1]
+        h2 = basis[: j + 1] @ w
+        w -= h2 @ basis[: j + 1]
+        h += h2
+        norm = float(np.linalg.norm(w))
+        col = np.concatenate([h, [norm]])
+        for i in range(j):  # the earlier Givens rotations
+            col[i], col[i + 1] = cs[i] * col[i] + sn[i] * col[i + 1], -sn[i] * col[i] + cs[i] * col[i + 1]
+        rho = float(np.hypot(col[j], col[j + 1]))
+        cs[j], sn[j] = (col[j] / rho, col[j + 1] / rho) if rho > 0 else (1.0, 0.0)
+        col[j], col[j + 1] = rho, 0.0
+        hess[: j + 2, j] = col
+        e[j], e[j + 1] = cs[j] * e[j], -sn[j] * e[j]
+        steps = j + 1
+        if norm == 0.0:  # the Krylov space is invariant: the solution is in it
+            break
+        basis[j + 1] = w / norm
+    if steps == 0:
+        return np.zeros(n), np.zeros(size - n), 0
+    y = np.linalg.solve(np.triu(hess[:steps, :steps]), e[:steps]) if steps > 1 else e[:1] / hess[0, 0]
+    return y @ zx[:steps], y @ zp[:steps], steps
 
 
 def _extrapolated_guess(reuse, key):
