@@ -25,9 +25,9 @@ per step of the dt = 1e-3 furrow run.
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
+
+from cortex import compiled
 
 __all__ = ["available", "deformable_geometry_coefficients", "band_matrix", "interval_sources", "rms_residuals",
            "equation_residual", "moved_arc_lengths", "newton_labels", "volume_and_area", "spline_values"]
@@ -43,11 +43,7 @@ def available() -> bool:
 def _kernel():
     if not _STATE["checked"]:
         _STATE["checked"] = True
-        if os.environ.get("CORTEX_NUMBA", "1").strip() not in ("0", "false", "no", "off"):
-            try:
-                _STATE["kernel"] = _compile()
-            except Exception:  # numba missing or unusable: the numpy path
-                _STATE["kernel"] = None
+        _STATE["kernel"] = _compile() if compiled.load("cortex.axisym._compiled") is not None else None
     return _STATE["kernel"]
 
 
