@@ -39,6 +39,8 @@ from math import factorial
 import numpy as np
 import scipy.sparse as sp
 
+from cortex import fit_kernels
+
 #: Index of each derivative in the last axes of the weight arrays.
 VALUE, D_XI, D_ETA, D_XIXI, D_ETAETA, D_XIETA = range(6)
 N_DERIV = 6
@@ -154,6 +156,9 @@ def fit_weights(local: np.ndarray, mask: np.ndarray, scale: np.ndarray, degree: 
     """
     n = local.shape[0]
     nodes = np.arange(n) if nodes is None else nodes
+    fast = fit_kernels.fit_weights(local, mask, scale, degree, check, nodes)
+    if fast is not None:  # the compiled loop over nodes (numba), the same formulas
+        return fast
     degrees = np.full(n, degree, dtype=np.int64)
     basis, basis_t, alpha = _normal_matrices(local, mask, scale, degree)
     condition = None
@@ -319,6 +324,10 @@ def fit_surface(mesh, reference_neighbour: int = 0, realign: bool = True, degree
         if cache is not None:
             cache[key] = (stencil, mask)
     reference = reference_directions(mesh, int(reference_neighbour))
+    fast = fit_kernels.fit_surface(mesh.points, stencil, mask, mesh.vertex_normals, reference, degree, realign)
+    if fast is not None:  # the compiled loop over nodes (numba): the same two passes node by node
+        frame, weights, condition, degrees, shape = fast
+        return LocalFit(stencil, mask, frame, weights, condition, shape, rings, degree, degrees)
     dist = np.linalg.norm(mesh.points[stencil] - mesh.points[:, None, :], axis=2)
     scale = np.where(mask, dist, 0.0).max(axis=1)
     first_frame = local_frames(mesh.vertex_normals, reference)
@@ -351,6 +360,9 @@ def _slope_from_local(local, mask, scale, degree) -> np.ndarray | None:
     the lower degree for the flagged nodes — the 2562-node flipped furrow ended at t = 2.27,
     R_f = 0.393 instead of t = 3.20, R_f = 0.291: nodes whose frame an ill-determined quartic
     first pass had oriented kept their quartic fit just below the threshold, condition 9.4e5.)"""
+    fast = fit_kernels.slopes(local, mask, scale, degree)
+    if fast is not None:  # the compiled loop over nodes (numba), the same formulas
+        return fast
     basis, basis_t, alpha = _normal_matrices(local, mask, scale, degree)
     split = _fallback_rows(_equilibrated_condition(alpha)[0]) if degree > 2 else None
     if split is not None:

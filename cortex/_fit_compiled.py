@@ -1,0 +1,506 @@
+"""The numba kernels of :mod:`cortex.fit_kernels` (imported only when numba is installed and
+enabled; cached on disk by numba): loops over nodes, each node the formulas of the numpy code
+of :mod:`cortex.fit` named in the comments, in the same order where the order matters.
+
+The normal matrices are solved by Cholesky (they are positive definite; numpy's path uses
+LAPACK's LU: the same solution to round-off, ~eps × their condition).  Status codes of a node
+(``status`` arrays): 0 fitted; 1 its degree-2 fit is singular (the equilibrated eigenvalue
+ratio below ``singular_ratio``: the numpy path's ValueError); 2 a numerical failure the numpy
+path must decide (a pivot that is not positive, an eigenvalue iteration that did not converge,
+a non-finite result).
+"""
+
+import math
+
+import numba
+import numpy as np
+
+OK, SINGULAR, FAILED = 0, 1, 2
+TINY = np.finfo(np.float64).tiny
+EPS = np.finfo(np.float64).eps
+
+
+@numba.njit(cache=True, nogil=True)
+def n_coefficients(degree):  # pragma: no cover - compiled
+    return (degree + 1) * (degree + 2) // 2 - 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _basis(local, mask, row, scale, degree, exp_i, exp_j, coef, up, wp, basis):  # pragma: no cover - compiled
+    """fit._normal_matrices' Φ (K+1, m) of node ``row``: the monomials ξ^i η^j / (i! j!) of
+    (ξ, η) / scale (powers by repeated products, as fit._monomials), rows of the node itself
+    (column 0) and of padding entries zero."""
+    width = local.shape[1]
+    m = n_coefficients(degree)
+    for a in range(width):
+        if a == 0 or not mask[row, a]:
+            for k in range(m):
+                basis[a, k] = 0.0
+            continue
+        u = local[row, a, 0] / scale
+        w = local[row, a, 1] / scale
+        up[0] = 1.0
+        wp[0] = 1.0
+        up[1] = u
+        wp[1] = w
+        for p in range(2, degree + 1):
+            up[p] = up[p - 1] * u
+            wp[p] = wp[p - 1] * w
+        for k in range(m):
+            basis[a, k] = up[exp_i[k]] * wp[exp_j[k]] * coef[k]
+
+
+@numba.njit(cache=True, nogil=True)
+def _gram(basis, width, m, alpha):  # pragma: no cover - compiled
+    """α = ΦᵀΦ (S1.7)."""
+    for k in range(m):
+        for l in range(k, m):
+            s = 0.0
+            for a in range(width):
+                s += basis[a, k] * basis[a, l]
+            alpha[k, l] = s
+            alpha[l, k] = s
+
+
+@numba.njit(cache=True, nogil=True)
+def _eigen_extremes(z, n, d, e):  # pragma: no cover - compiled
+    """(smallest, largest, converged) eigenvalue of the symmetric z[:n, :n] with unit diagonal
+    (its lower triangle; destroyed): Householder reduction to tridiagonal form and the implicit QL
+    iteration with Wilkinson shifts (EISPACK tred1/tql1, as Numerical Recipes' tred2/tqli without
+    vectors) — LAPACK's dsyevd does the same for eigenvalues only (dsytrd, dsterf), both backward
+    stable: absolute errors ~ eps ‖z‖, so the condition numbers agree to ~ eps × condition.
+    (The unit diagonal bounds every entry by 1 and the eigenvalues by n: the rotations' radii
+    are plain square roots, without hypot's scaling.)"""
+    for i in range(n - 1, 0, -1):
+        l = i - 1
+        h = 0.0
+        scl = 0.0
+        if l > 0:
+            for k in range(i):
+                scl += abs(z[i, k])
+            if scl == 0.0:
+                e[i] = z[i, l]
+            else:
+                for k in range(i):
+                    z[i, k] /= scl
+                    h += z[i, k] * z[i, k]
+                f = z[i, l]
+                g = -math.sqrt(h) if f >= 0.0 else math.sqrt(h)
+                e[i] = scl * g
+                h -= f * g
+                z[i, l] = f - g
+                f = 0.0
+                for j in range(i):
+                    g = 0.0
+                    for k in range(j + 1):
+                        g += z[j, k] * z[i, k]
+                    for k in range(j + 1, i):
+                        g += z[k, j] * z[i, k]
+                    e[j] = g / h
+                    f += e[j] * z[i, j]
+                hh = f / (h + h)
+                for j in range(i):
+                    f = z[i, j]
+                    g = e[j] - hh * f
+                    e[j] = g
+                    for k in range(j + 1):
+                        z[j, k] -= f * e[k] + g * z[i, k]
+        else:
+            e[i] = z[i, l]
+    e[0] = 0.0
+    for i in range(n):
+        d[i] = z[i, i]
+    # implicit QL
+    for i in range(1, n):
+        e[i - 1] = e[i]
+    e[n - 1] = 0.0
+    for l in range(n):
+        it = 0
+        while True:
+            m = l
+            while m < n - 1:
+                dd = abs(d[m]) + abs(d[m + 1])
+                if abs(e[m]) <= EPS * dd:
+                    break
+                m += 1
+            if m == l:
+                break
+            if it == 60:
+                return 0.0, 0.0, False
+            it += 1
+            g = (d[l + 1] - d[l]) / (2.0 * e[l])
+            r = math.sqrt(g * g + 1.0)  # no overflow: |e[l]| > eps (|d_l| + |d_l+1|), so |g| < 1 / eps
+            g = d[m] - d[l] + e[l] / (g + (r if g >= 0.0 else -r))
+            s = 1.0
+            c = 1.0
+            p = 0.0
+            underflow = False
+            i = m - 1
+            while i >= l:
+                f = s * e[i]
+                b = c * e[i]
+                r = math.sqrt(f * f + g * g)  # f, g of the matrix's scale (unit diagonal: ≤ n)
+                e[i + 1] = r
+                if r == 0.0:
+                    d[i + 1] -= p
+                    e[m] = 0.0
+                    underflow = True
+                    break
+                s = f / r
+                c = g / r
+                g = d[i + 1] - p
+                r = (d[i] - g) * s + 2.0 * c * b
+                p = s * r
+                d[i + 1] = g + p
+                g = c * r - b
+                i -= 1
+            if underflow:
+                continue
+            d[l] -= p
+            e[l] = g
+            e[m] = 0.0
+    lo = d[0]
+    hi = d[0]
+    for i in range(1, n):
+        if not (d[i] == d[i]):  # NaN
+            return 0.0, 0.0, False
+        lo = min(lo, d[i])
+        hi = max(hi, d[i])
+    if not (lo == lo):
+        return 0.0, 0.0, False
+    return lo, hi, True
+
+
+@numba.njit(cache=True, nogil=True)
+def _condition(alpha, m, scratch, dvec, d, e):  # pragma: no cover - compiled
+    """fit._equilibrated_condition of one α: (condition, singular(ratio), converged); the
+    condition is λ_max / max(λ_min, tiny) of α scaled to unit diagonal."""
+    for k in range(m):
+        dvec[k] = math.sqrt(max(alpha[k, k], TINY))
+    for k in range(m):
+        for l in range(k + 1):
+            scratch[k, l] = alpha[k, l] / (dvec[k] * dvec[l])
+    lo, hi, ok = _eigen_extremes(scratch, m, d, e)
+    return hi / max(lo, TINY), lo, hi, ok
+
+
+@numba.njit(cache=True, nogil=True)
+def _cholesky(a, m, c, rdiag):  # pragma: no cover - compiled
+    """The Cholesky factor of the normal matrix a[:m, :m] (symmetric positive definite) into the
+    lower triangle of c, the reciprocals of its diagonal into rdiag; False at a pivot that is not
+    positive (numerically singular: the caller takes the numpy path, LAPACK's LU decides)."""
+    for j in range(m):
+        s = a[j, j]
+        for k in range(j):
+            s -= c[j, k] * c[j, k]
+        if not (s > 0.0):
+            return False
+        cjj = math.sqrt(s)
+        c[j, j] = cjj
+        r = 1.0 / cjj
+        rdiag[j] = r
+        for i in range(j + 1, m):
+            t = a[i, j]
+            for k in range(j):
+                t -= c[i, k] * c[j, k]
+            c[i, j] = t * r
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _cholesky_solve(c, rdiag, m, x, first):  # pragma: no cover - compiled
+    """Solve a x = b in place (x: b, then the solution) with the factor of _cholesky; b[:first] is
+    zero (a unit right-hand side: the forward sweep starts there)."""
+    for i in range(first, m):
+        t = x[i]
+        for k in range(first, i):
+            t -= c[i, k] * x[k]
+        x[i] = t * rdiag[i]
+    for i in range(m - 1, -1, -1):
+        t = x[i]
+        for k in range(i + 1, m):
+            t -= c[k, i] * x[k]
+        x[i] = t * rdiag[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def _node_weights(local, mask, row, scale, degree, fallback_degree, threshold, singular_ratio, check, exp_i, exp_j,
+                  coef, up, wp, basis, alpha, scratch, dvec, d, e, lu, piv, x, inv5, weights, condition, degrees,
+                  heights, shape):  # pragma: no cover - compiled
+    """fit.fit_weights of one node (its fallback to a lower degree included); the derivative
+    weights into weights[row] (6, K+1), and with ``heights`` (K+1,) (h, the mask applied) the
+    fitted shape Σ_a w[k, a] h_a into shape[row] (else shape is not touched). Returns the status."""
+    width = local.shape[1]
+    deg = degree
+    while True:
+        m = n_coefficients(deg)
+        _basis(local, mask, row, scale, deg, exp_i, exp_j, coef, up, wp, basis)
+        _gram(basis, width, m, alpha)
+        if check or deg > 2 or deg < degree:  # a fit that fell back is checked (fit_weights' recursion)
+            cond, lo, hi, ok = _condition(alpha, m, scratch, dvec, d, e)
+            if not ok:
+                return FAILED
+            if deg > 2:
+                if not (cond <= threshold):  # fit._fallback_rows (NaN falls back too)
+                    deg = min(fallback_degree, deg - 1)  # fit._lower
+                    continue
+            elif lo <= singular_ratio * hi:
+                return SINGULAR
+            condition[row] = cond
+        break
+    degrees[row] = deg
+    # fit._solve_weights: the first five rows of α⁻¹ (its columns: α symmetric), times Φᵀ; α
+    # factored by Cholesky (positive definite: a zero or negative pivot -> the numpy path's LU)
+    if not _cholesky(alpha, m, lu, piv):
+        return FAILED
+    for k in range(5):
+        for l in range(m):
+            x[l] = 0.0
+        x[k] = 1.0
+        _cholesky_solve(lu, piv, m, x, k)
+        for l in range(m):
+            inv5[k, l] = x[l]
+    inv = 1.0 / scale
+    inv2 = inv * inv
+    for k in range(5):
+        total = 0.0
+        for a in range(1, width):
+            s = 0.0
+            for l in range(m):
+                s += inv5[k, l] * basis[a, l]
+            if not math.isfinite(s):
+                return FAILED
+            weights[row, k + 1, a] = s
+            total += s
+        weights[row, k + 1, 0] = -total  # f_ν enters through (f_a − f_ν), S1.14
+        f = inv if k < 2 else inv2
+        for a in range(width):
+            weights[row, k + 1, a] *= f
+    weights[row, 0, 0] = 1.0
+    for a in range(1, width):
+        weights[row, 0, a] = 0.0
+    if heights.shape[0] > 0:  # fit._fit_in_frame's shape
+        for k in range(6):
+            s = 0.0
+            for a in range(width):
+                s += weights[row, k, a] * heights[a]
+            shape[row, k] = s
+    return OK
+
+
+@numba.njit(cache=True, nogil=True)
+def _node_slope(local, mask, row, scale, degree, fallback_degree, threshold, exp_i, exp_j, coef, up, wp, basis, alpha,
+                scratch, dvec, d, e, lu, piv, x, slope):  # pragma: no cover - compiled
+    """fit._slope_from_local of one node: the fitted (A, B) into slope (2,); the fallback of a
+    degree > 2 decided on its condition as fit_weights does. Returns the status (never SINGULAR:
+    the first pass does not check)."""
+    width = local.shape[1]
+    deg = degree
+    while True:
+        m = n_coefficients(deg)
+        _basis(local, mask, row, scale, deg, exp_i, exp_j, coef, up, wp, basis)
+        _gram(basis, width, m, alpha)
+        if deg > 2:
+            cond, lo, hi, ok = _condition(alpha, m, scratch, dvec, d, e)
+            if not ok:
+                return FAILED
+            if not (cond <= threshold):
+                deg = min(fallback_degree, deg - 1)
+                continue
+        break
+    # fit._slope_solve: α c = Φᵀ (h mask)
+    for k in range(m):
+        s = 0.0
+        for a in range(width):
+            h = local[row, a, 2] if mask[row, a] else 0.0
+            s += basis[a, k] * h
+        x[k] = s
+    if not _cholesky(alpha, m, lu, piv):
+        return FAILED
+    _cholesky_solve(lu, piv, m, x, 0)
+    for k in range(2):
+        v = x[k] / scale
+        if not math.isfinite(v):
+            return FAILED
+        slope[k] = v
+    return OK
+
+
+@numba.njit(cache=True, nogil=True)
+def fit_weights(local, mask, scale, degree, fallback_degree, threshold, singular_ratio, check, exp_i, exp_j, coef,
+                weights, condition, degrees, status):  # pragma: no cover - compiled
+    """fit.fit_weights over the rows of local (N, K+1, ≥2); weights (N, 6, K+1), condition (N,)
+    (not written without ``check`` at degree 2), degrees (N,), status (N,) filled."""
+    n, width = local.shape[0], local.shape[1]
+    mmax = n_coefficients(max(degree, 2))
+    up = np.empty(degree + 1)
+    wp = np.empty(degree + 1)
+    basis = np.empty((width, mmax))
+    alpha = np.empty((mmax, mmax))
+    scratch = np.empty((mmax, mmax))
+    lu = np.empty((mmax, mmax))
+    dvec = np.empty(mmax)
+    d = np.empty(mmax)
+    e = np.empty(mmax)
+    x = np.empty(mmax)
+    piv = np.empty(mmax)  # the Cholesky factor's reciprocal diagonal
+    inv5 = np.empty((5, mmax))
+    none = np.empty(0)
+    shape = np.empty((1, 6))
+    for i in range(n):
+        status[i] = _node_weights(local, mask, i, scale[i], degree, fallback_degree, threshold, singular_ratio, check,
+                                  exp_i, exp_j, coef, up, wp, basis, alpha, scratch, dvec, d, e, lu, piv, x, inv5,
+                                  weights, condition, degrees, none, shape)
+
+
+@numba.njit(cache=True, nogil=True)
+def slopes(local, mask, scale, degree, fallback_degree, threshold, exp_i, exp_j, coef, shape):  # pragma: no cover
+    """fit._slope_from_local over the rows of local (N, K+1, 3): (A, B) into shape[:, 1:3] (the
+    rest of the (N, 6) shape zero). Returns False at the first node that fails."""
+    n, width = local.shape[0], local.shape[1]
+    mmax = n_coefficients(max(degree, 2))
+    up = np.empty(degree + 1)
+    wp = np.empty(degree + 1)
+    basis = np.empty((width, mmax))
+    alpha = np.empty((mmax, mmax))
+    scratch = np.empty((mmax, mmax))
+    lu = np.empty((mmax, mmax))
+    dvec = np.empty(mmax)
+    d = np.empty(mmax)
+    e = np.empty(mmax)
+    x = np.empty(mmax)
+    piv = np.empty(mmax)  # the Cholesky factor's reciprocal diagonal
+    slope = np.empty(2)
+    for i in range(n):
+        if _node_slope(local, mask, i, scale[i], degree, fallback_degree, threshold, exp_i, exp_j, coef, up, wp, basis,
+                       alpha, scratch, dvec, d, e, lu, piv, x, slope) != OK:
+            return False
+        for k in range(6):
+            shape[i, k] = 0.0
+        shape[i, 1] = slope[0]
+        shape[i, 2] = slope[1]
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _frame(normal, reference, out):  # pragma: no cover - compiled
+    """fit.local_frames of one node: rows ξ̂, η̂, n̂ into out (3, 3)."""
+    nn = math.sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2])
+    n0 = normal[0] / nn
+    n1 = normal[1] / nn
+    n2 = normal[2] / nn
+    dot = reference[0] * n0 + reference[1] * n1 + reference[2] * n2
+    x0 = reference[0] - dot * n0
+    x1 = reference[1] - dot * n1
+    x2 = reference[2] - dot * n2
+    xn = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    x0 /= xn
+    x1 /= xn
+    x2 /= xn
+    out[0, 0] = x0
+    out[0, 1] = x1
+    out[0, 2] = x2
+    out[1, 0] = n1 * x2 - n2 * x1
+    out[1, 1] = n2 * x0 - n0 * x2
+    out[1, 2] = n0 * x1 - n1 * x0
+    out[2, 0] = n0
+    out[2, 1] = n1
+    out[2, 2] = n2
+
+
+@numba.njit(cache=True, nogil=True)
+def _chart_normal(frame, a, b, out):  # pragma: no cover - compiled
+    """fit.chart_normals of one node: (e₁ × e₂)/|e₁ × e₂|, e₁ = ξ̂ + A n̂, e₂ = η̂ + B n̂."""
+    e10 = frame[0, 0] + a * frame[2, 0]
+    e11 = frame[0, 1] + a * frame[2, 1]
+    e12 = frame[0, 2] + a * frame[2, 2]
+    e20 = frame[1, 0] + b * frame[2, 0]
+    e21 = frame[1, 1] + b * frame[2, 1]
+    e22 = frame[1, 2] + b * frame[2, 2]
+    c0 = e11 * e22 - e12 * e21
+    c1 = e12 * e20 - e10 * e22
+    c2 = e10 * e21 - e11 * e20
+    cn = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    out[0] = c0 / cn
+    out[1] = c1 / cn
+    out[2] = c2 / cn
+
+
+@numba.njit(cache=True, nogil=True)
+def _local(points, stencil, row, frame, local):  # pragma: no cover - compiled
+    """fit._fit_in_frame's local coordinates (ξ, η, h) of the stencil of node ``row`` in ``frame``
+    into local[0] (K+1, 3)."""
+    width = stencil.shape[1]
+    p0 = points[row, 0]
+    p1 = points[row, 1]
+    p2 = points[row, 2]
+    for a in range(width):
+        q = stencil[row, a]
+        o0 = points[q, 0] - p0
+        o1 = points[q, 1] - p1
+        o2 = points[q, 2] - p2
+        for r in range(3):
+            local[0, a, r] = o0 * frame[r, 0] + o1 * frame[r, 1] + o2 * frame[r, 2]
+
+
+@numba.njit(cache=True, nogil=True)
+def fit_surface(points, stencil, mask, normals, reference, degree, realign, fallback_degree, threshold, singular_ratio,
+                exp_i, exp_j, coef, frame, weights, condition, degrees, shape, status):  # pragma: no cover - compiled
+    """fit.fit_surface after the stencils and reference directions, node by node: the stencil
+    scale, the frame of the vertex normal, with ``realign`` the first pass's slope and the frame of
+    its chart normal, then the checked fit (weights, condition, degrees, shape) in that frame.
+    status[i] as fit_weights (FAILED also for a first pass that fails)."""
+    n, width = stencil.shape
+    mmax = n_coefficients(max(degree, 2))
+    up = np.empty(degree + 1)
+    wp = np.empty(degree + 1)
+    basis = np.empty((width, mmax))
+    alpha = np.empty((mmax, mmax))
+    scratch = np.empty((mmax, mmax))
+    lu = np.empty((mmax, mmax))
+    dvec = np.empty(mmax)
+    d = np.empty(mmax)
+    e = np.empty(mmax)
+    x = np.empty(mmax)
+    piv = np.empty(mmax)  # the Cholesky factor's reciprocal diagonal
+    inv5 = np.empty((5, mmax))
+    local = np.empty((1, width, 3))
+    lmask = np.empty((1, width), dtype=np.bool_)
+    heights = np.empty(width)
+    first = np.empty((3, 3))
+    slope = np.empty(2)
+    normal = np.empty(3)
+    for i in range(n):
+        # the scale: the largest distance to a stencil node
+        scale = 0.0
+        p0 = points[i, 0]
+        p1 = points[i, 1]
+        p2 = points[i, 2]
+        for a in range(width):
+            lmask[0, a] = mask[i, a]
+            q = stencil[i, a]
+            o0 = points[q, 0] - p0
+            o1 = points[q, 1] - p1
+            o2 = points[q, 2] - p2
+            dist = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
+            if mask[i, a] and dist > scale:
+                scale = dist
+        _frame(normals[i], reference[i], first)
+        if realign:
+            _local(points, stencil, i, first, local)
+            if _node_slope(local, lmask, 0, scale, degree, fallback_degree, threshold, exp_i, exp_j, coef, up, wp,
+                           basis, alpha, scratch, dvec, d, e, lu, piv, x, slope) != OK:
+                status[i] = FAILED
+                continue
+            _chart_normal(first, slope[0], slope[1], normal)
+            _frame(normal, reference[i], frame[i])
+        else:
+            for r in range(3):
+                for c in range(3):
+                    frame[i, r, c] = first[r, c]
+        _local(points, stencil, i, frame[i], local)
+        for a in range(width):
+            heights[a] = local[0, a, 2] if mask[i, a] else 0.0
+        status[i] = _node_weights(local, lmask, 0, scale, degree, fallback_degree, threshold, singular_ratio, True,
+                                  exp_i, exp_j, coef, up, wp, basis, alpha, scratch, dvec, d, e, lu, piv, x, inv5,
+                                  weights[i:i + 1], condition[i:i + 1], degrees[i:i + 1], heights, shape[i:i + 1])

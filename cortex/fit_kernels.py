@@ -1,0 +1,141 @@
+"""Compiled kernels of the 3D local surface fits (optional: numba), with the numpy code of
+:mod:`cortex.fit` as the fallback.
+
+The fits are numpy calls on (N, K+1, …) stacks of tiny matrices (5 × 5 normal matrices of the
+quadratic 1-ring fit, 14 × 14 of the quartic 2-ring fit), where the cost of each call, not the
+arithmetic, dominated (issue 10: the geometry was ~14 ms of the ~65 ms warm 2562-node furrow
+step).  The kernels here loop over nodes, each node the formulas of the numpy code it replaces:
+
+* :func:`fit_surface` — :func:`cortex.fit.fit_surface` after the stencils (the stencil scale,
+  the frames, the first pass's slope, the chart normal, the checked second fit and its shape);
+* :func:`fit_weights` — :func:`cortex.fit.fit_weights` (normal matrices, equilibrated condition
+  numbers, the fallback of degrees 3 and 4, the singular check, the inverse rows, the weights);
+* :func:`slopes` — the first pass's fitted slope (:func:`cortex.fit._slope_from_local`).
+
+The results equal the numpy path's to round-off (the sums in another order; the equilibrated
+condition numbers from the Householder tridiagonal form and the implicit QL iteration, as
+LAPACK's eigvalsh, to ~1e-13 relative at the conditions of a healthy mesh).  Wherever a node
+needs the numpy path's decision — a singular stencil, a zero pivot, a non-finite result — the
+kernel reports it and its caller takes the numpy path for the whole call, so errors and their
+messages are the numpy path's own (:func:`fit_weights` raises the singular-fit error itself,
+with the same nodes and message).
+
+numba is used when it is installed (``pip install -e ".[fast]"``) and ``CORTEX_NUMBA`` is not
+``0`` (:mod:`cortex.compiled`); the kernels are loaded from numba's on-disk cache on the first
+call.  Without it every function here returns None and the caller takes its numpy path.
+"""
+
+from __future__ import annotations
+
+from math import factorial
+
+import numpy as np
+
+from cortex import compiled
+
+__all__ = ["available", "fit_surface", "fit_weights", "slopes"]
+
+_STATE = {"checked": False, "kernel": None}
+MAX_DEGREE = 4
+
+
+def available() -> bool:
+    """Whether the compiled kernels are used (numba importable and CORTEX_NUMBA not off)."""
+    return _kernel() is not None
+
+
+def _kernel():
+    if not _STATE["checked"]:
+        _STATE["checked"] = True
+        _STATE["kernel"] = compiled.load("cortex._fit_compiled")
+    return _STATE["kernel"]
+
+
+def _tables():
+    """The exponents (i, j) of fit.monomial_exponents(4) and their factors 1 / (i! j!) (every
+    lower degree's basis is a prefix)."""
+    from cortex.fit import monomial_exponents
+
+    exps = monomial_exponents(MAX_DEGREE)
+    exp_i = np.array([i for i, _ in exps], dtype=np.int64)
+    exp_j = np.array([j for _, j in exps], dtype=np.int64)
+    coef = np.array([1.0 / (factorial(i) * factorial(j)) for i, j in exps])
+    return exp_i, exp_j, coef
+
+
+_TABLES: list = []
+
+
+def _exponents():
+    if not _TABLES:
+        _TABLES.append(_tables())
+    return _TABLES[0]
+
+
+def _constants():
+    from cortex import fit
+
+    return int(fit.FALLBACK_DEGREE), float(fit.FALLBACK_CONDITION), float(fit.SINGULAR)
+
+
+def fit_weights(local, mask, scale, degree, check, nodes):
+    """(weights, condition, degrees) of :func:`cortex.fit.fit_weights`, or None without the
+    kernels or where a node needs the numpy path (then the caller recomputes the call)."""
+    kernel = _kernel()
+    if kernel is None:
+        return None
+    from cortex.fit import N_DERIV, _raise_singular
+
+    n, width = local.shape[0], local.shape[1]
+    weights = np.empty((n, N_DERIV, width))  # every entry written
+    condition = np.empty(n)
+    degrees = np.full(n, degree, dtype=np.int64)
+    status = np.empty(n, dtype=np.int8)
+    fallback, threshold, singular = _constants()
+    kernel.fit_weights(local, np.ascontiguousarray(mask, dtype=bool), np.ascontiguousarray(scale, dtype=float),
+                       int(degree), fallback, threshold, singular, bool(check), *_exponents(), weights, condition,
+                       degrees, status)
+    if np.any(status == kernel.FAILED):
+        return None
+    if np.any(status == kernel.SINGULAR):
+        _raise_singular(2, nodes[status == kernel.SINGULAR], 5)
+    if not check and degree == 2:
+        condition = None
+    return weights, condition, degrees
+
+
+def slopes(local, mask, scale, degree):
+    """The first pass's (N, 6) slope array of :func:`cortex.fit._slope_from_local`, or None
+    without the kernels or where a node fails (the caller takes the numpy path)."""
+    kernel = _kernel()
+    if kernel is None:
+        return None
+    fallback, threshold, _ = _constants()
+    shape = np.empty((local.shape[0], 6))
+    ok = kernel.slopes(local, np.ascontiguousarray(mask, dtype=bool), np.ascontiguousarray(scale, dtype=float),
+                       int(degree), fallback, threshold, *_exponents(), shape)
+    return shape if ok else None
+
+
+def fit_surface(points, stencil, mask, normals, reference, degree, realign):
+    """(frame, weights, condition, degrees, shape) of :func:`cortex.fit.fit_surface` from the
+    stencils and reference directions, or None without the kernels or where a node needs the
+    numpy path (a singular or failed fit: the caller recomputes it, and raises its errors)."""
+    kernel = _kernel()
+    if kernel is None:
+        return None
+    n, width = stencil.shape
+    frame = np.empty((n, 3, 3))
+    weights = np.empty((n, 6, width))  # every entry written
+    condition = np.empty(n)
+    degrees = np.full(n, degree, dtype=np.int64)
+    shape = np.empty((n, 6))
+    status = np.empty(n, dtype=np.int8)
+    fallback, threshold, singular = _constants()
+    kernel.fit_surface(np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(stencil, dtype=np.int64),
+                       np.ascontiguousarray(mask, dtype=bool), np.ascontiguousarray(normals, dtype=float),
+                       np.ascontiguousarray(reference, dtype=float), int(degree), bool(realign), fallback, threshold,
+                       singular, *_exponents(), frame, weights, condition, degrees, shape, status)
+    if np.any(status != kernel.OK):
+        return None
+    return frame, weights, condition, degrees, shape
