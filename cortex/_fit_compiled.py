@@ -20,12 +20,12 @@ TINY = np.finfo(np.float64).tiny
 EPS = np.finfo(np.float64).eps
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def n_coefficients(degree):  # pragma: no cover - compiled
     return (degree + 1) * (degree + 2) // 2 - 1
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _basis(local, mask, row, scale, degree, exp_i, exp_j, coef, up, wp, basis):  # pragma: no cover - compiled
     """fit._normal_matrices' Φ (K+1, m) of node ``row``: the monomials ξ^i η^j / (i! j!) of
     (ξ, η) / scale (powers by repeated products, as fit._monomials), rows of the node itself
@@ -50,7 +50,7 @@ def _basis(local, mask, row, scale, degree, exp_i, exp_j, coef, up, wp, basis): 
             basis[a, k] = up[exp_i[k]] * wp[exp_j[k]] * coef[k]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _gram(basis, width, m, alpha):  # pragma: no cover - compiled
     """α = ΦᵀΦ (S1.7)."""
     for k in range(m):
@@ -62,7 +62,7 @@ def _gram(basis, width, m, alpha):  # pragma: no cover - compiled
             alpha[l, k] = s
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _eigen_extremes(z, n, d, e):  # pragma: no cover - compiled
     """(smallest, largest, converged) eigenvalue of the symmetric z[:n, :n] with unit diagonal
     (its lower triangle; destroyed): Householder reduction to tridiagonal form and the implicit QL
@@ -171,7 +171,7 @@ def _eigen_extremes(z, n, d, e):  # pragma: no cover - compiled
     return lo, hi, True
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _condition(alpha, m, scratch, dvec, d, e):  # pragma: no cover - compiled
     """fit._equilibrated_condition of one α: (condition, singular(ratio), converged); the
     condition is λ_max / max(λ_min, tiny) of α scaled to unit diagonal."""
@@ -184,7 +184,7 @@ def _condition(alpha, m, scratch, dvec, d, e):  # pragma: no cover - compiled
     return hi / max(lo, TINY), lo, hi, ok
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _cholesky(a, m, c, rdiag):  # pragma: no cover - compiled
     """The Cholesky factor of the normal matrix a[:m, :m] (symmetric positive definite) into the
     lower triangle of c, the reciprocals of its diagonal into rdiag; False at a pivot that is not
@@ -207,7 +207,7 @@ def _cholesky(a, m, c, rdiag):  # pragma: no cover - compiled
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _cholesky_solve(c, rdiag, m, x, first):  # pragma: no cover - compiled
     """Solve a x = b in place (x: b, then the solution) with the factor of _cholesky; b[:first] is
     zero (a unit right-hand side: the forward sweep starts there)."""
@@ -223,13 +223,15 @@ def _cholesky_solve(c, rdiag, m, x, first):  # pragma: no cover - compiled
         x[i] = t * rdiag[i]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _node_weights(local, mask, row, scale, degree, fallback_degree, threshold, singular_ratio, check, exp_i, exp_j,
                   coef, up, wp, basis, alpha, scratch, dvec, d, e, lu, piv, x, inv5, weights, condition, degrees,
-                  heights, shape):  # pragma: no cover - compiled
-    """fit.fit_weights of one node (its fallback to a lower degree included); the derivative
-    weights into weights[row] (6, K+1), and with ``heights`` (K+1,) (h, the mask applied) the
-    fitted shape Σ_a w[k, a] h_a into shape[row] (else shape is not touched). Returns the status."""
+                  heights, shape, out):  # pragma: no cover - compiled
+    """fit.fit_weights of the node of row ``row`` of local (its fallback to a lower degree
+    included); the derivative weights into weights[out] (6, K+1), and with ``heights`` (K+1,)
+    (h, the mask applied) the fitted shape Σ_a w[k, a] h_a into shape[out] (else shape is not
+    touched). Returns the status. (Whole arrays and row numbers, no slices: a slice costs two
+    atomic reference counts, a quarter of the kernel's time when there were eight per node.)"""
     width = local.shape[1]
     deg = degree
     while True:
@@ -246,9 +248,9 @@ def _node_weights(local, mask, row, scale, degree, fallback_degree, threshold, s
                     continue
             elif lo <= singular_ratio * hi:
                 return SINGULAR
-            condition[row] = cond
+            condition[out] = cond
         break
-    degrees[row] = deg
+    degrees[out] = deg
     # fit._solve_weights: the first five rows of α⁻¹ (its columns: α symmetric), times Φᵀ; α
     # factored by Cholesky (positive definite: a zero or negative pivot -> the numpy path's LU)
     if not _cholesky(alpha, m, lu, piv):
@@ -270,25 +272,25 @@ def _node_weights(local, mask, row, scale, degree, fallback_degree, threshold, s
                 s += inv5[k, l] * basis[a, l]
             if not math.isfinite(s):
                 return FAILED
-            weights[row, k + 1, a] = s
+            weights[out, k + 1, a] = s
             total += s
-        weights[row, k + 1, 0] = -total  # f_ν enters through (f_a − f_ν), S1.14
+        weights[out, k + 1, 0] = -total  # f_ν enters through (f_a − f_ν), S1.14
         f = inv if k < 2 else inv2
         for a in range(width):
-            weights[row, k + 1, a] *= f
-    weights[row, 0, 0] = 1.0
+            weights[out, k + 1, a] *= f
+    weights[out, 0, 0] = 1.0
     for a in range(1, width):
-        weights[row, 0, a] = 0.0
+        weights[out, 0, a] = 0.0
     if heights.shape[0] > 0:  # fit._fit_in_frame's shape
         for k in range(6):
             s = 0.0
             for a in range(width):
-                s += weights[row, k, a] * heights[a]
-            shape[row, k] = s
+                s += weights[out, k, a] * heights[a]
+            shape[out, k] = s
     return OK
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _node_slope(local, mask, row, scale, degree, fallback_degree, threshold, exp_i, exp_j, coef, up, wp, basis, alpha,
                 scratch, dvec, d, e, lu, piv, x, slope):  # pragma: no cover - compiled
     """fit._slope_from_local of one node: the fitted (A, B) into slope (2,); the fallback of a
@@ -350,7 +352,7 @@ def fit_weights(local, mask, scale, degree, fallback_degree, threshold, singular
     for i in range(n):
         status[i] = _node_weights(local, mask, i, scale[i], degree, fallback_degree, threshold, singular_ratio, check,
                                   exp_i, exp_j, coef, up, wp, basis, alpha, scratch, dvec, d, e, lu, piv, x, inv5,
-                                  weights, condition, degrees, none, shape)
+                                  weights, condition, degrees, none, shape, i)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -382,54 +384,57 @@ def slopes(local, mask, scale, degree, fallback_degree, threshold, exp_i, exp_j,
     return True
 
 
-@numba.njit(cache=True, nogil=True)
-def _frame(normal, reference, out):  # pragma: no cover - compiled
-    """fit.local_frames of one node: rows ξ̂, η̂, n̂ into out (3, 3)."""
-    nn = math.sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2])
-    n0 = normal[0] / nn
-    n1 = normal[1] / nn
-    n2 = normal[2] / nn
-    dot = reference[0] * n0 + reference[1] * n1 + reference[2] * n2
-    x0 = reference[0] - dot * n0
-    x1 = reference[1] - dot * n1
-    x2 = reference[2] - dot * n2
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _frame(v0, v1, v2, reference, row, out, orow):  # pragma: no cover - compiled
+    """fit.local_frames of node ``row`` with the normal direction (v0, v1, v2): rows ξ̂, η̂, n̂
+    into out[orow] (3, 3)."""
+    nn = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    n0 = v0 / nn
+    n1 = v1 / nn
+    n2 = v2 / nn
+    r0 = reference[row, 0]
+    r1 = reference[row, 1]
+    r2 = reference[row, 2]
+    dot = r0 * n0 + r1 * n1 + r2 * n2
+    x0 = r0 - dot * n0
+    x1 = r1 - dot * n1
+    x2 = r2 - dot * n2
     xn = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
     x0 /= xn
     x1 /= xn
     x2 /= xn
-    out[0, 0] = x0
-    out[0, 1] = x1
-    out[0, 2] = x2
-    out[1, 0] = n1 * x2 - n2 * x1
-    out[1, 1] = n2 * x0 - n0 * x2
-    out[1, 2] = n0 * x1 - n1 * x0
-    out[2, 0] = n0
-    out[2, 1] = n1
-    out[2, 2] = n2
+    out[orow, 0, 0] = x0
+    out[orow, 0, 1] = x1
+    out[orow, 0, 2] = x2
+    out[orow, 1, 0] = n1 * x2 - n2 * x1
+    out[orow, 1, 1] = n2 * x0 - n0 * x2
+    out[orow, 1, 2] = n0 * x1 - n1 * x0
+    out[orow, 2, 0] = n0
+    out[orow, 2, 1] = n1
+    out[orow, 2, 2] = n2
 
 
-@numba.njit(cache=True, nogil=True)
-def _chart_normal(frame, a, b, out):  # pragma: no cover - compiled
-    """fit.chart_normals of one node: (e₁ × e₂)/|e₁ × e₂|, e₁ = ξ̂ + A n̂, e₂ = η̂ + B n̂."""
-    e10 = frame[0, 0] + a * frame[2, 0]
-    e11 = frame[0, 1] + a * frame[2, 1]
-    e12 = frame[0, 2] + a * frame[2, 2]
-    e20 = frame[1, 0] + b * frame[2, 0]
-    e21 = frame[1, 1] + b * frame[2, 1]
-    e22 = frame[1, 2] + b * frame[2, 2]
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _chart_normal(frame, a, b):  # pragma: no cover - compiled
+    """fit.chart_normals of one node's frame (3, 3): (e₁ × e₂)/|e₁ × e₂|, e₁ = ξ̂ + A n̂,
+    e₂ = η̂ + B n̂."""
+    e10 = frame[0, 0, 0] + a * frame[0, 2, 0]
+    e11 = frame[0, 0, 1] + a * frame[0, 2, 1]
+    e12 = frame[0, 0, 2] + a * frame[0, 2, 2]
+    e20 = frame[0, 1, 0] + b * frame[0, 2, 0]
+    e21 = frame[0, 1, 1] + b * frame[0, 2, 1]
+    e22 = frame[0, 1, 2] + b * frame[0, 2, 2]
     c0 = e11 * e22 - e12 * e21
     c1 = e12 * e20 - e10 * e22
     c2 = e10 * e21 - e11 * e20
     cn = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
-    out[0] = c0 / cn
-    out[1] = c1 / cn
-    out[2] = c2 / cn
+    return c0 / cn, c1 / cn, c2 / cn
 
 
-@numba.njit(cache=True, nogil=True)
-def _local(points, stencil, row, frame, local):  # pragma: no cover - compiled
-    """fit._fit_in_frame's local coordinates (ξ, η, h) of the stencil of node ``row`` in ``frame``
-    into local[0] (K+1, 3)."""
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _local(points, stencil, row, frame, frow, local):  # pragma: no cover - compiled
+    """fit._fit_in_frame's local coordinates (ξ, η, h) of the stencil of node ``row`` in
+    frame[frow] into local[0] (K+1, 3)."""
     width = stencil.shape[1]
     p0 = points[row, 0]
     p1 = points[row, 1]
@@ -440,7 +445,7 @@ def _local(points, stencil, row, frame, local):  # pragma: no cover - compiled
         o1 = points[q, 1] - p1
         o2 = points[q, 2] - p2
         for r in range(3):
-            local[0, a, r] = o0 * frame[r, 0] + o1 * frame[r, 1] + o2 * frame[r, 2]
+            local[0, a, r] = o0 * frame[frow, r, 0] + o1 * frame[frow, r, 1] + o2 * frame[frow, r, 2]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -467,9 +472,8 @@ def fit_surface(points, stencil, mask, normals, reference, degree, realign, fall
     local = np.empty((1, width, 3))
     lmask = np.empty((1, width), dtype=np.bool_)
     heights = np.empty(width)
-    first = np.empty((3, 3))
+    first = np.empty((1, 3, 3))
     slope = np.empty(2)
-    normal = np.empty(3)
     for i in range(n):
         # the scale: the largest distance to a stencil node
         scale = 0.0
@@ -485,22 +489,22 @@ def fit_surface(points, stencil, mask, normals, reference, degree, realign, fall
             dist = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
             if mask[i, a] and dist > scale:
                 scale = dist
-        _frame(normals[i], reference[i], first)
+        _frame(normals[i, 0], normals[i, 1], normals[i, 2], reference, i, first, 0)
         if realign:
-            _local(points, stencil, i, first, local)
+            _local(points, stencil, i, first, 0, local)
             if _node_slope(local, lmask, 0, scale, degree, fallback_degree, threshold, exp_i, exp_j, coef, up, wp,
                            basis, alpha, scratch, dvec, d, e, lu, piv, x, slope) != OK:
                 status[i] = FAILED
                 continue
-            _chart_normal(first, slope[0], slope[1], normal)
-            _frame(normal, reference[i], frame[i])
+            v0, v1, v2 = _chart_normal(first, slope[0], slope[1])
+            _frame(v0, v1, v2, reference, i, frame, i)
         else:
             for r in range(3):
                 for c in range(3):
-                    frame[i, r, c] = first[r, c]
-        _local(points, stencil, i, frame[i], local)
+                    frame[i, r, c] = first[0, r, c]
+        _local(points, stencil, i, frame, i, local)
         for a in range(width):
             heights[a] = local[0, a, 2] if mask[i, a] else 0.0
         status[i] = _node_weights(local, lmask, 0, scale, degree, fallback_degree, threshold, singular_ratio, True,
                                   exp_i, exp_j, coef, up, wp, basis, alpha, scratch, dvec, d, e, lu, piv, x, inv5,
-                                  weights[i:i + 1], condition[i:i + 1], degrees[i:i + 1], heights, shape[i:i + 1])
+                                  weights, condition, degrees, heights, shape, i)
