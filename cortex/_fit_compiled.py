@@ -508,3 +508,86 @@ def fit_surface(points, stencil, mask, normals, reference, degree, realign, fall
         status[i] = _node_weights(local, lmask, 0, scale, degree, fallback_degree, threshold, singular_ratio, True,
                                   exp_i, exp_j, coef, up, wp, basis, alpha, scratch, dvec, d, e, lu, piv, x, inv5,
                                   weights, condition, degrees, heights, shape, i)
+
+
+@numba.njit(cache=True, nogil=True)
+def chart_geometry(frame, shape, tangents, second, normal, metric, inv_metric, curvature, mean_curvature, dual,
+                   tensor):  # pragma: no cover - compiled
+    """fit.Geometry.__init__ after the fit, node by node: the tangents e_α = ξ̂_α + ∂_α h n̂₀, the
+    second derivatives ∂_α∂_β X = ∂_α∂_β h n̂₀, the chart normal (fit.chart_normals), the metric
+    and its inverse (fit._inverse_2x2), the curvature C_αβ = −n·∂_α∂_β X, H = g^αβ C_αβ, the dual
+    tangents e^α = g^αβ e_β and the Cartesian curvature tensor Σ C_ab e^a ⊗ e^b."""
+    n = frame.shape[0]
+    for i in range(n):
+        n0 = frame[i, 2, 0]
+        n1 = frame[i, 2, 1]
+        n2 = frame[i, 2, 2]
+        for a in range(2):
+            slope = shape[i, 1 + a]
+            tangents[i, a, 0] = frame[i, a, 0] + slope * n0
+            tangents[i, a, 1] = frame[i, a, 1] + slope * n1
+            tangents[i, a, 2] = frame[i, a, 2] + slope * n2
+        h00 = shape[i, 3]
+        h11 = shape[i, 4]
+        h01 = shape[i, 5]
+        for a in range(2):
+            for b in range(2):
+                h = h00 if a == 0 and b == 0 else (h11 if a == 1 and b == 1 else h01)
+                second[i, a, b, 0] = h * n0
+                second[i, a, b, 1] = h * n1
+                second[i, a, b, 2] = h * n2
+        # chart_normals: (e₁ × e₂)/|e₁ × e₂| of the same e₁, e₂
+        e10 = tangents[i, 0, 0]
+        e11 = tangents[i, 0, 1]
+        e12 = tangents[i, 0, 2]
+        e20 = tangents[i, 1, 0]
+        e21 = tangents[i, 1, 1]
+        e22 = tangents[i, 1, 2]
+        c0 = e11 * e22 - e12 * e21
+        c1 = e12 * e20 - e10 * e22
+        c2 = e10 * e21 - e11 * e20
+        cn = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+        c0 /= cn
+        c1 /= cn
+        c2 /= cn
+        normal[i, 0] = c0
+        normal[i, 1] = c1
+        normal[i, 2] = c2
+        for a in range(2):
+            for b in range(2):
+                metric[i, a, b] = (tangents[i, a, 0] * tangents[i, b, 0] + tangents[i, a, 1] * tangents[i, b, 1]
+                                   + tangents[i, a, 2] * tangents[i, b, 2])
+                curvature[i, a, b] = -(second[i, a, b, 0] * c0 + second[i, a, b, 1] * c1 + second[i, a, b, 2] * c2)
+        det = metric[i, 0, 0] * metric[i, 1, 1] - metric[i, 0, 1] * metric[i, 1, 0]
+        inv_metric[i, 0, 0] = metric[i, 1, 1] / det
+        inv_metric[i, 1, 1] = metric[i, 0, 0] / det
+        inv_metric[i, 0, 1] = -metric[i, 0, 1] / det
+        inv_metric[i, 1, 0] = -metric[i, 1, 0] / det
+        mean_curvature[i] = (inv_metric[i, 0, 0] * curvature[i, 0, 0] + inv_metric[i, 0, 1] * curvature[i, 0, 1]
+                             + inv_metric[i, 1, 0] * curvature[i, 1, 0] + inv_metric[i, 1, 1] * curvature[i, 1, 1])
+        for a in range(2):
+            for k in range(3):
+                dual[i, a, k] = inv_metric[i, a, 0] * tangents[i, 0, k] + inv_metric[i, a, 1] * tangents[i, 1, k]
+        for k in range(3):
+            cd0 = curvature[i, 0, 0] * dual[i, 0, k] + curvature[i, 0, 1] * dual[i, 1, k]  # (C e^)_0k
+            cd1 = curvature[i, 1, 0] * dual[i, 0, k] + curvature[i, 1, 1] * dual[i, 1, k]
+            for j in range(3):
+                tensor[i, j, k] = dual[i, 0, j] * cd0 + dual[i, 1, j] * cd1
+
+
+@numba.njit(cache=True, nogil=True)
+def folded_faces(vertex_normals, faces, face_normals, out):  # pragma: no cover - compiled
+    """fit.check_not_folded's test, face by face: (Σ of the face's vertex normals)·(face normal)
+    ≤ 0; the folded faces' numbers into out, returns their count."""
+    count = 0
+    for f in range(faces.shape[0]):
+        a = faces[f, 0]
+        b = faces[f, 1]
+        c = faces[f, 2]
+        s = 0.0
+        for k in range(3):
+            s += (vertex_normals[a, k] + vertex_normals[b, k] + vertex_normals[c, k]) * face_normals[f, k]
+        if s <= 0.0:
+            out[count] = f
+            count += 1
+    return count

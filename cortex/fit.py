@@ -416,13 +416,41 @@ def _inverse_2x2(a: np.ndarray) -> np.ndarray:
 def check_not_folded(mesh) -> None:
     """Refuse a mesh with folded faces: a face whose normal points against the normals of its
     nodes (a local fold or self-overlap, which no local fit can represent)."""
-    node_normals = mesh.vertex_normals[mesh.faces].sum(axis=1)  # (F, 3)
-    folded = np.flatnonzero(np.einsum("fi,fi->f", node_normals, mesh.face_normals) <= 0)
+    folded = fit_kernels.folded_faces(mesh)  # the compiled loop over faces (numba), the same test
+    if folded is None:
+        node_normals = mesh.vertex_normals[mesh.faces].sum(axis=1)  # (F, 3)
+        folded = np.flatnonzero(np.einsum("fi,fi->f", node_normals, mesh.face_normals) <= 0)
     if folded.size:
         raise ValueError(
             f"mesh is folded at faces {folded[:10].tolist()} ({folded.size} in all): their normals "
             "point against the normals of their nodes"
         )
+
+
+def _chart_geometry(frame, shape):
+    """Geometry's chart quantities from a fit's frames (N, 3, 3) and shapes (N, 6): tangents,
+    second, normal, metric, inv_metric, curvature, mean_curvature, dual_tangents,
+    curvature_tensor (see :class:`Geometry`)."""
+    n0 = frame[:, 2]
+    tangents = frame[:, :2] + shape[:, [D_XI, D_ETA], None] * n0[:, None, :]
+    h2 = np.stack(
+        [
+            np.stack([shape[:, D_XIXI], shape[:, D_XIETA]], axis=1),
+            np.stack([shape[:, D_XIETA], shape[:, D_ETAETA]], axis=1),
+        ],
+        axis=1,
+    )  # (N, 2, 2)
+    second = h2[..., None] * n0[:, None, None, :]
+    normal = chart_normals(frame, shape)
+    # batched matmuls (several times faster than einsum on these 2×3 blocks)
+    n = frame.shape[0]
+    metric = np.matmul(tangents, np.swapaxes(tangents, 1, 2))
+    inv_metric = _inverse_2x2(metric)
+    curvature = -np.matmul(second.reshape(n, 4, 3), normal[:, :, None]).reshape(n, 2, 2)
+    mean_curvature = np.matmul(inv_metric.reshape(n, 1, 4), curvature.reshape(n, 4, 1))[:, 0, 0]
+    dual = np.matmul(inv_metric, tangents)  # e^α
+    tensor = np.matmul(np.swapaxes(dual, 1, 2), np.matmul(curvature, dual))  # Σ C_ab e^a_i e^b_j
+    return tangents, second, normal, metric, inv_metric, curvature, mean_curvature, dual, tensor
 
 
 class Geometry:
@@ -442,27 +470,11 @@ class Geometry:
         check_not_folded(mesh)
         self.fit = fit_surface(mesh, reference_neighbour, degree=degree, rings=rings)
         frame, shape = self.fit.frame, self.fit.shape
-        n0 = frame[:, 2]
-        self.tangents = frame[:, :2] + shape[:, [D_XI, D_ETA], None] * n0[:, None, :]
-        h2 = np.stack(
-            [
-                np.stack([shape[:, D_XIXI], shape[:, D_XIETA]], axis=1),
-                np.stack([shape[:, D_XIETA], shape[:, D_ETAETA]], axis=1),
-            ],
-            axis=1,
-        )  # (N, 2, 2)
-        self.second = h2[..., None] * n0[:, None, None, :]
-        self.normal = chart_normals(frame, shape)
-        # batched matmuls (several times faster than einsum on these 2×3 blocks)
-        n = mesh.n_nodes
-        tangents_t = np.swapaxes(self.tangents, 1, 2)
-        self.metric = np.matmul(self.tangents, tangents_t)
-        self.inv_metric = _inverse_2x2(self.metric)
-        self.curvature = -np.matmul(self.second.reshape(n, 4, 3), self.normal[:, :, None]).reshape(n, 2, 2)
-        self.mean_curvature = np.matmul(self.inv_metric.reshape(n, 1, 4), self.curvature.reshape(n, 4, 1))[:, 0, 0]
-        dual = np.matmul(self.inv_metric, self.tangents)  # e^α
-        self.dual_tangents = dual
-        self.curvature_tensor = np.matmul(np.swapaxes(dual, 1, 2), np.matmul(self.curvature, dual))  # Σ C_ab e^a_i e^b_j
+        parts = fit_kernels.chart_geometry(frame, shape)  # the compiled loop over nodes (numba)
+        if parts is None:
+            parts = _chart_geometry(frame, shape)
+        (self.tangents, self.second, self.normal, self.metric, self.inv_metric, self.curvature, self.mean_curvature,
+         self.dual_tangents, self.curvature_tensor) = parts
 
     # ---- derivative operators -------------------------------------------------------------
     @property

@@ -33,7 +33,7 @@ import numpy as np
 
 from cortex import compiled
 
-__all__ = ["available", "fit_surface", "fit_weights", "slopes"]
+__all__ = ["available", "chart_geometry", "fit_surface", "fit_weights", "folded_faces", "slopes"]
 
 _STATE = {"checked": False, "kernel": None}
 MAX_DEGREE = 4
@@ -139,3 +139,31 @@ def fit_surface(points, stencil, mask, normals, reference, degree, realign):
     if np.any(status != kernel.OK):
         return None
     return frame, weights, condition, degrees, shape
+
+
+def chart_geometry(frame, shape):
+    """(tangents, second, normal, metric, inv_metric, curvature, mean_curvature, dual_tangents,
+    curvature_tensor) of :class:`cortex.fit.Geometry` from a fit's frames and shapes, or None
+    without the kernels."""
+    kernel = _kernel()
+    if kernel is None:
+        return None
+    n = frame.shape[0]
+    out = (np.empty((n, 2, 3)), np.empty((n, 2, 2, 3)), np.empty((n, 3)), np.empty((n, 2, 2)), np.empty((n, 2, 2)),
+           np.empty((n, 2, 2)), np.empty(n), np.empty((n, 2, 3)), np.empty((n, 3, 3)))
+    kernel.chart_geometry(np.ascontiguousarray(frame, dtype=float), np.ascontiguousarray(shape, dtype=float), *out)
+    return out
+
+
+def folded_faces(mesh):
+    """The faces :func:`cortex.fit.check_not_folded` refuses (ascending), or None without the
+    kernels."""
+    kernel = _kernel()
+    if kernel is None:
+        return None
+    faces = mesh.faces
+    out = np.empty(faces.shape[0], dtype=np.int64)
+    count = kernel.folded_faces(np.ascontiguousarray(mesh.vertex_normals, dtype=float),
+                                np.ascontiguousarray(faces, dtype=np.int64),
+                                np.ascontiguousarray(mesh.face_normals, dtype=float), out)
+    return out[:count]

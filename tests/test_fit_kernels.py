@@ -235,3 +235,45 @@ def test_cortex_numba_0_switches_the_kernels_off(monkeypatch):
                                    fit.reference_directions(mesh, 0), 2, True) is None
     slow = fit_surface(mesh)  # the numpy path
     assert _relative(fast.weights, slow.weights) <= 2e-14
+
+
+GEOMETRY = ("tangents", "second", "normal", "metric", "inv_metric", "curvature", "mean_curvature", "dual_tangents",
+            "curvature_tensor")
+
+
+@pytest.mark.parametrize("name, degree, rings", [("furrow642", 2, 1), ("jittered642", 4, 2), ("ico2562", 2, 1)])
+def test_chart_geometry_equals_the_numpy_path(name, degree, rings, monkeypatch):
+    """Geometry's chart quantities (metric, curvature, H, the Cartesian curvature tensor …) from
+    the same fit: to a few eps (measured ≤ 6e-16 relative; H on the furrow 3e-15)."""
+    mesh = MESHES[name]()
+    fast = Geometry(mesh, degree=degree, rings=rings)
+    tangents, second, normal, metric, inv_metric, curvature, mean, dual, tensor = fit._chart_geometry(
+        fast.fit.frame, fast.fit.shape)
+    slow = dict(zip(GEOMETRY, (tangents, second, normal, metric, inv_metric, curvature, mean, dual, tensor)))
+    for field in GEOMETRY:
+        a, b = getattr(fast, field), slow[field]
+        assert a.shape == b.shape and a.dtype == b.dtype, field
+        assert _relative(a, b) <= 2e-14, field
+    numpy = _numpy(monkeypatch, lambda: Geometry(mesh, degree=degree, rings=rings))
+    assert _relative(fast.mean_curvature, numpy.mean_curvature) <= 100 * _bound(numpy.fit.condition)
+
+
+def test_folded_faces_equal_the_numpy_path(monkeypatch):
+    """A node moved along the sphere past a neighbour folds two faces: the same faces and error on
+    both paths."""
+    mesh = icosphere(162)
+    points = mesh.points.copy()
+    past = points[5] + 2.0 * (points[mesh.ring_idx[mesh.ring_ptr[5]]] - points[5])
+    points[5] = past / np.linalg.norm(past)
+    folded = mesh.moved(points)
+    errors = []
+    for run in (lambda f: f(), lambda f: _numpy(monkeypatch, f)):
+        with pytest.raises(ValueError, match="mesh is folded at faces") as err:
+            run(lambda: fit.check_not_folded(folded))
+        errors.append(str(err.value))
+    assert errors[0] == errors[1]
+    faces = fit_kernels.folded_faces(folded)
+    reference = np.flatnonzero(np.einsum("fi,fi->f", folded.vertex_normals[folded.faces].sum(axis=1),
+                                         folded.face_normals) <= 0)
+    assert faces.tolist() == [21, 40] and np.array_equal(faces, reference)
+    assert fit_kernels.folded_faces(mesh).size == 0
