@@ -81,8 +81,9 @@ def _eigen_extremes(z, n, d, e):  # pragma: no cover - compiled
             if scl == 0.0:
                 e[i] = z[i, l]
             else:
+                rs = 1.0 / scl  # (reciprocals instead of divisions in the loops: a third faster)
                 for k in range(i):
-                    z[i, k] /= scl
+                    z[i, k] *= rs
                     h += z[i, k] * z[i, k]
                 f = z[i, l]
                 g = -math.sqrt(h) if f >= 0.0 else math.sqrt(h)
@@ -90,15 +91,16 @@ def _eigen_extremes(z, n, d, e):  # pragma: no cover - compiled
                 h -= f * g
                 z[i, l] = f - g
                 f = 0.0
+                hinv = 1.0 / h
                 for j in range(i):
                     g = 0.0
                     for k in range(j + 1):
                         g += z[j, k] * z[i, k]
                     for k in range(j + 1, i):
                         g += z[k, j] * z[i, k]
-                    e[j] = g / h
+                    e[j] = g * hinv
                     f += e[j] * z[i, j]
-                hh = f / (h + h)
+                hh = 0.5 * f * hinv
                 for j in range(i):
                     f = z[i, j]
                     g = e[j] - hh * f
@@ -146,8 +148,9 @@ def _eigen_extremes(z, n, d, e):  # pragma: no cover - compiled
                     e[m] = 0.0
                     underflow = True
                     break
-                s = f / r
-                c = g / r
+                rinv = 1.0 / r
+                s = f * rinv
+                c = g * rinv
                 g = d[i + 1] - p
                 r = (d[i] - g) * s + 2.0 * c * b
                 p = s * r
@@ -182,6 +185,36 @@ def _condition(alpha, m, scratch, dvec, d, e):  # pragma: no cover - compiled
             scratch[k, l] = alpha[k, l] / (dvec[k] * dvec[l])
     lo, hi, ok = _eigen_extremes(scratch, m, d, e)
     return hi / max(lo, TINY), lo, hi, ok
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _surely_conditioned(alpha, m, threshold, scratch, dvec, c, rdiag):  # pragma: no cover - compiled
+    """Whether the equilibrated condition of α is certainly below ``threshold`` (True), without
+    its eigenvalues: the Cholesky factorisation of à − σ I succeeds for σ = 1.000001 ρ / threshold,
+    ρ ≥ λ_max(Ã) Gershgorin's bound, so λ_min > σ (the factorisation's backward error, ≲ m² eps,
+    is a 1e-7 part of σ ≥ 1e-6: the margin) and λ_max / λ_min < threshold.  False: undecided
+    (the eigenvalues decide).  The first pass needs only this decision, ~15 times cheaper than
+    the eigenvalues of a 14 × 14 matrix."""
+    for k in range(m):
+        dvec[k] = math.sqrt(max(alpha[k, k], TINY))
+    for k in range(m):
+        dvec[m + k] = 0.0  # the rows' absolute sums
+    for k in range(m):
+        for l in range(k + 1):
+            v = alpha[k, l] / (dvec[k] * dvec[l])
+            scratch[k, l] = v
+            dvec[m + k] += abs(v)
+            if l != k:
+                dvec[m + l] += abs(v)
+    rho = 0.0
+    for k in range(m):
+        rho = max(rho, dvec[m + k])
+    sigma = 1.000001 * rho / threshold
+    if not (sigma >= 0.0):
+        return False
+    for k in range(m):
+        scratch[k, k] -= sigma
+    return _cholesky(scratch, m, c, rdiag)
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
@@ -302,7 +335,7 @@ def _node_slope(local, mask, row, scale, degree, fallback_degree, threshold, exp
         m = n_coefficients(deg)
         _basis(local, mask, row, scale, deg, exp_i, exp_j, coef, up, wp, basis)
         _gram(basis, width, m, alpha)
-        if deg > 2:
+        if deg > 2 and not _surely_conditioned(alpha, m, threshold, scratch, dvec, lu, piv):
             cond, lo, hi, ok = _condition(alpha, m, scratch, dvec, d, e)
             if not ok:
                 return FAILED
@@ -341,7 +374,7 @@ def fit_weights(local, mask, scale, degree, fallback_degree, threshold, singular
     alpha = np.empty((mmax, mmax))
     scratch = np.empty((mmax, mmax))
     lu = np.empty((mmax, mmax))
-    dvec = np.empty(mmax)
+    dvec = np.empty(2 * mmax)
     d = np.empty(mmax)
     e = np.empty(mmax)
     x = np.empty(mmax)
@@ -367,7 +400,7 @@ def slopes(local, mask, scale, degree, fallback_degree, threshold, exp_i, exp_j,
     alpha = np.empty((mmax, mmax))
     scratch = np.empty((mmax, mmax))
     lu = np.empty((mmax, mmax))
-    dvec = np.empty(mmax)
+    dvec = np.empty(2 * mmax)
     d = np.empty(mmax)
     e = np.empty(mmax)
     x = np.empty(mmax)
@@ -463,7 +496,7 @@ def fit_surface(points, stencil, mask, normals, reference, degree, realign, fall
     alpha = np.empty((mmax, mmax))
     scratch = np.empty((mmax, mmax))
     lu = np.empty((mmax, mmax))
-    dvec = np.empty(mmax)
+    dvec = np.empty(2 * mmax)
     d = np.empty(mmax)
     e = np.empty(mmax)
     x = np.empty(mmax)

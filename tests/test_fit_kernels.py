@@ -169,6 +169,12 @@ def test_condition_near_the_fallback_threshold_equals_numpy(monkeypatch):
                                                  np.empty(m))[0] for a in alpha])
         relative = np.abs(conditions / reference - 1.0)
         assert np.all(relative <= 10.0 * EPS * reference)
+        # the first pass's shortcut: "certainly below the threshold" only where it is, and
+        # decided wherever the condition is not within a factor ~10 of the threshold
+        for threshold in (1e4, fit.FALLBACK_CONDITION):
+            sure = np.array([kernel._surely_conditioned(a, m, threshold, np.empty((m, m)), np.empty(2 * m),
+                                                        np.empty((m, m)), np.empty(m)) for a in alpha])
+            assert np.all(reference[sure] < threshold) and np.all(sure[reference < threshold / 10])
     assert reference[0] < 1e3 and reference[-1] > 1e9
     fast = fit_weights(moved, mask12, scale12, degree=4)
     slow = _numpy(monkeypatch, lambda: fit_weights(moved, mask12, scale12, degree=4))
