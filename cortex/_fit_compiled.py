@@ -63,14 +63,11 @@ def _gram(basis, width, m, alpha):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
-def _eigen_extremes(z, n, d, e):  # pragma: no cover - compiled
-    """(smallest, largest, converged) eigenvalue of the symmetric z[:n, :n] with unit diagonal
-    (its lower triangle; destroyed): Householder reduction to tridiagonal form and the implicit QL
-    iteration with Wilkinson shifts (EISPACK tred1/tql1, as Numerical Recipes' tred2/tqli without
-    vectors) — LAPACK's dsyevd does the same for eigenvalues only (dsytrd, dsterf), both backward
-    stable: absolute errors ~ eps ‖z‖, so the condition numbers agree to ~ eps × condition.
-    (The unit diagonal bounds every entry by 1 and the eigenvalues by n: the rotations' radii
-    are plain square roots, without hypot's scaling.)"""
+def _tridiagonal(z, n, d, e):  # pragma: no cover - compiled
+    """Householder reduction of the symmetric z[:n, :n] (its lower triangle; destroyed) to the
+    tridiagonal form with diagonal d[:n] and off-diagonal e[1:n] (e[i] couples i − 1 and i;
+    e[0] = 0): EISPACK's tred1, as Numerical Recipes' tred2 without vectors (LAPACK's dsytrd
+    does the same for dsyevd)."""
     for i in range(n - 1, 0, -1):
         l = i - 1
         h = 0.0
@@ -112,7 +109,13 @@ def _eigen_extremes(z, n, d, e):  # pragma: no cover - compiled
     e[0] = 0.0
     for i in range(n):
         d[i] = z[i, i]
-    # implicit QL
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _ql_extremes(d, e, n):  # pragma: no cover - compiled
+    """(smallest, largest, converged) eigenvalue of the tridiagonal form of _tridiagonal (d, e
+    destroyed) by the implicit QL iteration with Wilkinson shifts (EISPACK tql1, Numerical
+    Recipes' tqli; LAPACK's dsterf is its root-free variant): all eigenvalues, the extremes kept."""
     for i in range(1, n):
         e[i - 1] = e[i]
     e[n - 1] = 0.0
@@ -175,6 +178,87 @@ def _eigen_extremes(z, n, d, e):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
+def _laguerre_root(d, e2, a, b, x, tol):  # pragma: no cover - compiled
+    """The eigenvalue of the unreduced tridiagonal block a:b (diagonal d, squared couplings e2)
+    next to x, x outside its spectrum: Laguerre's iteration on p(x) = det(T − x I) (its
+    derivatives by the three-term recurrence), which converges monotonically and cubically to
+    the neighbouring root of a polynomial with real roots.  (root, converged: a step ≤ tol)."""
+    nb = b - a
+    for _ in range(60):
+        p0 = 1.0
+        p1 = d[a] - x
+        q0 = 0.0  # p'
+        q1 = -1.0
+        r0 = 0.0  # p''
+        r1 = 0.0
+        for k in range(a + 1, b):
+            t = d[k] - x
+            p2 = t * p1 - e2[k] * p0
+            q2 = t * q1 - p1 - e2[k] * q0
+            r2 = t * r1 - 2.0 * q1 - e2[k] * r0
+            p0 = p1
+            p1 = p2
+            q0 = q1
+            q1 = q2
+            r0 = r1
+            r1 = r2
+        if p1 == 0.0:  # x is the root
+            return x, True
+        g = q1 / p1  # Σ 1 / (x − λ)
+        h = g * g - r1 / p1  # Σ 1 / (x − λ)²
+        root = math.sqrt(max((nb - 1) * (nb * h - g * g), 0.0))
+        den = g - root if g < 0.0 else g + root
+        step = nb / den
+        if not math.isfinite(step):
+            return x, False
+        x -= step
+        if abs(step) <= tol:
+            return x, True
+    return x, False
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _eigen_extremes(z, n, d, e, e2):  # pragma: no cover - compiled
+    """(smallest, largest, converged) eigenvalue of the symmetric z[:n, :n] with unit diagonal
+    (its lower triangle; destroyed).  The tridiagonal form (_tridiagonal), split where a
+    coupling is negligible (|e_i| ≤ eps (|d_i−1| + |d_i|), QL's deflation test), then in each
+    block the two extreme roots by Laguerre's iteration from Gershgorin's bounds (3-5 steps each;
+    several times cheaper than all the eigenvalues by QL, which stays the fallback where an
+    iteration does not converge).  Both backward stable as LAPACK's dsyevd: absolute errors
+    ~ eps ‖z‖, so the condition numbers agree to ~ eps × condition."""
+    _tridiagonal(z, n, d, e)
+    rho = 0.0
+    lower = np.inf
+    for i in range(n):
+        r = abs(e[i]) + (abs(e[i + 1]) if i + 1 < n else 0.0)
+        rho = max(rho, abs(d[i]) + r)
+        lower = min(lower, d[i] - r)
+        e2[i] = e[i] * e[i]
+    tol = 4.0 * EPS * rho
+    lo = np.inf
+    hi = -np.inf
+    ok = math.isfinite(rho)
+    a = 0
+    while ok and a < n:
+        b = a + 1
+        while b < n and abs(e[b]) > EPS * (abs(d[b - 1]) + abs(d[b])):
+            b += 1
+        if b - a == 1:
+            lo = min(lo, d[a])
+            hi = max(hi, d[a])
+        else:
+            x, ok_lo = _laguerre_root(d, e2, a, b, lower, tol)
+            lo = min(lo, x)
+            y, ok_hi = _laguerre_root(d, e2, a, b, rho, tol)
+            hi = max(hi, y)
+            ok = ok_lo and ok_hi
+        a = b
+    if ok and lo <= hi:
+        return lo, hi, True
+    return _ql_extremes(d, e, n)
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _condition(alpha, m, scratch, dvec, d, e):  # pragma: no cover - compiled
     """fit._equilibrated_condition of one α: (condition, singular(ratio), converged); the
     condition is λ_max / max(λ_min, tiny) of α scaled to unit diagonal."""
@@ -183,7 +267,7 @@ def _condition(alpha, m, scratch, dvec, d, e):  # pragma: no cover - compiled
     for k in range(m):
         for l in range(k + 1):
             scratch[k, l] = alpha[k, l] / (dvec[k] * dvec[l])
-    lo, hi, ok = _eigen_extremes(scratch, m, d, e)
+    lo, hi, ok = _eigen_extremes(scratch, m, d, e, dvec)  # (dvec: free again, the squared couplings)
     return hi / max(lo, TINY), lo, hi, ok
 
 

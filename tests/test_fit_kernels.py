@@ -185,8 +185,10 @@ def test_condition_near_the_fallback_threshold_equals_numpy(monkeypatch):
 
 def test_eigen_extremes_against_lapack():
     """The kernel's extreme eigenvalues of unit-diagonal symmetric matrices (5, 9, 14: the fits'
-    sizes) against numpy's eigvalsh: random positive definite ones, clustered and repeated
-    eigenvalues (the identity, a block-diagonal one), a singular one."""
+    sizes) against numpy's eigvalsh, by Laguerre's iteration and by the QL fallback: random
+    positive definite ones, repeated eigenvalues (the identity, a block-diagonal one: split
+    tridiagonal forms), a singular one, and extreme eigenvalues clustered to 1e-9 (no split:
+    Laguerre's slow case)."""
     kernel = fit_kernels._kernel()
     rng = np.random.default_rng(7)
     cases = []
@@ -198,14 +200,20 @@ def test_eigen_extremes_against_lapack():
         cases.append(np.kron(np.eye(m // 2 + 1), [[1.0, 0.5], [0.5, 1.0]])[:m, :m])
         v = rng.normal(size=(m, m - 1))
         cases.append(v @ v.T)  # rank m − 1
+        q, _ = np.linalg.qr(rng.normal(size=(m, m)))
+        cases.append((q * np.r_[0.2, 0.2 + 1e-9, np.linspace(0.5, 2.0, m - 4), 3.0 - 1e-9, 3.0]) @ q.T)
     for a in cases:
         d = np.sqrt(np.diag(a))
         a = a / np.outer(d, d)
         m = a.shape[0]
-        lo, hi, ok = kernel._eigen_extremes(a.copy(), m, np.empty(m), np.empty(m))
         eig = np.linalg.eigvalsh(a)
-        assert ok
-        assert abs(hi - eig[-1]) <= 1e-14 * eig[-1] * m and abs(lo - eig[0]) <= 4e-16 * eig[-1] * m
+        lo, hi, ok = kernel._eigen_extremes(a.copy(), m, np.empty(m), np.empty(m), np.empty(m))
+        diag, off = np.empty(m), np.empty(m)
+        kernel._tridiagonal(a.copy(), m, diag, off)
+        ql = kernel._ql_extremes(diag, off, m)
+        for low, high, converged in ((lo, hi, ok), ql):
+            assert converged
+            assert abs(high - eig[-1]) <= 2 * m * EPS * eig[-1] and abs(low - eig[0]) <= 2 * m * EPS * eig[-1]
 
 
 def test_singular_stencil_raises_the_numpy_error(monkeypatch):
