@@ -8,6 +8,12 @@ LAPACK's LU: the same solution to round-off, ~eps × their condition).  Status c
 ratio below ``singular_ratio``: the numpy path's ValueError); 2 a numerical failure the numpy
 path must decide (a pivot that is not positive, an eigenvalue iteration that did not converge,
 a non-finite result).
+
+The helpers take whole arrays and row numbers (no slices) and are compiled without numba's
+reference counting (``_nrt=False``: they allocate nothing): the atomic reference counts of the
+slices and array arguments were a fifth of the 2562-node kernel's time (perf: NRT_incref and
+NRT_decref).  Only the kernels called from :mod:`cortex.fit_kernels` allocate their scratch
+arrays, once per call.
 """
 
 import math
@@ -347,8 +353,7 @@ def _node_weights(local, mask, row, scale, degree, fallback_degree, threshold, s
     """fit.fit_weights of the node of row ``row`` of local (its fallback to a lower degree
     included); the derivative weights into weights[out] (6, K+1), and with ``heights`` (K+1,)
     (h, the mask applied) the fitted shape Σ_a w[k, a] h_a into shape[out] (else shape is not
-    touched). Returns the status. (Whole arrays and row numbers, no slices: a slice costs two
-    atomic reference counts, a quarter of the kernel's time when there were eight per node.)"""
+    touched). Returns the status."""
     width = local.shape[1]
     deg = degree
     while True:
