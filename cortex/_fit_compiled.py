@@ -713,3 +713,100 @@ def folded_faces(vertex_normals, faces, face_normals, out):  # pragma: no cover 
             out[count] = f
             count += 1
     return count
+
+
+@numba.njit(cache=True, nogil=True)
+def metric_derivative(second, tangents, out):  # pragma: no cover - compiled
+    """fit.Geometry.metric_derivative: ∂_γ g_αβ = a_γαβ + a_γβα, a_γαβ = ∂_α∂_γ X · e_β."""
+    n = second.shape[0]
+    a = np.empty((2, 2, 2))
+    for i in range(n):
+        for g in range(2):
+            for al in range(2):
+                for b in range(2):
+                    a[g, al, b] = (second[i, al, g, 0] * tangents[i, b, 0] + second[i, al, g, 1] * tangents[i, b, 1]
+                                   + second[i, al, g, 2] * tangents[i, b, 2])
+        for g in range(2):
+            for al in range(2):
+                for b in range(2):
+                    out[i, g, al, b] = a[g, al, b] + a[g, b, al]
+
+
+@numba.njit(cache=True, nogil=True)
+def inv_metric_derivative(gi, dg, out):  # pragma: no cover - compiled
+    """fit.Geometry.inv_metric_derivative: ∂_γ g^αβ = −(g^αμ ∂_γ g_μν) g^νβ."""
+    n = gi.shape[0]
+    for i in range(n):
+        for g in range(2):
+            t00 = gi[i, 0, 0] * dg[i, g, 0, 0] + gi[i, 0, 1] * dg[i, g, 1, 0]
+            t01 = gi[i, 0, 0] * dg[i, g, 0, 1] + gi[i, 0, 1] * dg[i, g, 1, 1]
+            t10 = gi[i, 1, 0] * dg[i, g, 0, 0] + gi[i, 1, 1] * dg[i, g, 1, 0]
+            t11 = gi[i, 1, 0] * dg[i, g, 0, 1] + gi[i, 1, 1] * dg[i, g, 1, 1]
+            out[i, g, 0, 0] = -(t00 * gi[i, 0, 0] + t01 * gi[i, 1, 0])
+            out[i, g, 0, 1] = -(t00 * gi[i, 0, 1] + t01 * gi[i, 1, 1])
+            out[i, g, 1, 0] = -(t10 * gi[i, 0, 0] + t11 * gi[i, 1, 0])
+            out[i, g, 1, 1] = -(t10 * gi[i, 0, 1] + t11 * gi[i, 1, 1])
+
+
+@numba.njit(cache=True, nogil=True)
+def curvature_derivative(weights, stencil, tensor, second, tangents, out):  # pragma: no cover - compiled
+    """fit.Geometry.curvature_derivative: ∂_γ C_δε = t1_γδε + t2_γδε + t1_γεδ, with
+    t1 = Σ ∂_δγX_i C_ij e_εj and t2 = Σ e_δi ∂_γC_ij e_εj, ∂_γ C_ij the stencil weights applied
+    to the Cartesian curvature tensor (Geometry.derivatives)."""
+    n, width = stencil.shape
+    dc = np.empty((2, 3, 3))
+    p = np.empty((2, 2, 3))
+    t1 = np.empty((2, 2, 2))
+    r = np.empty(3)
+    for i in range(n):
+        for g in range(2):
+            for k in range(3):
+                for j in range(3):
+                    s = 0.0
+                    for a in range(width):
+                        s += weights[i, 1 + g, a] * tensor[stencil[i, a], k, j]
+                    dc[g, k, j] = s
+        for al in range(2):
+            for b in range(2):
+                for j in range(3):
+                    p[al, b, j] = (second[i, al, b, 0] * tensor[i, 0, j] + second[i, al, b, 1] * tensor[i, 1, j]
+                                   + second[i, al, b, 2] * tensor[i, 2, j])
+        for al in range(2):
+            for b in range(2):
+                for e in range(2):
+                    t1[b, al, e] = p[al, b, 0] * tangents[i, e, 0] + p[al, b, 1] * tangents[i, e, 1] + p[al, b, 2] * \
+                        tangents[i, e, 2]
+        for g in range(2):
+            for dl in range(2):
+                for j in range(3):
+                    r[j] = (tangents[i, dl, 0] * dc[g, 0, j] + tangents[i, dl, 1] * dc[g, 1, j]
+                            + tangents[i, dl, 2] * dc[g, 2, j])
+                for e in range(2):
+                    t2 = r[0] * tangents[i, e, 0] + r[1] * tangents[i, e, 1] + r[2] * tangents[i, e, 2]
+                    out[i, g, dl, e] = t1[g, dl, e] + t2 + t1[g, e, dl]
+
+
+@numba.njit(cache=True, nogil=True)
+def raised_curvature(gi, dgi, c, dc, cup, dcup):  # pragma: no cover - compiled
+    """fit.Geometry.raised_curvature: C^αβ = g^αμ C_μν g^νβ and ∂_γ C^αβ = h_γαβ + h_γβα +
+    g^αμ ∂_γ C_μν g^νβ, h_γ = ∂_γ g^αμ (C g^-1)_μβ."""
+    n = gi.shape[0]
+    cg = np.empty((2, 2))
+    half = np.empty((2, 2))
+    t = np.empty((2, 2))
+    for i in range(n):
+        for a in range(2):
+            for b in range(2):
+                cg[a, b] = c[i, a, 0] * gi[i, 0, b] + c[i, a, 1] * gi[i, 1, b]
+        for a in range(2):
+            for b in range(2):
+                cup[i, a, b] = gi[i, a, 0] * cg[0, b] + gi[i, a, 1] * cg[1, b]
+        for g in range(2):
+            for a in range(2):
+                for b in range(2):
+                    half[a, b] = dgi[i, g, a, 0] * cg[0, b] + dgi[i, g, a, 1] * cg[1, b]
+                    t[a, b] = gi[i, a, 0] * dc[i, g, 0, b] + gi[i, a, 1] * dc[i, g, 1, b]
+            for a in range(2):
+                for b in range(2):
+                    third = t[a, 0] * gi[i, 0, b] + t[a, 1] * gi[i, 1, b]
+                    dcup[i, g, a, b] = half[a, b] + half[b, a] + third

@@ -510,12 +510,18 @@ class Geometry:
     @cached_property
     def metric_derivative(self) -> np.ndarray:
         """∂_γ g_αβ, (N, γ, α, β) = ∂_αγX·e_β + e_α·∂_βγX."""
+        fast = fit_kernels.metric_derivative(self.second, self.tangents)  # the compiled loop (numba)
+        if fast is not None:
+            return fast
         a = np.swapaxes(np.matmul(self.second, np.swapaxes(self.tangents, 1, 2)[:, None]), 1, 2)  # (N, γ, α, β)
         return a + np.swapaxes(a, 2, 3)
 
     @cached_property
     def inv_metric_derivative(self) -> np.ndarray:
         """∂_γ g^αβ, (N, γ, α, β) = −g^αμ ∂_γ g_μν g^νβ."""
+        fast = fit_kernels.inv_metric_derivative(self.inv_metric, self.metric_derivative)
+        if fast is not None:
+            return fast
         gi = self.inv_metric
         return -np.matmul(np.matmul(gi[:, None], self.metric_derivative), gi[:, None])
 
@@ -538,6 +544,10 @@ class Geometry:
     @cached_property
     def curvature_derivative(self) -> np.ndarray:
         """∂_γ C_δε (N, γ, δ, ε), with the Cartesian curvature tensor's gradient from the stencil."""
+        fast = fit_kernels.curvature_derivative(self.fit.weights, self.fit.stencil, self.curvature_tensor, self.second,
+                                                self.tangents)
+        if fast is not None:
+            return fast
         dcart = self.derivatives(self.curvature_tensor, D_XI, D_ETA + 1)  # (N, 2, 3, 3)
         cc, e, x2 = self.curvature_tensor, self.tangents, self.second
         et = np.swapaxes(e, 1, 2)[:, None]  # (N, 1, 3, ε)
@@ -549,6 +559,9 @@ class Geometry:
     def raised_curvature(self) -> tuple[np.ndarray, np.ndarray]:
         """C^αβ (N,2,2) and its chart derivative ∂_γ C^αβ (N,γ,2,2)."""
         gi, dgi, c, dc = self.inv_metric, self.inv_metric_derivative, self.curvature, self.curvature_derivative
+        fast = fit_kernels.raised_curvature(gi, dgi, c, dc)
+        if fast is not None:
+            return fast
         c_gi = np.matmul(c, gi)
         cup = np.matmul(gi, c_gi)
         half = np.matmul(dgi, c_gi[:, None])  # ∂g^αμ C_μν g^νβ; its transpose is the third term

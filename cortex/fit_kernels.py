@@ -33,7 +33,8 @@ import numpy as np
 
 from cortex import compiled
 
-__all__ = ["available", "chart_geometry", "fit_surface", "fit_weights", "folded_faces", "slopes"]
+__all__ = ["available", "chart_geometry", "curvature_derivative", "fit_surface", "fit_weights", "folded_faces",
+           "inv_metric_derivative", "metric_derivative", "raised_curvature", "slopes"]
 
 _STATE = {"checked": False, "kernel": None}
 MAX_DEGREE = 4
@@ -167,3 +168,46 @@ def folded_faces(mesh):
                                 np.ascontiguousarray(faces, dtype=np.int64),
                                 np.ascontiguousarray(mesh.face_normals, dtype=float), out)
     return out[:count]
+
+
+def metric_derivative(second, tangents):
+    """:attr:`cortex.fit.Geometry.metric_derivative` (N, γ, α, β), or None without the kernels."""
+    kernel = _kernel()
+    if kernel is None:
+        return None
+    out = np.empty((second.shape[0], 2, 2, 2))
+    kernel.metric_derivative(second, tangents, out)
+    return out
+
+
+def inv_metric_derivative(inv_metric, metric_derivative):
+    """:attr:`cortex.fit.Geometry.inv_metric_derivative` (N, γ, α, β), or None without the kernels."""
+    kernel = _kernel()
+    if kernel is None:
+        return None
+    out = np.empty((inv_metric.shape[0], 2, 2, 2))
+    kernel.inv_metric_derivative(inv_metric, metric_derivative, out)
+    return out
+
+
+def curvature_derivative(weights, stencil, curvature_tensor, second, tangents):
+    """:attr:`cortex.fit.Geometry.curvature_derivative` (N, γ, δ, ε), or None without the kernels."""
+    kernel = _kernel()
+    if kernel is None:
+        return None
+    out = np.empty((stencil.shape[0], 2, 2, 2))
+    kernel.curvature_derivative(weights, np.ascontiguousarray(stencil, dtype=np.int64), curvature_tensor, second,
+                                tangents, out)
+    return out
+
+
+def raised_curvature(inv_metric, inv_metric_derivative, curvature, curvature_derivative):
+    """:attr:`cortex.fit.Geometry.raised_curvature` (C^αβ (N, 2, 2), ∂_γ C^αβ (N, γ, 2, 2)), or None
+    without the kernels."""
+    kernel = _kernel()
+    if kernel is None:
+        return None
+    n = inv_metric.shape[0]
+    cup, dcup = np.empty((n, 2, 2)), np.empty((n, 2, 2, 2))
+    kernel.raised_curvature(inv_metric, inv_metric_derivative, curvature, curvature_derivative, cup, dcup)
+    return cup, dcup

@@ -291,3 +291,34 @@ def test_folded_faces_equal_the_numpy_path(monkeypatch):
                                          folded.face_normals) <= 0)
     assert faces.tolist() == [21, 40] and np.array_equal(faces, reference)
     assert fit_kernels.folded_faces(mesh).size == 0
+
+
+def _term_scale(geo, field):
+    gi2 = np.abs(geo.inv_metric).max() ** 2
+    e = np.abs(geo.tangents).max()
+    if field in ("metric_derivative", "inv_metric_derivative"):
+        return np.abs(geo.second).max() * e * gi2
+    gradient = np.abs(geo.fit.weights[:, 1:3]).sum(axis=2).max() * np.abs(geo.curvature_tensor).max()
+    return (gradient * e * e + np.abs(geo.second).max() * np.abs(geo.curvature_tensor).max() * e) * gi2
+
+
+@pytest.mark.parametrize("name, degree, rings", [("furrow642", 2, 1), ("jittered642", 4, 2), ("ico2562", 2, 1)])
+def test_chart_derivatives_equal_the_numpy_path(name, degree, rings, monkeypatch):
+    """The force balance's chart calculus (∂g, ∂g⁻¹, ∂C, C^αβ and ∂C^αβ) from the same geometry,
+    to a few eps of the scale of their terms: |∂∂X| |e| |g⁻¹|² for ∂g and ∂g⁻¹ (themselves ~1e-4
+    of it in the realigned charts, A, B ≈ 0); Σ|w_γ| |C| |e|² |g⁻¹|² for ∂C and ∂C^αβ (the
+    stencil's gradient of C, 2e-4 of it on a sphere). Measured ≤ 0.75 eps of them (FMA on
+    other CPUs: 4 eps allowed)."""
+    import copy
+
+    fast = Geometry(MESHES[name](), degree=degree, rings=rings)
+    slow = copy.copy(fast)
+    names = ("metric_derivative", "inv_metric_derivative", "curvature_derivative", "raised_curvature")
+    for field in names:
+        slow.__dict__.pop(field, None)
+    _numpy(monkeypatch, lambda: [getattr(slow, field) for field in names])
+    for field in names:
+        pairs = zip(fast.raised_curvature, slow.raised_curvature) if field == "raised_curvature" else \
+            [(getattr(fast, field), getattr(slow, field))]
+        for a, b in pairs:
+            assert a.shape == b.shape and np.abs(a - b).max() <= 4 * EPS * _term_scale(fast, field), field
