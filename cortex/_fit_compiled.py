@@ -810,3 +810,53 @@ def raised_curvature(gi, dgi, c, dc, cup, dcup):  # pragma: no cover - compiled
                 for b in range(2):
                     third = t[a, 0] * gi[i, 0, b] + t[a, 1] * gi[i, 1, b]
                     dcup[i, g, a, b] = half[a, b] + half[b, a] + third
+
+
+@numba.njit(cache=True, nogil=True)
+def christoffel(dual, second, out):  # pragma: no cover - compiled
+    """fit.Geometry.christoffel: Γ^γ_αβ = e^γ · ∂_α∂_β X."""
+    for i in range(dual.shape[0]):
+        for g in range(2):
+            for a in range(2):
+                for b in range(2):
+                    out[i, g, a, b] = (dual[i, g, 0] * second[i, a, b, 0] + dual[i, g, 1] * second[i, a, b, 1]
+                                       + dual[i, g, 2] * second[i, a, b, 2])
+
+
+@numba.njit(cache=True, nogil=True)
+def mean_curvature_gradient(weights, stencil, mean, gi, tangents, out):  # pragma: no cover - compiled
+    """fit.Geometry.mean_curvature_gradient: (∂_α H g^αβ) e_β, ∂_α H by the stencil weights."""
+    n, width = stencil.shape
+    for i in range(n):
+        d0 = 0.0
+        d1 = 0.0
+        for a in range(width):
+            h = mean[stencil[i, a]]
+            d0 += weights[i, 1, a] * h
+            d1 += weights[i, 2, a] * h
+        u0 = d0 * gi[i, 0, 0] + d1 * gi[i, 1, 0]
+        u1 = d0 * gi[i, 0, 1] + d1 * gi[i, 1, 1]
+        for k in range(3):
+            out[i, k] = u0 * tangents[i, 0, k] + u1 * tangents[i, 1, k]
+
+
+@numba.njit(cache=True, nogil=True)
+def tangent_frames(normal, tangents, projectors, basis):  # pragma: no cover - compiled
+    """fit.Geometry.tangent_projectors P = I − n ⊗ n and tangent_basis (τ₁ = e₁/|e₁|, n × τ₁)."""
+    for i in range(normal.shape[0]):
+        for j in range(3):
+            for k in range(3):
+                projectors[i, j, k] = (1.0 if j == k else 0.0) - normal[i, j] * normal[i, k]
+        t0 = tangents[i, 0, 0]
+        t1 = tangents[i, 0, 1]
+        t2 = tangents[i, 0, 2]
+        tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+        t0 /= tn
+        t1 /= tn
+        t2 /= tn
+        basis[i, 0, 0] = t0
+        basis[i, 0, 1] = t1
+        basis[i, 0, 2] = t2
+        basis[i, 1, 0] = normal[i, 1] * t2 - normal[i, 2] * t1
+        basis[i, 1, 1] = normal[i, 2] * t0 - normal[i, 0] * t2
+        basis[i, 1, 2] = normal[i, 0] * t1 - normal[i, 1] * t0

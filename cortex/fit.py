@@ -528,6 +528,9 @@ class Geometry:
     @cached_property
     def christoffel(self) -> np.ndarray:
         """Γ^γ_αβ, (N, γ, α, β) = g^γμ e_μ·∂_α∂_β X."""
+        fast = fit_kernels.christoffel(self.dual_tangents, self.second)  # the compiled loop (numba)
+        if fast is not None:
+            return fast
         n = self.n_nodes
         return np.matmul(self.dual_tangents, self.second.reshape(n, 4, 3).transpose(0, 2, 1)).reshape(n, 2, 2, 2)
 
@@ -571,17 +574,29 @@ class Geometry:
     @cached_property
     def mean_curvature_gradient(self) -> np.ndarray:
         """Cartesian surface gradient ∇_s H = g^αβ ∂_β H e_α, (N, 3)."""
+        fast = fit_kernels.mean_curvature_gradient(self.fit.weights, self.fit.stencil, self.mean_curvature,
+                                                   self.inv_metric, self.tangents)
+        if fast is not None:
+            return fast
         dh = self.derivatives(self.mean_curvature, D_XI, D_ETA + 1)
         return np.matmul(np.matmul(dh[:, None], self.inv_metric), self.tangents)[:, 0]  # g^αβ symmetric
 
     @cached_property
     def tangent_projectors(self) -> np.ndarray:
         """P = I − n⊗n at every node, (N, 3, 3)."""
+        return self._tangent_frames[0]
+
+    @cached_property
+    def _tangent_frames(self) -> tuple[np.ndarray, np.ndarray]:
+        """(tangent_projectors, tangent_basis), computed together."""
+        fast = fit_kernels.tangent_frames(self.normal, self.tangents)  # the compiled loop (numba)
+        if fast is not None:
+            return fast
         n = self.normal
-        return np.eye(3)[None] - n[:, :, None] * n[:, None, :]
+        t1 = self.tangents[:, 0] / np.linalg.norm(self.tangents[:, 0], axis=1, keepdims=True)
+        return np.eye(3)[None] - n[:, :, None] * n[:, None, :], np.stack([t1, np.cross(n, t1)], axis=1)
 
     @cached_property
     def tangent_basis(self) -> np.ndarray:
         """Orthonormal tangent basis (N, 2, 3): τ₁ ∥ e₁, τ₂ = n × τ₁."""
-        t1 = self.tangents[:, 0] / np.linalg.norm(self.tangents[:, 0], axis=1, keepdims=True)
-        return np.stack([t1, np.cross(self.normal, t1)], axis=1)
+        return self._tangent_frames[1]

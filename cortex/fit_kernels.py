@@ -33,8 +33,9 @@ import numpy as np
 
 from cortex import compiled
 
-__all__ = ["available", "chart_geometry", "curvature_derivative", "fit_surface", "fit_weights", "folded_faces",
-           "inv_metric_derivative", "metric_derivative", "raised_curvature", "slopes"]
+__all__ = ["available", "chart_geometry", "christoffel", "curvature_derivative", "fit_surface", "fit_weights",
+           "folded_faces", "inv_metric_derivative", "mean_curvature_gradient", "metric_derivative", "raised_curvature",
+           "slopes", "tangent_frames"]
 
 _STATE = {"checked": False, "kernel": None}
 MAX_DEGREE = 4
@@ -211,3 +212,36 @@ def raised_curvature(inv_metric, inv_metric_derivative, curvature, curvature_der
     cup, dcup = np.empty((n, 2, 2)), np.empty((n, 2, 2, 2))
     kernel.raised_curvature(inv_metric, inv_metric_derivative, curvature, curvature_derivative, cup, dcup)
     return cup, dcup
+
+
+def christoffel(dual_tangents, second):
+    """:attr:`cortex.fit.Geometry.christoffel` (N, γ, α, β), or None without the kernels."""
+    kernel = _kernel()
+    if kernel is None:
+        return None
+    out = np.empty((dual_tangents.shape[0], 2, 2, 2))
+    kernel.christoffel(dual_tangents, second, out)
+    return out
+
+
+def mean_curvature_gradient(weights, stencil, mean_curvature, inv_metric, tangents):
+    """:attr:`cortex.fit.Geometry.mean_curvature_gradient` (N, 3), or None without the kernels."""
+    kernel = _kernel()
+    if kernel is None:
+        return None
+    out = np.empty((stencil.shape[0], 3))
+    kernel.mean_curvature_gradient(weights, np.ascontiguousarray(stencil, dtype=np.int64), mean_curvature,
+                                   inv_metric, tangents, out)
+    return out
+
+
+def tangent_frames(normal, tangents):
+    """(:attr:`~cortex.fit.Geometry.tangent_projectors` (N, 3, 3),
+    :attr:`~cortex.fit.Geometry.tangent_basis` (N, 2, 3)), or None without the kernels."""
+    kernel = _kernel()
+    if kernel is None:
+        return None
+    n = normal.shape[0]
+    projectors, basis = np.empty((n, 3, 3)), np.empty((n, 2, 3))
+    kernel.tangent_frames(normal, tangents, projectors, basis)
+    return projectors, basis

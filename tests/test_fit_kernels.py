@@ -296,15 +296,20 @@ def test_folded_faces_equal_the_numpy_path(monkeypatch):
 def _term_scale(geo, field):
     gi2 = np.abs(geo.inv_metric).max() ** 2
     e = np.abs(geo.tangents).max()
-    if field in ("metric_derivative", "inv_metric_derivative"):
+    if field in ("metric_derivative", "inv_metric_derivative", "christoffel", "log_area_gradient"):
         return np.abs(geo.second).max() * e * gi2
+    if field in ("tangent_projectors", "tangent_basis"):
+        return 1.0
+    if field == "mean_curvature_gradient":
+        return np.abs(geo.fit.weights[:, 1:3]).sum(axis=2).max() * np.abs(geo.mean_curvature).max() * e * gi2
     gradient = np.abs(geo.fit.weights[:, 1:3]).sum(axis=2).max() * np.abs(geo.curvature_tensor).max()
     return (gradient * e * e + np.abs(geo.second).max() * np.abs(geo.curvature_tensor).max() * e) * gi2
 
 
 @pytest.mark.parametrize("name, degree, rings", [("furrow642", 2, 1), ("jittered642", 4, 2), ("ico2562", 2, 1)])
 def test_chart_derivatives_equal_the_numpy_path(name, degree, rings, monkeypatch):
-    """The force balance's chart calculus (∂g, ∂g⁻¹, ∂C, C^αβ and ∂C^αβ) from the same geometry,
+    """The force balance's chart calculus (∂g, ∂g⁻¹, ∂C, C^αβ and ∂C^αβ, Γ, ∇H, P, the tangent
+    basis) from the same geometry,
     to a few eps of the scale of their terms: |∂∂X| |e| |g⁻¹|² for ∂g and ∂g⁻¹ (themselves ~1e-4
     of it in the realigned charts, A, B ≈ 0); Σ|w_γ| |C| |e|² |g⁻¹|² for ∂C and ∂C^αβ (the
     stencil's gradient of C, 2e-4 of it on a sphere). Measured ≤ 0.75 eps of them (FMA on
@@ -313,8 +318,9 @@ def test_chart_derivatives_equal_the_numpy_path(name, degree, rings, monkeypatch
 
     fast = Geometry(MESHES[name](), degree=degree, rings=rings)
     slow = copy.copy(fast)
-    names = ("metric_derivative", "inv_metric_derivative", "curvature_derivative", "raised_curvature")
-    for field in names:
+    names = ("metric_derivative", "inv_metric_derivative", "curvature_derivative", "raised_curvature", "christoffel",
+             "log_area_gradient", "mean_curvature_gradient", "tangent_projectors", "tangent_basis")
+    for field in names + ("_tangent_frames",):
         slow.__dict__.pop(field, None)
     _numpy(monkeypatch, lambda: [getattr(slow, field) for field in names])
     for field in names:
