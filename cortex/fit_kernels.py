@@ -10,11 +10,21 @@ step).  The kernels here loop over nodes, each node the formulas of the numpy co
   the frames, the first pass's slope, the chart normal, the checked second fit and its shape);
 * :func:`fit_weights` — :func:`cortex.fit.fit_weights` (normal matrices, equilibrated condition
   numbers, the fallback of degrees 3 and 4, the singular check, the inverse rows, the weights);
-* :func:`slopes` — the first pass's fitted slope (:func:`cortex.fit._slope_from_local`).
+* :func:`slopes` — the first pass's fitted slope (:func:`cortex.fit._slope_from_local`);
+* :func:`chart_geometry` — :class:`cortex.fit.Geometry`'s chart quantities after the fit
+  (tangents, metric, curvature, H, the Cartesian curvature tensor …), :func:`folded_faces` —
+  :func:`cortex.fit.check_not_folded`'s test;
+* :func:`metric_derivative`, :func:`inv_metric_derivative`, :func:`curvature_derivative`,
+  :func:`raised_curvature`, :func:`christoffel`, :func:`mean_curvature_gradient`,
+  :func:`tangent_frames` — the chart calculus of the force balance (Geometry's cached
+  properties).
 
-The results equal the numpy path's to round-off (the sums in another order; the equilibrated
-condition numbers from the Householder tridiagonal form and the implicit QL iteration, as
-LAPACK's eigvalsh, to ~1e-13 relative at the conditions of a healthy mesh).  Wherever a node
+The results equal the numpy path's to round-off (the sums in another order, the normal matrices
+factored by Cholesky instead of LU; the equilibrated condition numbers from the Householder
+tridiagonal form and Laguerre's iteration for its extreme eigenvalues, as backward stable as
+LAPACK's eigvalsh: to ~eps × condition, 3e-15 on the icospheres' quadratic fits, 5e-11 at the
+quartic furrow's 5e5).  Measured on the warm 2562-node furrow step (CPU, load ~2.5): the
+geometry 14.5 → 4.4 ms, the chart calculus of the force balance 4.2 → 0.6 ms.  Wherever a node
 needs the numpy path's decision — a singular stencil, a zero pivot, a non-finite result — the
 kernel reports it and its caller takes the numpy path for the whole call, so errors and their
 messages are the numpy path's own (:func:`fit_weights` raises the singular-fit error itself,
