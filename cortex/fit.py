@@ -484,14 +484,26 @@ class Geometry:
 
     # ---- chart calculus used by the force balance ----------------------------------------
     @cached_property
+    def _compiled_chart(self):
+        """(∂g, ∂g⁻¹, ∂C, C^αβ, ∂C^αβ) from the compiled kernel (:mod:`cortex.force_kernels`), or
+        None (numba not there): the properties below then compute each with numpy."""
+        from cortex import force_kernels
+
+        return force_kernels.chart_derivatives(self)
+
+    @cached_property
     def metric_derivative(self) -> np.ndarray:
         """∂_γ g_αβ, (N, γ, α, β) = ∂_αγX·e_β + e_α·∂_βγX."""
+        if self._compiled_chart is not None:
+            return self._compiled_chart[0]
         a = np.swapaxes(np.matmul(self.second, np.swapaxes(self.tangents, 1, 2)[:, None]), 1, 2)  # (N, γ, α, β)
         return a + np.swapaxes(a, 2, 3)
 
     @cached_property
     def inv_metric_derivative(self) -> np.ndarray:
         """∂_γ g^αβ, (N, γ, α, β) = −g^αμ ∂_γ g_μν g^νβ."""
+        if self._compiled_chart is not None:
+            return self._compiled_chart[1]
         gi = self.inv_metric
         return -np.matmul(np.matmul(gi[:, None], self.metric_derivative), gi[:, None])
 
@@ -514,6 +526,8 @@ class Geometry:
     @cached_property
     def curvature_derivative(self) -> np.ndarray:
         """∂_γ C_δε (N, γ, δ, ε), with the Cartesian curvature tensor's gradient from the stencil."""
+        if self._compiled_chart is not None:
+            return self._compiled_chart[2]
         dcart = self.derivatives(self.curvature_tensor, D_XI, D_ETA + 1)  # (N, 2, 3, 3)
         cc, e, x2 = self.curvature_tensor, self.tangents, self.second
         et = np.swapaxes(e, 1, 2)[:, None]  # (N, 1, 3, ε)
@@ -524,6 +538,8 @@ class Geometry:
     @cached_property
     def raised_curvature(self) -> tuple[np.ndarray, np.ndarray]:
         """C^αβ (N,2,2) and its chart derivative ∂_γ C^αβ (N,γ,2,2)."""
+        if self._compiled_chart is not None:
+            return self._compiled_chart[3], self._compiled_chart[4]
         gi, dgi, c, dc = self.inv_metric, self.inv_metric_derivative, self.curvature, self.curvature_derivative
         c_gi = np.matmul(c, gi)
         cup = np.matmul(gi, c_gi)

@@ -103,7 +103,18 @@ def _second_transposed(geo) -> np.ndarray:
 
 
 def force_coefficients(geo, eta_s: float, eta_b: float) -> ForceCoefficients:
-    """Coefficients of the tension force density at every node (see module docstring)."""
+    """Coefficients of the tension force density at every node (see module docstring); the
+    compiled kernel of :mod:`cortex.force_kernels` when numba is there, else :func:`_force_coefficients`."""
+    from cortex import force_kernels
+
+    compiled = force_kernels.force_coefficients(geo, eta_s, eta_b)
+    if compiled is not None:
+        return ForceCoefficients(*compiled)
+    return _force_coefficients(geo, eta_s, eta_b)
+
+
+def _force_coefficients(geo, eta_s: float, eta_b: float) -> ForceCoefficients:
+    """The numpy evaluation of :func:`force_coefficients` (batched products of the small blocks)."""
     n = geo.n_nodes
     e, x2, n_vec = geo.tangents, geo.second, geo.normal
     gi, dgi, lg = geo.inv_metric, geo.inv_metric_derivative, geo.log_area_gradient

@@ -1,0 +1,196 @@
+"""The numba kernel of :mod:`cortex.force_kernels` (imported only when numba is installed and
+enabled; cached on disk by numba): the loop form of :func:`cortex.forces.force_coefficients`."""
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, nogil=True)
+def force_coefficients(e, x2, nrm, gi, dgi, lg, c, dc, cup, dcup, nd, eta_s, lam):
+    """vt (N,3,6,3), vn, moment, zeta (N,3,6): the same sums as the numpy code, node by node.
+
+    e (N,2,3) tangents, x2 (N,2,2,3) ∂_a∂_b X, nrm (N,3), gi (N,2,2) g^ab, dgi (N,γ,2,2),
+    lg (N,2) Γ_γ, c / dc: C_ab and ∂_γ C_ab, cup / dcup: C^ab and ∂_γ C^ab, nd (N,γ,3) ∂_γ n."""
+    n = e.shape[0]
+    vt = np.zeros((n, 3, 6, 3))
+    vn = np.zeros((n, 3, 6))
+    moment = np.zeros((n, 3, 6))
+    zeta = np.zeros((n, 3, 6))
+    lt = np.empty((2, 2, 2, 2))
+    dl = np.empty((2, 2, 2, 2, 2))
+    flux = np.empty((2, 2, 2))
+    q1 = np.empty((3, 2, 2))
+    q2 = np.empty((3, 2, 2, 2))
+    for p in range(n):
+        g = gi[p]
+        d = dgi[p]
+        # L^abmv and ∂_γ L^abmv
+        for a in range(2):
+            for b in range(2):
+                for m in range(2):
+                    for v in range(2):
+                        val = eta_s * (g[a, m] * g[b, v] + g[a, v] * g[b, m])
+                        if lam != 0.0:
+                            val += lam * (g[a, b] * g[m, v])
+                        lt[a, b, m, v] = val
+                        for y in range(2):
+                            dv = eta_s * (d[y, a, m] * g[b, v] + g[a, m] * d[y, b, v]
+                                          + d[y, a, v] * g[b, m] + g[a, v] * d[y, b, m])
+                            if lam != 0.0:
+                                dv += lam * (d[y, a, b] * g[m, v] + g[a, b] * d[y, m, v])
+                            dl[y, a, b, m, v] = dv
+        # flux^bmv = ∂_γ L^γbmv + Γ_γ L^γbmv
+        for b in range(2):
+            for m in range(2):
+                for v in range(2):
+                    flux[b, m, v] = dl[0, 0, b, m, v] + dl[1, 1, b, m, v] + (lg[p, 0] * lt[0, b, m, v]
+                                                                           + lg[p, 1] * lt[1, b, m, v])
+        for i in range(3):
+            for m in range(2):
+                for v in range(2):
+                    s = 0.0
+                    for b in range(2):
+                        s += e[p, b, i] * flux[b, m, v]
+                    t = 0.0
+                    for a in range(2):
+                        for b in range(2):
+                            t += x2[p, a, b, i] * lt[a, b, m, v]
+                    q1[i, m, v] = s + t
+                    for y in range(2):
+                        q2[i, y, m, v] = e[p, 0, i] * lt[y, 0, m, v] + e[p, 1, i] * lt[y, 1, m, v]
+        for i in range(3):
+            # tangential velocity: gradient slots Σ_m q1[i,m,v] e_m + Σ_gm q2[i,g,m,v] ∂_m∂_g X
+            for v in range(2):
+                for l in range(3):
+                    s = q1[i, 0, v] * e[p, 0, l] + q1[i, 1, v] * e[p, 1, l]
+                    t = 0.0
+                    for y in range(2):
+                        for m in range(2):
+                            t += q2[i, y, m, v] * x2[p, m, y, l]
+                    vt[p, i, 1 + v, l] = s + t
+            # Hessian slots from h[g,v] = Σ_m q2[i,g,m,v] e_m
+            for l in range(3):
+                h00 = q2[i, 0, 0, 0] * e[p, 0, l] + q2[i, 0, 1, 0] * e[p, 1, l]
+                h11 = q2[i, 1, 0, 1] * e[p, 0, l] + q2[i, 1, 1, 1] * e[p, 1, l]
+                h01 = q2[i, 0, 0, 1] * e[p, 0, l] + q2[i, 0, 1, 1] * e[p, 1, l]
+                h10 = q2[i, 1, 0, 0] * e[p, 0, l] + q2[i, 1, 1, 0] * e[p, 1, l]
+                vt[p, i, 3, l] = h00
+                vt[p, i, 4, l] = h11
+                vt[p, i, 5, l] = h01 + h10
+            # normal velocity
+            s = 0.0
+            for m in range(2):
+                for v in range(2):
+                    s += q1[i, m, v] * c[p, m, v]
+            t = 0.0
+            for y in range(2):
+                for m in range(2):
+                    for v in range(2):
+                        t += q2[i, y, m, v] * dc[p, y, m, v]
+            vn[p, i, 0] = s + t
+            for y in range(2):
+                s = 0.0
+                for m in range(2):
+                    for v in range(2):
+                        s += q2[i, y, m, v] * c[p, m, v]
+                vn[p, i, 1 + y] = s
+        # isotropic tensions: ζ g^ab and M C^ab (+ the normal tension of M)
+        for which in range(2):
+            for i in range(3):
+                s = 0.0
+                for b in range(2):
+                    if which == 0:
+                        fl = d[0, 0, b] + d[1, 1, b] + lg[p, 0] * g[0, b] + lg[p, 1] * g[1, b]
+                    else:
+                        fl = dcup[p, 0, 0, b] + dcup[p, 1, 1, b] + lg[p, 0] * cup[p, 0, b] + lg[p, 1] * cup[p, 1, b]
+                    s += fl * e[p, b, i]
+                t = 0.0
+                for a in range(2):
+                    for b in range(2):
+                        t += (g[a, b] if which == 0 else cup[p, a, b]) * x2[p, a, b, i]
+                if which == 0:
+                    zeta[p, i, 0] = s + t
+                else:
+                    moment[p, i, 0] = s + t
+                for y in range(2):
+                    if which == 0:
+                        zeta[p, i, 1 + y] = g[y, 0] * e[p, 0, i] + g[y, 1] * e[p, 1, i]
+                    else:
+                        nf = d[0, 0, y] + d[1, 1, y] + lg[p, 0] * g[0, y] + lg[p, 1] * g[1, y]
+                        moment[p, i, 1 + y] = ((cup[p, y, 0] * e[p, 0, i] + cup[p, y, 1] * e[p, 1, i])
+                                               + nf * nrm[p, i]) + (g[0, y] * nd[p, 0, i] + g[1, y] * nd[p, 1, i])
+            # the moment's Hessian slots: g^ab n
+        for i in range(3):
+            moment[p, i, 3] = g[0, 0] * nrm[p, i]
+            moment[p, i, 4] = g[1, 1] * nrm[p, i]
+            moment[p, i, 5] = g[0, 1] * nrm[p, i] + g[1, 0] * nrm[p, i]
+    return vt, vn, moment, zeta
+
+
+@numba.njit(cache=True, nogil=True)
+def chart_derivatives(e, x2, gi, c, cc, dcart):
+    """∂_γ g_ab, ∂_γ g^ab, ∂_γ C_ab, C^ab and ∂_γ C^ab (the cached properties of
+    :class:`cortex.fit.Geometry`), node by node.
+
+    e (N,2,3) tangents, x2 (N,2,2,3) ∂_a∂_b X, gi (N,2,2) g^ab, c (N,2,2) C_ab, cc (N,3,3) the
+    Cartesian curvature tensor, dcart (N,2,3,3) its fitted chart derivatives."""
+    n = e.shape[0]
+    dg = np.empty((n, 2, 2, 2))
+    dgi = np.empty((n, 2, 2, 2))
+    dc = np.empty((n, 2, 2, 2))
+    cup = np.empty((n, 2, 2))
+    dcup = np.empty((n, 2, 2, 2))
+    xe = np.empty((2, 2, 2))  # ∂_ab X · e_c
+    t1 = np.empty((2, 2, 2))
+    cgi = np.empty((2, 2))
+    tmp = np.empty((2, 2))
+    xc = np.empty(3)
+    for p in range(n):
+        g = gi[p]
+        for a in range(2):
+            for b in range(2):
+                for k in range(2):
+                    xe[a, b, k] = x2[p, a, b, 0] * e[p, k, 0] + x2[p, a, b, 1] * e[p, k, 1] + x2[p, a, b, 2] * e[p, k, 2]
+        for y in range(2):
+            for a in range(2):
+                for b in range(2):
+                    dg[p, y, a, b] = xe[a, y, b] + xe[b, y, a]
+            # ∂_γ g^ab = −g^am ∂_γ g_mv g^vb
+            for a in range(2):
+                for v in range(2):
+                    tmp[a, v] = g[a, 0] * dg[p, y, 0, v] + g[a, 1] * dg[p, y, 1, v]
+            for a in range(2):
+                for b in range(2):
+                    dgi[p, y, a, b] = -(tmp[a, 0] * g[0, b] + tmp[a, 1] * g[1, b])
+        # ∂_γ C_de = t1[γ,d,e] + t2[γ,d,e] + t1[γ,e,d]; t1 = ∂_dγX C e_e, t2 = e_d ∂_γC e_e
+        for y in range(2):
+            for d in range(2):
+                for j in range(3):
+                    xc[j] = x2[p, d, y, 0] * cc[p, 0, j] + x2[p, d, y, 1] * cc[p, 1, j] + x2[p, d, y, 2] * cc[p, 2, j]
+                for k in range(2):
+                    t1[y, d, k] = xc[0] * e[p, k, 0] + xc[1] * e[p, k, 1] + xc[2] * e[p, k, 2]
+        for y in range(2):
+            for d in range(2):
+                for k in range(2):
+                    s = 0.0
+                    for i in range(3):
+                        s += e[p, d, i] * (dcart[p, y, i, 0] * e[p, k, 0] + dcart[p, y, i, 1] * e[p, k, 1]
+                                           + dcart[p, y, i, 2] * e[p, k, 2])
+                    dc[p, y, d, k] = t1[y, d, k] + s + t1[y, k, d]
+        # C^ab = g^am C_mv g^vb and its derivative
+        for a in range(2):
+            for b in range(2):
+                cgi[a, b] = c[p, a, 0] * g[0, b] + c[p, a, 1] * g[1, b]
+        for a in range(2):
+            for b in range(2):
+                cup[p, a, b] = g[a, 0] * cgi[0, b] + g[a, 1] * cgi[1, b]
+        for y in range(2):
+            for a in range(2):
+                for v in range(2):
+                    tmp[a, v] = g[a, 0] * dc[p, y, 0, v] + g[a, 1] * dc[p, y, 1, v]
+            for a in range(2):
+                for b in range(2):
+                    half_ab = dgi[p, y, a, 0] * cgi[0, b] + dgi[p, y, a, 1] * cgi[1, b]
+                    half_ba = dgi[p, y, b, 0] * cgi[0, a] + dgi[p, y, b, 1] * cgi[1, a]
+                    dcup[p, y, a, b] = half_ab + half_ba + (tmp[a, 0] * g[0, b] + tmp[a, 1] * g[1, b])
+    return dg, dgi, dc, cup, dcup

@@ -1,0 +1,71 @@
+"""The compiled force coefficients (cortex.force_kernels, numba) against the numpy code they replace."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cortex import compiled, config, forces
+from cortex.dynamics import SurfaceModel
+from cortex.fit import Geometry
+from cortex.mesh import Mesh, icosphere
+
+pytestmark = pytest.mark.skipif(not compiled.enabled(), reason="numba not installed or CORTEX_NUMBA=0")
+
+
+def _jittered(n_nodes, amount, seed):
+    mesh = icosphere(n_nodes)
+    rng = np.random.default_rng(seed)
+    pts = mesh.points + amount * mesh.mean_edge_length * rng.normal(size=mesh.points.shape)
+    return Mesh(pts / np.linalg.norm(pts, axis=1, keepdims=True) * (1 + 0.1 * pts[:, 2] ** 2)[:, None], mesh.faces)
+
+
+def _furrowed():
+    """The 642-node furrow after 40 explicit steps (a necked, non-spherical shape)."""
+    model = SurfaceModel(config.resolve({"scene": "furrow", "mesh": {"n_nodes": 642}, "time": {"dt": 2e-3}}))
+    state = model.initial_state()
+    for _ in range(40):
+        flow = model.solve(state, model.build(state))
+        state = model.moved(state, flow.normal_velocity, flow.geometry.normal, 2e-3)
+    return state.mesh
+
+
+@pytest.mark.parametrize("mesh_of", [lambda: icosphere(642), lambda: _jittered(642, 0.15, 3), _furrowed],
+                         ids=["icosphere", "jittered", "furrowed"])
+@pytest.mark.parametrize("eta_b", [1.0, 3.7])
+def test_compiled_force_coefficients_equal_the_numpy_ones(mesh_of, eta_b):
+    geo = Geometry(mesh_of())
+    fast = forces.force_coefficients(geo, 1.3, eta_b)
+    slow = forces._force_coefficients(geo, 1.3, eta_b)
+    for name in ("vt", "vn", "moment", "zeta"):
+        a, b = getattr(fast, name), getattr(slow, name)
+        assert a.shape == b.shape
+        assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max(), name
+
+
+def test_cortex_numba_0_takes_the_numpy_path(monkeypatch):
+    from cortex import force_kernels
+
+    geo = Geometry(icosphere(162))
+    assert force_kernels.force_coefficients(geo, 1.0, 1.0) is not None
+    monkeypatch.setenv("CORTEX_NUMBA", "0")
+    assert force_kernels.force_coefficients(geo, 1.0, 1.0) is None
+    np.testing.assert_array_equal(forces.force_coefficients(geo, 1.0, 1.0).vt, forces._force_coefficients(geo, 1.0, 1.0).vt)
+
+
+@pytest.mark.parametrize("mesh_of", [lambda: _jittered(642, 0.15, 4), _furrowed], ids=["jittered", "furrowed"])
+def test_compiled_chart_derivatives_equal_the_numpy_ones(mesh_of, monkeypatch):
+    mesh = mesh_of()
+    fast = Geometry(mesh)
+    assert fast._compiled_chart is not None
+    monkeypatch.setenv("CORTEX_NUMBA", "0")
+    slow = Geometry(mesh)
+    assert slow._compiled_chart is None
+    # round-off relative to the size of the summands (∂g is a difference of O(|∂∂X||e|) terms
+    # that nearly cancel in the node's own chart)
+    terms = np.abs(slow.second).max() * np.abs(slow.tangents).max() * max(1.0, np.abs(slow.inv_metric).max()) ** 2
+    for name in ("metric_derivative", "inv_metric_derivative", "curvature_derivative"):
+        a, b = getattr(fast, name), getattr(slow, name)
+        assert np.abs(a - b).max() <= 1e-13 * max(np.abs(b).max(), terms), name
+    for a, b in zip(fast.raised_curvature, slow.raised_curvature):
+        assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()
