@@ -50,14 +50,17 @@ def depth_reference():
     return DEPTH_REFERENCE.format(base=base_name(study_run("depth")))
 
 
-# the 1D furrow of the same physics, the depths' reference (adaptive ROS2, tolerance 1e-5 R)
+# the 1D furrow of the same physics, the depths' reference (adaptive ROS2, tolerance 1e-5 R), on
+# 400 intervals: on the default 200 the 1D run itself ends with a grid mode at t = 4.16, R_f = 0.112
+# (its grid_mode measure 0.50; 0.23 at 400 intervals), on 400 it reaches the furrow stop 0.1 R at
+# t = 4.31 (34 s against 26 s; the two agree to 2e-4 R in R_f up to t = 4.1)
 rule depth_reference:
     output:
         DEPTH_REFERENCE,
     params:
         run=lambda w: BASES[w.base],
         overrides=["model=axisymmetric", "time.integrator=rosenbrock2", "time.dt=1e-3", "time.adaptive=true",
-                   "time.tolerance=1e-5"],
+                   "time.tolerance=1e-5", "mesh.n_intervals=400"],
     log:
         log_of(DEPTH_REFERENCE),
     benchmark:
