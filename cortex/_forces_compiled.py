@@ -194,3 +194,30 @@ def chart_derivatives(e, x2, gi, c, cc, dcart):
                     half_ba = dgi[p, y, b, 0] * cgi[0, a] + dgi[p, y, b, 1] * cgi[1, a]
                     dcup[p, y, a, b] = half_ab + half_ba + (tmp[a, 0] * g[0, b] + tmp[a, 1] * g[1, b])
     return dg, dgi, dc, cup, dcup
+
+
+@numba.njit(cache=True, nogil=True)
+def velocity_block(vt, vn, weights, normal_s):
+    """The deformable shell's velocity blocks (N,S,3,3) of :func:`cortex.assembly.velocity_block`:
+    block[a,i,d] = cw[a,i,d] + (vn·w[a,i] − cw[a,i,:]·ν_a) ν_a,d with cw[a,i,l] = Σ_k vt[i,k,l] w[k,a]
+    (the projector P = I − ν⊗ν of the stencil node a applied to the tangential part)."""
+    n, nk, width = weights.shape
+    out = np.empty((n, width, 3, 3))
+    cw = np.empty((3, 3))
+    for p in range(n):
+        for a in range(width):
+            nu0, nu1, nu2 = normal_s[p, a, 0], normal_s[p, a, 1], normal_s[p, a, 2]
+            for i in range(3):
+                vnw = 0.0
+                for l in range(3):
+                    s = 0.0
+                    for k in range(nk):
+                        s += vt[p, i, k, l] * weights[p, k, a]
+                    cw[i, l] = s
+                for k in range(nk):
+                    vnw += vn[p, i, k] * weights[p, k, a]
+                along = vnw - (cw[i, 0] * nu0 + cw[i, 1] * nu1 + cw[i, 2] * nu2)
+                out[p, a, i, 0] = cw[i, 0] + along * nu0
+                out[p, a, i, 1] = cw[i, 1] + along * nu1
+                out[p, a, i, 2] = cw[i, 2] + along * nu2
+    return out

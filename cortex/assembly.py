@@ -187,6 +187,12 @@ def velocity_block(geo, coeffs, basis, maps, fixed_shape):
     ``maps`` from :func:`_stencil_maps`."""
     weights = geo.fit.weights
     _, tang_s, normal_s = maps
+    if not fixed_shape:  # the compiled kernel (numba) of the Cartesian case below, when there
+        from cortex import force_kernels
+
+        compiled = force_kernels.velocity_block(coeffs, weights, normal_s)
+        if compiled is not None:
+            return compiled
     # Two-step contractions (coefficients × fit weights, then × node maps): far cheaper than
     # one three-operand einsum.
     # batched matmuls (several times faster than einsum for these small per-node blocks):

@@ -16,7 +16,7 @@ import numpy as np
 
 from cortex import compiled
 
-__all__ = ["force_coefficients", "chart_derivatives"]
+__all__ = ["force_coefficients", "chart_derivatives", "velocity_block"]
 
 
 def force_coefficients(geo, eta_s: float, eta_b: float):
@@ -45,3 +45,13 @@ def chart_derivatives(geo):
     dcart = geo.derivatives(geo.curvature_tensor, D_XI, D_ETA + 1)  # (N, 2, 3, 3): the stencil's part
     return kernel.chart_derivatives(f64(geo.tangents), f64(geo.second), f64(geo.inv_metric), f64(geo.curvature),
                                     f64(geo.curvature_tensor), f64(dcart))
+
+
+def velocity_block(coeffs, weights, normal_s):
+    """The deformable shell's velocity blocks (N, S, 3, 3) (:func:`cortex.assembly.velocity_block`
+    with Cartesian unknowns) from the compiled kernel, or None when it is not available."""
+    kernel = compiled.load("cortex._forces_compiled")
+    if kernel is None:
+        return None
+    f64 = np.ascontiguousarray
+    return kernel.velocity_block(f64(coeffs.vt), f64(coeffs.vn), f64(weights), f64(normal_s))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -20,6 +22,7 @@ def _jittered(n_nodes, amount, seed):
     return Mesh(pts / np.linalg.norm(pts, axis=1, keepdims=True) * (1 + 0.1 * pts[:, 2] ** 2)[:, None], mesh.faces)
 
 
+@functools.lru_cache(maxsize=1)
 def _furrowed():
     """The 642-node furrow after 40 explicit steps (a necked, non-spherical shape)."""
     model = SurfaceModel(config.resolve({"scene": "furrow", "mesh": {"n_nodes": 642}, "time": {"dt": 2e-3}}))
@@ -69,3 +72,18 @@ def test_compiled_chart_derivatives_equal_the_numpy_ones(mesh_of, monkeypatch):
         assert np.abs(a - b).max() <= 1e-13 * max(np.abs(b).max(), terms), name
     for a, b in zip(fast.raised_curvature, slow.raised_curvature):
         assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()
+
+
+@pytest.mark.parametrize("rings,degree", [(1, 2), (2, 4)])
+def test_compiled_velocity_block_equals_the_numpy_one(rings, degree, monkeypatch):
+    from cortex import assembly
+
+    geo = Geometry(_furrowed(), degree=degree, rings=rings)
+    coeffs = forces.force_coefficients(geo, 1.0, 2.0)
+    basis = assembly.velocity_bases(geo, False)
+    maps = assembly._stencil_maps(geo, basis)
+    fast = assembly.velocity_block(geo, coeffs, basis, maps, False)
+    monkeypatch.setenv("CORTEX_NUMBA", "0")
+    slow = assembly.velocity_block(geo, coeffs, basis, maps, False)
+    assert fast.shape == slow.shape == geo.fit.weights.shape[:1] + geo.fit.weights.shape[2:] + (3, 3)
+    assert np.abs(fast - slow).max() <= 1e-13 * np.abs(slow).max()
