@@ -482,9 +482,11 @@ REUSE_MIN_UNKNOWNS = {"superlu": 2000, "pardiso": 20000}
 #: iterations 32.7, 32.2, 32.2, 31.8 ms — flat; 10 kept.
 REUSE_REFRESH_ITERATIONS = 10
 #: relative residual (force and constraint, as in :func:`_relative_residuals`) a Krylov solve
-#: must reach; 10× tighter than the default ``tolerance`` so that its velocities match a fresh
-#: factorisation's to ~1e-10 relative
-KRYLOV_CONVERGED = 1e-10
+#: must reach: the default ``tolerance`` a fresh solve is accepted at.  Measured (2562-node
+#: furrow): its velocities match a fresh factorisation's to 2.9e-10 relative (1.6e-11 at 1e-10),
+#: the positions after 30 explicit steps differ by 1.0e-12 R from a 1e-10 run, and it saves 1.1
+#: of 7.6 GMRES iterations a solve (15 % of the triangular solves)
+KRYLOV_CONVERGED = 1e-9
 
 
 class _Counters(dict):
