@@ -7,7 +7,8 @@ a step), and the chart calculus behind them (the derivatives of the metric and t
 :class:`cortex.fit.Geometry`'s cached properties) the same way. The kernels are the same sums node
 by node (:mod:`cortex._forces_compiled`); the results equal the numpy code's to round-off
 (``tests/test_force_kernels.py``). Switched by
-:mod:`cortex.compiled` (numba installed, ``CORTEX_NUMBA`` not 0).
+:mod:`cortex.compiled` (numba installed, ``CORTEX_NUMBA`` not 0), and used from :data:`MIN_NODES`
+nodes.
 """
 
 from __future__ import annotations
@@ -16,13 +17,22 @@ import numpy as np
 
 from cortex import compiled
 
-__all__ = ["force_coefficients", "chart_derivatives", "velocity_block"]
+__all__ = ["force_coefficients", "chart_derivatives", "velocity_block", "MIN_NODES"]
+
+#: meshes below this many nodes take the numpy path: there a step saves less than 0.5 ms, and the
+#: first compiled call of a process costs ~0.5 s (numba's import and cached kernels), more than a
+#: 162-node validation job's whole solve
+MIN_NODES = 600
+
+
+def _kernel(n_nodes: int):
+    return compiled.load("cortex._forces_compiled") if n_nodes >= MIN_NODES else None
 
 
 def force_coefficients(geo, eta_s: float, eta_b: float):
     """(vt, vn, moment, zeta) of :class:`cortex.forces.ForceCoefficients` from the compiled kernel,
     or None when it is not available (the caller takes the numpy path)."""
-    kernel = compiled.load("cortex._forces_compiled")
+    kernel = _kernel(geo.n_nodes)
     if kernel is None:
         return None
     cup, dcup = geo.raised_curvature
@@ -36,7 +46,7 @@ def force_coefficients(geo, eta_s: float, eta_b: float):
 def chart_derivatives(geo):
     """(∂_γ g_ab, ∂_γ g^ab, ∂_γ C_ab, C^ab, ∂_γ C^ab) of ``geo`` (a :class:`cortex.fit.Geometry`)
     from the compiled kernel, or None when it is not available."""
-    kernel = compiled.load("cortex._forces_compiled")
+    kernel = _kernel(geo.n_nodes)
     if kernel is None:
         return None
     from cortex.fit import D_ETA, D_XI
@@ -50,7 +60,7 @@ def chart_derivatives(geo):
 def velocity_block(coeffs, weights, normal_s):
     """The deformable shell's velocity blocks (N, S, 3, 3) (:func:`cortex.assembly.velocity_block`
     with Cartesian unknowns) from the compiled kernel, or None when it is not available."""
-    kernel = compiled.load("cortex._forces_compiled")
+    kernel = _kernel(weights.shape[0])
     if kernel is None:
         return None
     f64 = np.ascontiguousarray

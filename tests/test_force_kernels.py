@@ -49,7 +49,8 @@ def test_compiled_force_coefficients_equal_the_numpy_ones(mesh_of, eta_b):
 def test_cortex_numba_0_takes_the_numpy_path(monkeypatch):
     from cortex import force_kernels
 
-    geo = Geometry(icosphere(162))
+    assert force_kernels.force_coefficients(Geometry(icosphere(162)), 1.0, 1.0) is None  # below MIN_NODES
+    geo = Geometry(icosphere(642))
     assert force_kernels.force_coefficients(geo, 1.0, 1.0) is not None
     monkeypatch.setenv("CORTEX_NUMBA", "0")
     assert force_kernels.force_coefficients(geo, 1.0, 1.0) is None
