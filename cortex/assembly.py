@@ -257,20 +257,32 @@ def _sparse(blocks, size, cache: dict | None = None, key=None) -> sp.csc_matrix:
         offset += v.size
     pattern = cache.get(key) if cache is not None else None
     if pattern is None or pattern[0] != vals.size:
-        rows = np.concatenate([np.broadcast_to(r, v.shape).ravel() for r, _, v in blocks])
-        cols = np.concatenate([np.broadcast_to(c, v.shape).ravel() for _, c, v in blocks])
-        unique, inverse = np.unique(cols.astype(np.int64) * size + rows, return_inverse=True)
-        inverse = inverse.ravel()
-        indptr = np.searchsorted(unique // size, np.arange(size + 1)).astype(np.int32)
-        # no duplicate triplets (no friction on the diagonal): the slots are a permutation of the
-        # triplets and a gather fills them (5× cheaper than the summing bincount)
-        gather = np.argsort(inverse, kind="stable") if unique.size == vals.size else None
-        pattern = (vals.size, inverse, (unique % size).astype(np.int32), indptr, gather)
+        pattern = _pattern(blocks, size, vals.size)
         if cache is not None:
             cache[key] = pattern
     _, inverse, indices, indptr, gather = pattern
     data = vals[gather] if gather is not None else np.bincount(inverse, weights=vals, minlength=indices.size)
     return sp.csc_matrix((data, indices, indptr), shape=(size, size))
+
+
+def _pattern(blocks, size, n_triplets):
+    """(n_triplets, inverse, indices, indptr, gather) of :func:`_sparse`: the CSC pattern of the
+    triplets and the slot of each.  Without duplicate triplets (no friction on the diagonal) the
+    slots are a permutation of the triplets, found by scipy's linear-time COO → CSC conversion of
+    the triplet numbers, and a gather fills them (5× cheaper than the summing bincount); with
+    duplicates, ``np.unique`` of the (column, row) keys and a bincount."""
+    rows = np.concatenate([np.broadcast_to(r, v.shape).ravel() for r, _, v in blocks])
+    cols = np.concatenate([np.broadcast_to(c, v.shape).ravel() for _, c, v in blocks])
+    numbered = sp.csc_matrix((np.arange(1.0, n_triplets + 1.0), (rows, cols)), shape=(size, size))
+    if numbered.nnz == n_triplets:  # no two triplets share a slot
+        numbered.sort_indices()
+        gather = numbered.data.astype(np.int64) - 1
+        inverse = np.empty(n_triplets, dtype=np.int64)
+        inverse[gather] = np.arange(n_triplets)
+        return (n_triplets, inverse, numbered.indices.astype(np.int32), numbered.indptr.astype(np.int32), gather)
+    unique, inverse = np.unique(cols.astype(np.int64) * size + rows, return_inverse=True)
+    indptr = np.searchsorted(unique // size, np.arange(size + 1)).astype(np.int32)
+    return (n_triplets, inverse.ravel(), (unique % size).astype(np.int32), indptr, None)
 
 
 def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, external_flow=None,
