@@ -614,7 +614,10 @@ def _gmres_cycle(k, g, b, weight, precondition, r0, n, max_steps, target):
         basis[j + 1] = w / norm
     if steps == 0:
         return np.zeros(n), np.zeros(size - n), 0
-    y = np.linalg.solve(np.triu(hess[:steps, :steps]), e[:steps]) if steps > 1 else e[:1] / hess[0, 0]
+    try:
+        y = np.linalg.solve(np.triu(hess[:steps, :steps]), e[:steps])
+    except np.linalg.LinAlgError:  # an exactly singular reduced system (a breakdown): its least-squares answer
+        y = np.linalg.lstsq(np.triu(hess[:steps, :steps]), e[:steps], rcond=None)[0]
     return y @ zx[:steps], y @ zp[:steps], steps
 
 

@@ -217,3 +217,33 @@ def test_metis_ordering_is_the_same_in_another_process():
             "print(','.join(map(str, solve.node_order(icosphere(642), 2, 'metis'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert np.array_equal(np.array(out.strip().split(","), dtype=np.int64), here)
+
+
+def test_gmres_cycle_solves_a_preconditioned_system_and_survives_a_breakdown():
+    """The own GMRES cycle (solve._gmres_cycle) against a dense solve: a perturbed-inverse
+    preconditioner, the constraint rows weighted; an exact start takes no step; a preconditioner
+    that returns zeros (a breakdown) gives a zero update instead of an error."""
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(5)
+    n, m = 40, 2
+    k = np.eye(n) * 4 + rng.normal(scale=0.3, size=(n, n))
+    g = rng.normal(size=(n, m))
+    b = rng.normal(size=(m, n))
+    full = np.block([[k, g], [b, np.zeros((m, m))]])
+    approx = np.linalg.inv(full + rng.normal(scale=0.05, size=full.shape))
+
+    def precondition(rf, rc):
+        z = approx @ np.concatenate([rf, rc])
+        return z[:n], z[n:]
+
+    weight = 3.0
+    rhs = rng.normal(size=n + m)
+    r0 = np.concatenate([rhs[:n], weight * rhs[n:]])
+    dx, dp, steps = solve._gmres_cycle(sp.csc_matrix(k), g, b, weight, precondition, r0, n, 30, 1e-12)
+    exact = np.linalg.solve(full, rhs)
+    assert 1 <= steps < 30
+    assert np.abs(np.concatenate([dx, dp]) - exact).max() <= 1e-10 * np.abs(exact).max()
+    assert solve._gmres_cycle(sp.csc_matrix(k), g, b, weight, precondition, np.zeros(n + m), n, 30, 1e-12)[2] == 0
+    zx, zp, _ = solve._gmres_cycle(sp.csc_matrix(k), g, b, weight, lambda a, c: (0 * a, 0 * c), r0, n, 30, 1e-12)
+    assert not zx.any() and not zp.any()
