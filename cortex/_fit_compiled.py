@@ -9,6 +9,8 @@ ratio below ``singular_ratio``: the numpy path's ValueError); 2 a numerical fail
 path must decide (a pivot that is not positive, an eigenvalue iteration that did not converge,
 a non-finite result).
 
+All are compiled with numpy's error model: a division by zero gives inf or NaN as in the numpy
+path (a degenerate stencil then fails, and the numpy path decides), not a ZeroDivisionError.
 The helpers take whole arrays and row numbers (no slices) and are compiled without numba's
 reference counting (``_nrt=False``: they allocate nothing): the atomic reference counts of the
 slices and array arguments were a fifth of the 2562-node kernel's time (perf: NRT_incref and
@@ -26,12 +28,12 @@ TINY = np.finfo(np.float64).tiny
 EPS = np.finfo(np.float64).eps
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def n_coefficients(degree):  # pragma: no cover - compiled
     return (degree + 1) * (degree + 2) // 2 - 1
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _basis(local, mask, row, scale, degree, exp_i, exp_j, coef, up, wp, basis):  # pragma: no cover - compiled
     """fit._normal_matrices' Φ (K+1, m) of node ``row``: the monomials ξ^i η^j / (i! j!) of
     (ξ, η) / scale (powers by repeated products, as fit._monomials), rows of the node itself
@@ -56,7 +58,7 @@ def _basis(local, mask, row, scale, degree, exp_i, exp_j, coef, up, wp, basis): 
             basis[a, k] = up[exp_i[k]] * wp[exp_j[k]] * coef[k]
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _gram(basis, width, m, alpha):  # pragma: no cover - compiled
     """α = ΦᵀΦ (S1.7)."""
     for k in range(m):
@@ -68,7 +70,7 @@ def _gram(basis, width, m, alpha):  # pragma: no cover - compiled
             alpha[l, k] = s
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _tridiagonal(z, n, d, e):  # pragma: no cover - compiled
     """Householder reduction of the symmetric z[:n, :n] (its lower triangle; destroyed) to the
     tridiagonal form with diagonal d[:n] and off-diagonal e[1:n] (e[i] couples i − 1 and i;
@@ -117,7 +119,7 @@ def _tridiagonal(z, n, d, e):  # pragma: no cover - compiled
         d[i] = z[i, i]
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _ql_extremes(d, e, n):  # pragma: no cover - compiled
     """(smallest, largest, converged) eigenvalue of the tridiagonal form of _tridiagonal (d, e
     destroyed) by the implicit QL iteration with Wilkinson shifts (EISPACK tql1, Numerical
@@ -183,7 +185,7 @@ def _ql_extremes(d, e, n):  # pragma: no cover - compiled
     return lo, hi, True
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _laguerre_root(d, e2, a, b, x, tol):  # pragma: no cover - compiled
     """The eigenvalue of the unreduced tridiagonal block a:b (diagonal d, squared couplings e2)
     next to x, x outside its spectrum: Laguerre's iteration on p(x) = det(T − x I) (its
@@ -223,7 +225,7 @@ def _laguerre_root(d, e2, a, b, x, tol):  # pragma: no cover - compiled
     return x, False
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _eigen_extremes(z, n, d, e, e2):  # pragma: no cover - compiled
     """(smallest, largest, converged) eigenvalue of the symmetric z[:n, :n] with unit diagonal
     (its lower triangle; destroyed).  The tridiagonal form (_tridiagonal), split where a
@@ -264,7 +266,7 @@ def _eigen_extremes(z, n, d, e, e2):  # pragma: no cover - compiled
     return _ql_extremes(d, e, n)
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _condition(alpha, m, scratch, dvec, d, e):  # pragma: no cover - compiled
     """fit._equilibrated_condition of one α: (condition, singular(ratio), converged); the
     condition is λ_max / max(λ_min, tiny) of α scaled to unit diagonal."""
@@ -277,7 +279,7 @@ def _condition(alpha, m, scratch, dvec, d, e):  # pragma: no cover - compiled
     return hi / max(lo, TINY), lo, hi, ok
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _surely_conditioned(alpha, m, threshold, scratch, dvec, c, rdiag):  # pragma: no cover - compiled
     """Whether the equilibrated condition of α is certainly below ``threshold`` (True), without
     its eigenvalues: the Cholesky factorisation of à − σ I succeeds for σ = 1.000001 ρ / threshold,
@@ -307,7 +309,7 @@ def _surely_conditioned(alpha, m, threshold, scratch, dvec, c, rdiag):  # pragma
     return _cholesky(scratch, m, c, rdiag)
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _cholesky(a, m, c, rdiag):  # pragma: no cover - compiled
     """The Cholesky factor of the normal matrix a[:m, :m] (symmetric positive definite) into the
     lower triangle of c, the reciprocals of its diagonal into rdiag; False at a pivot that is not
@@ -330,7 +332,7 @@ def _cholesky(a, m, c, rdiag):  # pragma: no cover - compiled
     return True
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _cholesky_solve(c, rdiag, m, x, first):  # pragma: no cover - compiled
     """Solve a x = b in place (x: b, then the solution) with the factor of _cholesky; b[:first] is
     zero (a unit right-hand side: the forward sweep starts there)."""
@@ -346,7 +348,7 @@ def _cholesky_solve(c, rdiag, m, x, first):  # pragma: no cover - compiled
         x[i] = t * rdiag[i]
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _node_weights(local, mask, row, scale, degree, fallback_degree, threshold, singular_ratio, check, exp_i, exp_j,
                   coef, up, wp, basis, alpha, scratch, dvec, d, e, lu, piv, x, inv5, weights, condition, degrees,
                   heights, shape, out):  # pragma: no cover - compiled
@@ -412,7 +414,7 @@ def _node_weights(local, mask, row, scale, degree, fallback_degree, threshold, s
     return OK
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _node_slope(local, mask, row, scale, degree, fallback_degree, threshold, exp_i, exp_j, coef, up, wp, basis, alpha,
                 scratch, dvec, d, e, lu, piv, x, slope):  # pragma: no cover - compiled
     """fit._slope_from_local of one node: the fitted (A, B) into slope (2,); the fallback of a
@@ -450,7 +452,7 @@ def _node_slope(local, mask, row, scale, degree, fallback_degree, threshold, exp
     return OK
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def fit_weights(local, mask, scale, degree, fallback_degree, threshold, singular_ratio, check, exp_i, exp_j, coef,
                 weights, condition, degrees, status):  # pragma: no cover - compiled
     """fit.fit_weights over the rows of local (N, K+1, ≥2); weights (N, 6, K+1), condition (N,)
@@ -477,7 +479,7 @@ def fit_weights(local, mask, scale, degree, fallback_degree, threshold, singular
                                   weights, condition, degrees, none, shape, i)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def slopes(local, mask, scale, degree, fallback_degree, threshold, exp_i, exp_j, coef, shape):  # pragma: no cover
     """fit._slope_from_local over the rows of local (N, K+1, 3): (A, B) into shape[:, 1:3] (the
     rest of the (N, 6) shape zero). Returns False at the first node that fails."""
@@ -506,7 +508,7 @@ def slopes(local, mask, scale, degree, fallback_degree, threshold, exp_i, exp_j,
     return True
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _frame(v0, v1, v2, reference, row, out, orow):  # pragma: no cover - compiled
     """fit.local_frames of node ``row`` with the normal direction (v0, v1, v2): rows ξ̂, η̂, n̂
     into out[orow] (3, 3)."""
@@ -536,7 +538,7 @@ def _frame(v0, v1, v2, reference, row, out, orow):  # pragma: no cover - compile
     out[orow, 2, 2] = n2
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _chart_normal(frame, a, b):  # pragma: no cover - compiled
     """fit.chart_normals of one node's frame (3, 3): (e₁ × e₂)/|e₁ × e₂|, e₁ = ξ̂ + A n̂,
     e₂ = η̂ + B n̂."""
@@ -553,7 +555,7 @@ def _chart_normal(frame, a, b):  # pragma: no cover - compiled
     return c0 / cn, c1 / cn, c2 / cn
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _local(points, stencil, row, frame, frow, local):  # pragma: no cover - compiled
     """fit._fit_in_frame's local coordinates (ξ, η, h) of the stencil of node ``row`` in
     frame[frow] into local[0] (K+1, 3)."""
@@ -570,7 +572,7 @@ def _local(points, stencil, row, frame, frow, local):  # pragma: no cover - comp
             local[0, a, r] = o0 * frame[frow, r, 0] + o1 * frame[frow, r, 1] + o2 * frame[frow, r, 2]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def fit_surface(points, stencil, mask, normals, reference, degree, realign, fallback_degree, threshold, singular_ratio,
                 exp_i, exp_j, coef, frame, weights, condition, degrees, shape, status):  # pragma: no cover - compiled
     """fit.fit_surface after the stencils and reference directions, node by node: the stencil
@@ -632,7 +634,7 @@ def fit_surface(points, stencil, mask, normals, reference, degree, realign, fall
                                   weights, condition, degrees, heights, shape, i)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def chart_geometry(frame, shape, tangents, second, normal, metric, inv_metric, curvature, mean_curvature, dual,
                    tensor):  # pragma: no cover - compiled
     """fit.Geometry.__init__ after the fit, node by node: the tangents e_α = ξ̂_α + ∂_α h n̂₀, the
@@ -697,7 +699,7 @@ def chart_geometry(frame, shape, tangents, second, normal, metric, inv_metric, c
                 tensor[i, j, k] = dual[i, 0, j] * cd0 + dual[i, 1, j] * cd1
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def folded_faces(vertex_normals, faces, face_normals, out):  # pragma: no cover - compiled
     """fit.check_not_folded's test, face by face: (Σ of the face's vertex normals)·(face normal)
     ≤ 0; the folded faces' numbers into out, returns their count."""
@@ -715,104 +717,7 @@ def folded_faces(vertex_normals, faces, face_normals, out):  # pragma: no cover 
     return count
 
 
-@numba.njit(cache=True, nogil=True)
-def metric_derivative(second, tangents, out):  # pragma: no cover - compiled
-    """fit.Geometry.metric_derivative: ∂_γ g_αβ = a_γαβ + a_γβα, a_γαβ = ∂_α∂_γ X · e_β."""
-    n = second.shape[0]
-    a = np.empty((2, 2, 2))
-    for i in range(n):
-        for g in range(2):
-            for al in range(2):
-                for b in range(2):
-                    a[g, al, b] = (second[i, al, g, 0] * tangents[i, b, 0] + second[i, al, g, 1] * tangents[i, b, 1]
-                                   + second[i, al, g, 2] * tangents[i, b, 2])
-        for g in range(2):
-            for al in range(2):
-                for b in range(2):
-                    out[i, g, al, b] = a[g, al, b] + a[g, b, al]
-
-
-@numba.njit(cache=True, nogil=True)
-def inv_metric_derivative(gi, dg, out):  # pragma: no cover - compiled
-    """fit.Geometry.inv_metric_derivative: ∂_γ g^αβ = −(g^αμ ∂_γ g_μν) g^νβ."""
-    n = gi.shape[0]
-    for i in range(n):
-        for g in range(2):
-            t00 = gi[i, 0, 0] * dg[i, g, 0, 0] + gi[i, 0, 1] * dg[i, g, 1, 0]
-            t01 = gi[i, 0, 0] * dg[i, g, 0, 1] + gi[i, 0, 1] * dg[i, g, 1, 1]
-            t10 = gi[i, 1, 0] * dg[i, g, 0, 0] + gi[i, 1, 1] * dg[i, g, 1, 0]
-            t11 = gi[i, 1, 0] * dg[i, g, 0, 1] + gi[i, 1, 1] * dg[i, g, 1, 1]
-            out[i, g, 0, 0] = -(t00 * gi[i, 0, 0] + t01 * gi[i, 1, 0])
-            out[i, g, 0, 1] = -(t00 * gi[i, 0, 1] + t01 * gi[i, 1, 1])
-            out[i, g, 1, 0] = -(t10 * gi[i, 0, 0] + t11 * gi[i, 1, 0])
-            out[i, g, 1, 1] = -(t10 * gi[i, 0, 1] + t11 * gi[i, 1, 1])
-
-
-@numba.njit(cache=True, nogil=True)
-def curvature_derivative(weights, stencil, tensor, second, tangents, out):  # pragma: no cover - compiled
-    """fit.Geometry.curvature_derivative: ∂_γ C_δε = t1_γδε + t2_γδε + t1_γεδ, with
-    t1 = Σ ∂_δγX_i C_ij e_εj and t2 = Σ e_δi ∂_γC_ij e_εj, ∂_γ C_ij the stencil weights applied
-    to the Cartesian curvature tensor (Geometry.derivatives)."""
-    n, width = stencil.shape
-    dc = np.empty((2, 3, 3))
-    p = np.empty((2, 2, 3))
-    t1 = np.empty((2, 2, 2))
-    r = np.empty(3)
-    for i in range(n):
-        for g in range(2):
-            for k in range(3):
-                for j in range(3):
-                    s = 0.0
-                    for a in range(width):
-                        s += weights[i, 1 + g, a] * tensor[stencil[i, a], k, j]
-                    dc[g, k, j] = s
-        for al in range(2):
-            for b in range(2):
-                for j in range(3):
-                    p[al, b, j] = (second[i, al, b, 0] * tensor[i, 0, j] + second[i, al, b, 1] * tensor[i, 1, j]
-                                   + second[i, al, b, 2] * tensor[i, 2, j])
-        for al in range(2):
-            for b in range(2):
-                for e in range(2):
-                    t1[b, al, e] = p[al, b, 0] * tangents[i, e, 0] + p[al, b, 1] * tangents[i, e, 1] + p[al, b, 2] * \
-                        tangents[i, e, 2]
-        for g in range(2):
-            for dl in range(2):
-                for j in range(3):
-                    r[j] = (tangents[i, dl, 0] * dc[g, 0, j] + tangents[i, dl, 1] * dc[g, 1, j]
-                            + tangents[i, dl, 2] * dc[g, 2, j])
-                for e in range(2):
-                    t2 = r[0] * tangents[i, e, 0] + r[1] * tangents[i, e, 1] + r[2] * tangents[i, e, 2]
-                    out[i, g, dl, e] = t1[g, dl, e] + t2 + t1[g, e, dl]
-
-
-@numba.njit(cache=True, nogil=True)
-def raised_curvature(gi, dgi, c, dc, cup, dcup):  # pragma: no cover - compiled
-    """fit.Geometry.raised_curvature: C^αβ = g^αμ C_μν g^νβ and ∂_γ C^αβ = h_γαβ + h_γβα +
-    g^αμ ∂_γ C_μν g^νβ, h_γ = ∂_γ g^αμ (C g^-1)_μβ."""
-    n = gi.shape[0]
-    cg = np.empty((2, 2))
-    half = np.empty((2, 2))
-    t = np.empty((2, 2))
-    for i in range(n):
-        for a in range(2):
-            for b in range(2):
-                cg[a, b] = c[i, a, 0] * gi[i, 0, b] + c[i, a, 1] * gi[i, 1, b]
-        for a in range(2):
-            for b in range(2):
-                cup[i, a, b] = gi[i, a, 0] * cg[0, b] + gi[i, a, 1] * cg[1, b]
-        for g in range(2):
-            for a in range(2):
-                for b in range(2):
-                    half[a, b] = dgi[i, g, a, 0] * cg[0, b] + dgi[i, g, a, 1] * cg[1, b]
-                    t[a, b] = gi[i, a, 0] * dc[i, g, 0, b] + gi[i, a, 1] * dc[i, g, 1, b]
-            for a in range(2):
-                for b in range(2):
-                    third = t[a, 0] * gi[i, 0, b] + t[a, 1] * gi[i, 1, b]
-                    dcup[i, g, a, b] = half[a, b] + half[b, a] + third
-
-
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def christoffel(dual, second, out):  # pragma: no cover - compiled
     """fit.Geometry.christoffel: Γ^γ_αβ = e^γ · ∂_α∂_β X."""
     for i in range(dual.shape[0]):
@@ -823,7 +728,7 @@ def christoffel(dual, second, out):  # pragma: no cover - compiled
                                        + dual[i, g, 2] * second[i, a, b, 2])
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def mean_curvature_gradient(weights, stencil, mean, gi, tangents, out):  # pragma: no cover - compiled
     """fit.Geometry.mean_curvature_gradient: (∂_α H g^αβ) e_β, ∂_α H by the stencil weights."""
     n, width = stencil.shape
@@ -840,7 +745,7 @@ def mean_curvature_gradient(weights, stencil, mean, gi, tangents, out):  # pragm
             out[i, k] = u0 * tangents[i, 0, k] + u1 * tangents[i, 1, k]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def tangent_frames(normal, tangents, projectors, basis):  # pragma: no cover - compiled
     """fit.Geometry.tangent_projectors P = I − n ⊗ n and tangent_basis (τ₁ = e₁/|e₁|, n × τ₁)."""
     for i in range(normal.shape[0]):

@@ -18,6 +18,10 @@ import os
 
 #: values of CORTEX_NUMBA that turn the compiled kernels off
 OFF = ("0", "false", "no", "off")
+#: 3D meshes below this many nodes take the numpy path (the force and fit kernels): there a step
+#: saves less than 0.5 ms, and the first compiled call of a process costs ~0.5 s (numba's import
+#: and cached kernels), more than a 162-node validation job's whole solve
+MIN_NODES = 600
 
 
 def _importable() -> bool:

@@ -14,25 +14,25 @@ step).  The kernels here loop over nodes, each node the formulas of the numpy co
 * :func:`chart_geometry` — :class:`cortex.fit.Geometry`'s chart quantities after the fit
   (tangents, metric, curvature, H, the Cartesian curvature tensor …), :func:`folded_faces` —
   :func:`cortex.fit.check_not_folded`'s test;
-* :func:`metric_derivative`, :func:`inv_metric_derivative`, :func:`curvature_derivative`,
-  :func:`raised_curvature`, :func:`christoffel`, :func:`mean_curvature_gradient`,
-  :func:`tangent_frames` — the chart calculus of the force balance (Geometry's cached
-  properties).
+* :func:`christoffel`, :func:`mean_curvature_gradient`, :func:`tangent_frames` — Geometry's
+  cached properties of the force balance that :func:`cortex.force_kernels.chart_derivatives`
+  (∂g, ∂g⁻¹, ∂C, C^αβ, ∂C^αβ) does not compute.
 
 The results equal the numpy path's to round-off (the sums in another order, the normal matrices
 factored by Cholesky instead of LU; the equilibrated condition numbers from the Householder
 tridiagonal form and Laguerre's iteration for its extreme eigenvalues, as backward stable as
 LAPACK's eigvalsh: to ~eps × condition, 3e-15 on the icospheres' quadratic fits, 5e-11 at the
 quartic furrow's 5e5).  Measured on the warm 2562-node furrow step (CPU, load ~2.5): the
-geometry 14.5 → 4.4 ms, the chart calculus of the force balance 4.2 → 0.6 ms.  Wherever a node
+geometry 14.5 → 4.4 ms.  Wherever a node
 needs the numpy path's decision — a singular stencil, a zero pivot, a non-finite result — the
 kernel reports it and its caller takes the numpy path for the whole call, so errors and their
 messages are the numpy path's own (:func:`fit_weights` raises the singular-fit error itself,
 with the same nodes and message).
 
 numba is used when it is installed (``pip install -e ".[fast]"``) and ``CORTEX_NUMBA`` is not
-``0`` (:mod:`cortex.compiled`); the kernels are loaded from numba's on-disk cache on the first
-call.  Without it every function here returns None and the caller takes its numpy path.
+``0`` (:mod:`cortex.compiled`), from :data:`MIN_NODES` nodes; the kernels are loaded from numba's
+on-disk cache on the first call.  Otherwise every function here returns None and the caller
+takes its numpy path.
 """
 
 from __future__ import annotations
@@ -43,24 +43,33 @@ import numpy as np
 
 from cortex import compiled
 
-__all__ = ["available", "chart_geometry", "christoffel", "curvature_derivative", "fit_surface", "fit_weights",
-           "folded_faces", "inv_metric_derivative", "mean_curvature_gradient", "metric_derivative", "raised_curvature",
-           "slopes", "tangent_frames"]
+__all__ = ["available", "chart_geometry", "christoffel", "fit_surface", "fit_weights", "folded_faces",
+           "mean_curvature_gradient", "slopes", "tangent_frames"]
 
 _STATE = {"checked": False, "kernel": None}
 MAX_DEGREE = 4
 
 
 def available() -> bool:
-    """Whether the compiled kernels are used (numba importable and CORTEX_NUMBA not off)."""
-    return _kernel() is not None
+    """Whether the compiled kernels are used (numba importable and CORTEX_NUMBA not off; from
+    :data:`MIN_NODES` nodes)."""
+    return _module() is not None
 
 
-def _kernel():
+#: calls on fewer nodes (rows) take the numpy path (:data:`cortex.compiled.MIN_NODES`)
+MIN_NODES = compiled.MIN_NODES
+
+
+def _module():
     if not _STATE["checked"]:
         _STATE["checked"] = True
         _STATE["kernel"] = compiled.load("cortex._fit_compiled")
     return _STATE["kernel"]
+
+
+def _kernel(n_nodes: int):
+    """The compiled module for a call on ``n_nodes`` nodes, or None (numpy path)."""
+    return _module() if n_nodes >= MIN_NODES else None
 
 
 def _tables():
@@ -93,7 +102,7 @@ def _constants():
 def fit_weights(local, mask, scale, degree, check, nodes):
     """(weights, condition, degrees) of :func:`cortex.fit.fit_weights`, or None without the
     kernels or where a node needs the numpy path (then the caller recomputes the call)."""
-    kernel = _kernel()
+    kernel = _kernel(local.shape[0])
     if kernel is None:
         return None
     from cortex.fit import N_DERIV, _raise_singular
@@ -119,7 +128,7 @@ def fit_weights(local, mask, scale, degree, check, nodes):
 def slopes(local, mask, scale, degree):
     """The first pass's (N, 6) slope array of :func:`cortex.fit._slope_from_local`, or None
     without the kernels or where a node fails (the caller takes the numpy path)."""
-    kernel = _kernel()
+    kernel = _kernel(local.shape[0])
     if kernel is None:
         return None
     fallback, threshold, _ = _constants()
@@ -133,7 +142,7 @@ def fit_surface(points, stencil, mask, normals, reference, degree, realign):
     """(frame, weights, condition, degrees, shape) of :func:`cortex.fit.fit_surface` from the
     stencils and reference directions, or None without the kernels or where a node needs the
     numpy path (a singular or failed fit: the caller recomputes it, and raises its errors)."""
-    kernel = _kernel()
+    kernel = _kernel(stencil.shape[0])
     if kernel is None:
         return None
     n, width = stencil.shape
@@ -157,7 +166,7 @@ def chart_geometry(frame, shape):
     """(tangents, second, normal, metric, inv_metric, curvature, mean_curvature, dual_tangents,
     curvature_tensor) of :class:`cortex.fit.Geometry` from a fit's frames and shapes, or None
     without the kernels."""
-    kernel = _kernel()
+    kernel = _kernel(frame.shape[0])
     if kernel is None:
         return None
     n = frame.shape[0]
@@ -170,7 +179,7 @@ def chart_geometry(frame, shape):
 def folded_faces(mesh):
     """The faces :func:`cortex.fit.check_not_folded` refuses (ascending), or None without the
     kernels."""
-    kernel = _kernel()
+    kernel = _kernel(mesh.n_nodes)
     if kernel is None:
         return None
     faces = mesh.faces
@@ -181,52 +190,9 @@ def folded_faces(mesh):
     return out[:count]
 
 
-def metric_derivative(second, tangents):
-    """:attr:`cortex.fit.Geometry.metric_derivative` (N, γ, α, β), or None without the kernels."""
-    kernel = _kernel()
-    if kernel is None:
-        return None
-    out = np.empty((second.shape[0], 2, 2, 2))
-    kernel.metric_derivative(second, tangents, out)
-    return out
-
-
-def inv_metric_derivative(inv_metric, metric_derivative):
-    """:attr:`cortex.fit.Geometry.inv_metric_derivative` (N, γ, α, β), or None without the kernels."""
-    kernel = _kernel()
-    if kernel is None:
-        return None
-    out = np.empty((inv_metric.shape[0], 2, 2, 2))
-    kernel.inv_metric_derivative(inv_metric, metric_derivative, out)
-    return out
-
-
-def curvature_derivative(weights, stencil, curvature_tensor, second, tangents):
-    """:attr:`cortex.fit.Geometry.curvature_derivative` (N, γ, δ, ε), or None without the kernels."""
-    kernel = _kernel()
-    if kernel is None:
-        return None
-    out = np.empty((stencil.shape[0], 2, 2, 2))
-    kernel.curvature_derivative(weights, np.ascontiguousarray(stencil, dtype=np.int64), curvature_tensor, second,
-                                tangents, out)
-    return out
-
-
-def raised_curvature(inv_metric, inv_metric_derivative, curvature, curvature_derivative):
-    """:attr:`cortex.fit.Geometry.raised_curvature` (C^αβ (N, 2, 2), ∂_γ C^αβ (N, γ, 2, 2)), or None
-    without the kernels."""
-    kernel = _kernel()
-    if kernel is None:
-        return None
-    n = inv_metric.shape[0]
-    cup, dcup = np.empty((n, 2, 2)), np.empty((n, 2, 2, 2))
-    kernel.raised_curvature(inv_metric, inv_metric_derivative, curvature, curvature_derivative, cup, dcup)
-    return cup, dcup
-
-
 def christoffel(dual_tangents, second):
     """:attr:`cortex.fit.Geometry.christoffel` (N, γ, α, β), or None without the kernels."""
-    kernel = _kernel()
+    kernel = _kernel(dual_tangents.shape[0])
     if kernel is None:
         return None
     out = np.empty((dual_tangents.shape[0], 2, 2, 2))
@@ -236,7 +202,7 @@ def christoffel(dual_tangents, second):
 
 def mean_curvature_gradient(weights, stencil, mean_curvature, inv_metric, tangents):
     """:attr:`cortex.fit.Geometry.mean_curvature_gradient` (N, 3), or None without the kernels."""
-    kernel = _kernel()
+    kernel = _kernel(stencil.shape[0])
     if kernel is None:
         return None
     out = np.empty((stencil.shape[0], 3))
@@ -248,7 +214,7 @@ def mean_curvature_gradient(weights, stencil, mean_curvature, inv_metric, tangen
 def tangent_frames(normal, tangents):
     """(:attr:`~cortex.fit.Geometry.tangent_projectors` (N, 3, 3),
     :attr:`~cortex.fit.Geometry.tangent_basis` (N, 2, 3)), or None without the kernels."""
-    kernel = _kernel()
+    kernel = _kernel(normal.shape[0])
     if kernel is None:
         return None
     n = normal.shape[0]

@@ -16,6 +16,25 @@ pytestmark = pytest.mark.skipif(not fit_kernels.available(), reason="numba not i
                                                                     "everywhere else)")
 
 
+@pytest.fixture(autouse=True)
+def every_size(monkeypatch):
+    """The kernels on the small stencil sets and meshes here too (below MIN_NODES the fits take
+    the numpy path: test_small_meshes_take_the_numpy_path)."""
+    monkeypatch.setattr(fit_kernels, "MIN_NODES", 0)
+
+
+def test_small_meshes_take_the_numpy_path(monkeypatch):
+    monkeypatch.setattr(fit_kernels, "MIN_NODES", 600)
+    small, large = icosphere(162), icosphere(642)
+    for mesh, compiled in ((small, False), (large, True)):
+        stencil, mask = fit.select_stencils(mesh)
+        out = fit_kernels.fit_surface(mesh.points, stencil, mask, mesh.vertex_normals, fit.reference_directions(mesh, 0),
+                                      2, True)
+        assert (out is not None) == compiled
+        assert (fit_kernels.chart_geometry(np.zeros((mesh.n_nodes, 3, 3)), np.zeros((mesh.n_nodes, 6))) is not None) \
+            == compiled
+
+
 def _numpy(monkeypatch, f):
     """f() on the numpy path."""
     with monkeypatch.context() as m:
@@ -160,7 +179,7 @@ def test_condition_near_the_fallback_threshold_equals_numpy(monkeypatch):
     moved = local[1][None] + t[:, None, None] * (local[0] - local[1])[None]
     mask12 = np.repeat(mask[:1], 12, axis=0)
     scale12 = np.abs(moved).max(axis=(1, 2))
-    kernel = fit_kernels._kernel()
+    kernel = fit_kernels._module()
     for degree in (3, 4):
         _, _, alpha = fit._normal_matrices(moved, mask12, scale12, degree)
         reference, _ = fit._equilibrated_condition(alpha)
@@ -189,7 +208,7 @@ def test_eigen_extremes_against_lapack():
     positive definite ones, repeated eigenvalues (the identity, a block-diagonal one: split
     tridiagonal forms), a singular one, and extreme eigenvalues clustered to 1e-9 (no split:
     Laguerre's slow case)."""
-    kernel = fit_kernels._kernel()
+    kernel = fit_kernels._module()
     rng = np.random.default_rng(7)
     cases = []
     for m in (5, 9, 14):
@@ -230,7 +249,7 @@ def test_singular_stencil_raises_the_numpy_error(monkeypatch):
             _numpy(monkeypatch, lambda: fit_weights(local, mask, scale, degree=degree))
         assert str(fast.value) == str(slow.value)
         assert "degree-2 fit is singular at nodes [1, 3]" in str(fast.value)
-    kernel = fit_kernels._kernel()
+    kernel = fit_kernels._module()
     n, width = mask.shape
     status = np.full(n, -1, dtype=np.int8)
     kernel.fit_weights(local, mask, scale, 2, 2, 1e6, fit.SINGULAR, True, *fit_kernels._exponents(),
@@ -294,37 +313,46 @@ def test_folded_faces_equal_the_numpy_path(monkeypatch):
 
 
 def _term_scale(geo, field):
+    """The scale of the terms of a chart quantity (its round-off unit over eps)."""
     gi2 = np.abs(geo.inv_metric).max() ** 2
     e = np.abs(geo.tangents).max()
-    if field in ("metric_derivative", "inv_metric_derivative", "christoffel", "log_area_gradient"):
+    if field in ("christoffel", "log_area_gradient"):
         return np.abs(geo.second).max() * e * gi2
-    if field in ("tangent_projectors", "tangent_basis"):
-        return 1.0
     if field == "mean_curvature_gradient":
         return np.abs(geo.fit.weights[:, 1:3]).sum(axis=2).max() * np.abs(geo.mean_curvature).max() * e * gi2
-    gradient = np.abs(geo.fit.weights[:, 1:3]).sum(axis=2).max() * np.abs(geo.curvature_tensor).max()
-    return (gradient * e * e + np.abs(geo.second).max() * np.abs(geo.curvature_tensor).max() * e) * gi2
+    return 1.0  # tangent_projectors, tangent_basis: unit vectors
 
 
 @pytest.mark.parametrize("name, degree, rings", [("furrow642", 2, 1), ("jittered642", 4, 2), ("ico2562", 2, 1)])
-def test_chart_derivatives_equal_the_numpy_path(name, degree, rings, monkeypatch):
-    """The force balance's chart calculus (∂g, ∂g⁻¹, ∂C, C^αβ and ∂C^αβ, Γ, ∇H, P, the tangent
-    basis) from the same geometry,
-    to a few eps of the scale of their terms: |∂∂X| |e| |g⁻¹|² for ∂g and ∂g⁻¹ (themselves ~1e-4
-    of it in the realigned charts, A, B ≈ 0); Σ|w_γ| |C| |e|² |g⁻¹|² for ∂C and ∂C^αβ (the
-    stencil's gradient of C, 2e-4 of it on a sphere). Measured ≤ 0.75 eps of them (FMA on
-    other CPUs: 4 eps allowed)."""
+def test_chart_calculus_equals_the_numpy_path(name, degree, rings, monkeypatch):
+    """Geometry's Γ, Γ^β_βα, ∇H, P and tangent basis (the cached properties of the force balance
+    that cortex.force_kernels does not compute) from the same geometry, to a few eps of the
+    scale of their terms: |∂∂X| |e| |g⁻¹|² for Γ; Σ|w_γ| |H| |e| |g⁻¹|² for ∇H (the stencil's
+    gradient). Measured ≤ 0.71 eps of them, P and the basis bitwise (FMA on other CPUs: 4 eps
+    allowed)."""
     import copy
 
     fast = Geometry(MESHES[name](), degree=degree, rings=rings)
     slow = copy.copy(fast)
-    names = ("metric_derivative", "inv_metric_derivative", "curvature_derivative", "raised_curvature", "christoffel",
-             "log_area_gradient", "mean_curvature_gradient", "tangent_projectors", "tangent_basis")
+    names = ("christoffel", "log_area_gradient", "mean_curvature_gradient", "tangent_projectors", "tangent_basis")
     for field in names + ("_tangent_frames",):
         slow.__dict__.pop(field, None)
     _numpy(monkeypatch, lambda: [getattr(slow, field) for field in names])
     for field in names:
-        pairs = zip(fast.raised_curvature, slow.raised_curvature) if field == "raised_curvature" else \
-            [(getattr(fast, field), getattr(slow, field))]
-        for a, b in pairs:
-            assert a.shape == b.shape and np.abs(a - b).max() <= 4 * EPS * _term_scale(fast, field), field
+        a, b = getattr(fast, field), getattr(slow, field)
+        assert a.shape == b.shape and np.abs(a - b).max() <= 4 * EPS * _term_scale(fast, field), field
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered in divide:RuntimeWarning")  # the numpy path's
+def test_degenerate_stencil_takes_the_numpy_path(monkeypatch):
+    """A node whose stencil has collapsed onto it (scale 0: divisions by zero in the kernel, inf
+    and NaN under numpy's error model) is a failed fit for the kernel: the numpy path decides,
+    with its own error."""
+    local, mask, scale = _stencils()
+    local[1] = 0.0
+    scale[1] = 0.0
+    with pytest.raises(ValueError) as fast:
+        fit_weights(local, mask, scale, degree=2)
+    with pytest.raises(ValueError) as slow:
+        _numpy(monkeypatch, lambda: fit_weights(local, mask, scale, degree=2))
+    assert str(fast.value) == str(slow.value)
