@@ -18,9 +18,9 @@ import time
 
 import numpy as np
 
-CALCULUS = ("metric_derivative", "inv_metric_derivative", "curvature_derivative", "raised_curvature", "christoffel",
-            "log_area_gradient", "normal_derivative", "mean_curvature_gradient", "tangent_projectors",
-            "tangent_basis")
+# Geometry's cached properties of the force balance that the fit kernels compute (∂g, ∂g⁻¹, ∂C, C^ab,
+# ∂C^ab are cortex.force_kernels')
+CALCULUS = ("christoffel", "log_area_gradient", "mean_curvature_gradient", "tangent_projectors", "tangent_basis")
 
 
 def main(argv=None) -> int:
@@ -124,7 +124,7 @@ def main(argv=None) -> int:
                     getattr(g, name)
             return run if use_kernel else numpy_path(run)
 
-        rows["chart calculus of the forces (cached properties)"] = (cpu(calculus(False)), cpu(calculus(True)))
+        rows["Γ, Γ^b_ba, ∇H, P, tangent basis (cached properties)"] = (cpu(calculus(False)), cpu(calculus(True)))
     print(f"n={args.n_nodes} degree={deg} rings={rings}: CPU ms (thread_time medians of {reps}), "
           f"load {'/'.join(f'{x:.1f}' for x in os.getloadavg())}")
     print(f"  {'part':50s} {'numpy':>8s} {'numba':>8s}")
