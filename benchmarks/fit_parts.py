@@ -37,7 +37,7 @@ def main(argv=None) -> int:
     from cortex.bench import _furrow_model, _step
 
     deg, rings, reps = args.degree, args.rings, args.repeats
-    kernel = FK._kernel()
+    kernel = FK._module()
     if kernel is None:
         print("the compiled kernels are off (numba missing or CORTEX_NUMBA=0): nothing to compare")
         return 1
