@@ -22,6 +22,8 @@ FUZZ = settings(deadline=None, max_examples=150, suppress_health_check=[HealthCh
 def _mutate(points, faces, kind, i, j, value):
     p, f = np.array(points, dtype=float), np.array(faces)
     nf, n = len(f), len(p)
+    if nf == 0 or n == 0:  # an earlier mutation left nothing to mutate
+        return p, f
     i, j = i % nf, j % nf
     if kind == "flip":
         f[i] = f[i, ::-1]
@@ -34,11 +36,12 @@ def _mutate(points, faces, kind, i, j, value):
     elif kind == "repeat":
         f[i, 1] = f[i, 0]
     elif kind == "nan":
-        p[i % n, j % 3] = np.nan if value < 0.5 else np.inf
+        p[i % n, j % p.shape[1]] = np.nan if value < 0.5 else np.inf
     elif kind == "coincide":
         p[i % n] = p[j % n]
     elif kind == "collapse":
-        p[f[i, 1]] = p[f[i, 0]] + value * 1e-14
+        # the face's own nodes, wrapped into range (an earlier "index" mutation may have moved them out)
+        p[int(f[i, 1]) % n] = p[int(f[i, 0]) % n] + value * 1e-14
     elif kind == "scale":
         p = p * (value - 0.5) * 1e6
     elif kind == "swap":
