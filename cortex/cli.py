@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 # MODEL.md accuracy targets for the l = 2..4 mixture on icospheres: N -> (fixed, deformable) E_2
 E2_TARGETS = {2562: (5e-3, 2e-3), 10242: (1.5e-3, 5e-4)}
@@ -497,6 +498,13 @@ def _cmd_export_vtk(args) -> int:
 # --------------------------------------------------------------------------- main
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    """Warnings of a command as one line each, ``warning: …`` (as errors are ``error: …``),
+    without the source line Python's default shows."""
+    kind = "" if issubclass(category, UserWarning) else f" ({category.__name__})"
+    print(f"warning{kind}: {message}", file=sys.stderr if file is None else file)
+
+
 def main(argv=None) -> int:
     """Run the ``cortex`` command line; returns the exit status (0 ok, 1 error, 2 usage)."""
     parser = build_parser()
@@ -504,6 +512,12 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version (0) and usage errors (2)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    with warnings.catch_warnings():
+        warnings.showwarning = _one_line_warning
+        return _run(args)
+
+
+def _run(args) -> int:
     try:
         return int(args.func(args))
     except (ValueError, OSError) as exc:  # ValueError includes numpy.linalg.LinAlgError

@@ -197,8 +197,11 @@ def test_cli_stability_refuses_bad_input_in_one_line(tmp_path, capsys, args, mes
     config.write_text("mesh: {n_nodes: 42}\ntime: {integrator: explicit-euler, dt: 0.01}\n")
     out = ["-o", str(tmp_path / "cell.nc")] if "-o" not in args else []
     assert main(["stability", str(config), *out, *args]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith(message), err
+    lines = capsys.readouterr().err.splitlines()
+    # one error line, last; before it at most one-line warnings (model=axisymmetric: the config's
+    # mesh.n_nodes is ignored)
+    assert lines and lines[-1].startswith(message), lines
+    assert all(line.startswith("warning: ") for line in lines[:-1]), lines
     assert not (tmp_path / "cell.nc").exists()
 
 
