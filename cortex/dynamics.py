@@ -296,12 +296,17 @@ class SurfaceModel(Model):
         if reg.get("flips") and reg.get("method", "none") == "none":
             raise ValueError("mesh.regularisation.flips: true needs a mesh.regularisation.method other than none "
                              "(the flips come with the sweeps), got method none")
+        if reg.get("remesh") and reg.get("method", "none") == "none":
+            raise ValueError("mesh.regularisation.remesh: true needs a mesh.regularisation.method other than none "
+                             "(the remeshing comes with the sweeps), got method none")
         if reg.get("method", "none") != "none" and not self.fixed_shape:
             from cortex.regularise import Regulariser
 
             self.regulariser = Regulariser(self.mesh0, reg["method"], float(reg.get("strength", 0.5)),
-                                           geometry_of=self.geometry, flips=reg.get("flips", False))
-        self.flips = self.regulariser is not None and self.regulariser.flips
+                                           geometry_of=self.geometry, flips=reg.get("flips", False),
+                                           remesh=reg.get("remesh", False), remesh_ratio=reg.get("remesh_ratio"))
+        # the connectivity may change (the trajectory then stores the faces of every frame)
+        self.flips = self.regulariser is not None and (self.regulariser.flips or self.regulariser.remeshing)
         # the fill-reducing ordering from the initial shape, whatever step a run starts (or resumes) at
         self.reach = matrix_reach(self.method, self.fit["rings"])
         node_order(self.mesh0, self.reach)
@@ -386,15 +391,23 @@ class SurfaceModel(Model):
         (:meth:`cortex.regularise.Regulariser.flip`; no node moves, so no field is remapped for
         them) and keeps the volume from before them.  A flipped mesh has a new connectivity: its
         fill-reducing ordering is computed here, from the shape at the flip (a checkpoint stores
-        it with the faces, :meth:`checkpoint`), and the solver's reuse is forgotten."""
+        it with the faces, :meth:`checkpoint`), and the solver's reuse is forgotten.
+
+        With ``mesh.regularisation.remesh`` a pass of paired edge collapses and splits
+        (:meth:`cortex.regularise.Regulariser.remesh`, N kept) comes first; its remap of the fields
+        is composed with the sweep's (the returned W carries the fields through both), and the
+        flips and the sweep run on the remeshed connectivity."""
         if self.regulariser is None or state.step % self.regularise_every:
             return state, None
         t0 = time.perf_counter()
-        mesh = self.regulariser.flip(state.mesh)
+        mesh, carried = self.regulariser.remesh(state.mesh, self.geometry(state.mesh))
+        mesh = self.regulariser.flip(mesh)
         if mesh is not state.mesh:
             node_order(mesh, self.reach)
             self.reset_reuse()
         points, remap = self.regulariser.step(mesh, self.geometry(mesh), volume=float(state.mesh.volume))
+        if carried is not None:  # the fields at the remeshed nodes first, then the sweep's
+            remap = (remap @ carried).tocsr()
         labels = remap @ (state.labels if state.labels is not None else state.mesh.points)
         zeta = self.tension_of(labels)
         new = SurfaceState(mesh.moved(points), zeta, state.t, state.step, dict(state.extra), labels)
@@ -407,7 +420,7 @@ class SurfaceModel(Model):
                "t": np.float64(state.t), "step": np.int64(state.step)}
         if state.labels is not None:
             out["labels"] = (("node", "xyz"), np.array(state.labels))
-        if state.mesh.topology_cache is not self.mesh0.topology_cache:  # flipped: the connectivity and its ordering
+        if state.mesh.topology_cache is not self.mesh0.topology_cache:  # flipped/remeshed: the connectivity and its ordering
             out["faces"] = (("face", "three"), np.array(state.mesh.faces))
             out["node_order"] = (("node",), np.array(node_order(state.mesh, self.reach)))
         return out

@@ -86,8 +86,8 @@ import scipy.sparse as sp
 from cortex.fit import D_ETA, D_ETAETA, D_XI, D_XIETA, D_XIXI, VALUE, Geometry
 from cortex.mesh import triangle_qualities
 
-__all__ = ["METHODS", "Regulariser", "reference_weights", "uniform_weights", "interpolation_matrix",
-           "tangential_shift", "spring_pull", "triangle_qualities", "keep_volume"]
+__all__ = ["METHODS", "Regulariser", "reference_weights", "uniform_weights", "interpolation_matrix", "fit_rows",
+           "tangential_shift", "spring_pull", "isotropic_lengths", "triangle_qualities", "keep_volume"]
 
 #: The methods this module implements (the enum of ``mesh.regularisation.method`` in
 #: cortex/schemas/run.yaml, its single source, must match: a test checks it).
@@ -169,10 +169,48 @@ def spring_pull(mesh) -> np.ndarray:
     safe, mask = _ring(mesh)
     edges = mesh.points[safe] - mesh.points[:, None, :]
     length = np.linalg.norm(edges, axis=2)
-    size = np.sqrt(12.0 * mesh.node_areas / (np.sqrt(3.0) * mesh.valence))
+    size = isotropic_lengths(mesh)
     rest = 0.5 * (size[:, None] + size[safe])
     stretch = np.where(mask, (length - rest) / np.where(mask, length, 1.0), 0.0)
     return np.einsum("nk,nki->ni", stretch, edges) / mesh.valence[:, None]
+
+
+def isotropic_lengths(mesh) -> np.ndarray:
+    """L_ν = (12 A_ν/(√3 k_ν))^½ (N,) [R]: the edge of k_ν equilateral triangles of the node area A_ν
+    (valence k_ν); the rest lengths of :func:`spring_pull` and the target of :mod:`cortex.remesh`.
+
+    >>> from cortex.mesh import icosphere
+    >>> m = icosphere(642)
+    >>> bool(abs(isotropic_lengths(m).mean() / m.mean_edge_length - 1) < 0.03)
+    True
+    """
+    return np.sqrt(12.0 * mesh.node_areas / (np.sqrt(3.0) * mesh.valence))
+
+
+def _basis(geometry: Geometry, local: np.ndarray) -> np.ndarray:
+    """The quadratic Taylor basis (M, n_deriv) at the in-plane points ``local`` (M, 2)."""
+    xi, eta = local[:, 0], local[:, 1]
+    basis = np.zeros((len(xi), geometry.fit.weights.shape[1]))
+    basis[:, VALUE] = 1.0
+    basis[:, D_XI], basis[:, D_ETA] = xi, eta
+    basis[:, D_XIXI], basis[:, D_ETAETA], basis[:, D_XIETA] = 0.5 * xi * xi, 0.5 * eta * eta, xi * eta
+    return basis
+
+
+def fit_rows(geometry: Geometry, nodes: np.ndarray, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(weights, stencil), both (M, K+1): the local quadratic fit of each of ``nodes`` (M,) evaluated
+    at the in-plane point ``local`` (M, 2) [R] of its chart, Σ_a weights[m, a] f[stencil[m, a]]
+    (0 on the stencil's padding) — the rows of :func:`interpolation_matrix` for those nodes.
+
+    >>> from cortex.mesh import icosphere
+    >>> m = icosphere(162)
+    >>> w, s = fit_rows(Geometry(m), np.array([3]), np.zeros((1, 2)))
+    >>> bool(np.allclose(w[0] @ m.points[s[0]], m.points[3]))
+    True
+    """
+    nodes = np.asarray(nodes, dtype=np.int64)
+    weights = np.einsum("nk,nka->na", _basis(geometry, np.asarray(local, dtype=float)), geometry.fit.weights[nodes])
+    return weights * geometry.fit.mask[nodes], geometry.fit.stencil[nodes]
 
 
 def interpolation_matrix(geometry: Geometry, local: np.ndarray) -> sp.csr_matrix:
@@ -189,12 +227,7 @@ def interpolation_matrix(geometry: Geometry, local: np.ndarray) -> sp.csr_matrix
     >>> bool(np.allclose(W @ m.points, m.points))
     True
     """
-    xi, eta = local[:, 0], local[:, 1]
-    basis = np.zeros((len(xi), geometry.fit.weights.shape[1]))
-    basis[:, VALUE] = 1.0
-    basis[:, D_XI], basis[:, D_ETA] = xi, eta
-    basis[:, D_XIXI], basis[:, D_ETAETA], basis[:, D_XIETA] = 0.5 * xi * xi, 0.5 * eta * eta, xi * eta
-    row_weights = np.einsum("nk,nka->na", basis, geometry.fit.weights)  # (N, K+1)
+    row_weights = np.einsum("nk,nka->na", _basis(geometry, local), geometry.fit.weights)  # (N, K+1)
     stencil, mask = geometry.fit.stencil, geometry.fit.mask
     n, width = stencil.shape
     rows = np.repeat(np.arange(n), width)
@@ -229,6 +262,8 @@ class Regulariser:
     strength : ω in (0, 1], the fraction of the way to the weighted 1-ring mean per sweep.
     geometry_of : optional callable mesh -> Geometry (e.g. a model's cached fits).
     flips : Delaunay edge flips before each sweep (:meth:`flip`).
+    remesh, remesh_ratio : paired edge collapses and splits before the flips (:meth:`remesh`,
+        :mod:`cortex.remesh`; ``remesh_ratio`` > 1 the short/long threshold).
 
     Weights on a flipped connectivity: a node whose 1-ring is still its ring on ``reference``
     keeps its reference weights, a node whose 1-ring changed takes the umbrella weights
@@ -237,7 +272,7 @@ class Regulariser:
     """
 
     def __init__(self, reference, method: str = "laplacian", strength: float = 0.5, geometry_of=None,
-                 flips: bool = False):
+                 flips: bool = False, remesh: bool = False, remesh_ratio: float | None = None):
         if method not in METHODS:
             raise ValueError(f"mesh.regularisation.method: unknown method {method!r} (choose from {', '.join(METHODS)})")
         strength = float(strength)
@@ -247,7 +282,14 @@ class Regulariser:
             raise ValueError(f"mesh.regularisation.flips: must be true or false, got {flips!r}")
         if flips and method == "none":
             raise ValueError("mesh.regularisation.flips: needs a method other than none (the flips come with the sweeps)")
+        if not isinstance(remesh, (bool, np.bool_)):
+            raise ValueError(f"mesh.regularisation.remesh: must be true or false, got {remesh!r}")
+        if remesh and method == "none":
+            raise ValueError("mesh.regularisation.remesh: needs a method other than none (the remeshing comes with the sweeps)")
+        if remesh and not (isinstance(remesh_ratio, (int, float)) and remesh_ratio > 1.0):
+            raise ValueError(f"mesh.regularisation.remesh_ratio: must be a number > 1, got {remesh_ratio!r}")
         self.method, self.strength, self.flips = method, strength, bool(flips)
+        self.remeshing, self.remesh_ratio = bool(remesh), remesh_ratio
         self.geometry_of = geometry_of or Geometry
         self.reference = reference
         if method in ("laplacian", "isotropic"):
@@ -278,6 +320,18 @@ class Regulariser:
             ref_w[:, :k] = self.weights[:, :k]
             cache[key] = (ring, np.where(same[:, None], ref_w, uniform))
         return cache[key]
+
+    def remesh(self, mesh, geometry: Geometry | None = None):
+        """(mesh, W): ``mesh`` after one pass of paired edge collapses and splits
+        (:func:`cortex.remesh.remesh`; a new :class:`cortex.mesh.Mesh`, N kept) and the remap W of
+        the nodal fields, or (``mesh``, None) when nothing changes (or ``remesh`` is off)."""
+        if not self.remeshing:
+            return mesh, None
+        from cortex.remesh import remesh
+
+        geometry = geometry if geometry is not None else self.geometry_of(mesh)
+        new, remap, _ = remesh(mesh, geometry, self.remesh_ratio)
+        return new, remap
 
     def flip(self, mesh):
         """``mesh`` after Delaunay edge flips (:func:`cortex.flips.flip_edges`): a new

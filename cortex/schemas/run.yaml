@@ -135,6 +135,27 @@ properties:
             type: boolean
             default: false
             x-model: 3d
+          remesh:
+            description: >-
+              Node-count-preserving remeshing before the flips of every sweep (cortex.remesh): each
+              pass pairs edge collapses of short edges with splits of long ones (relative to the
+              local isotropic length of the node areas, threshold remesh_ratio), the freed node
+              re-used at the split; the two nodes of a collapse merge, and a split node appears, on
+              the local surface fit, which also carries the fields there. Guarded against folds,
+              non-manifold collapses, valences outside 4..8 and bad triangles. Changes the
+              connectivity (face_nodes_t like flips); needs a method other than none.
+            type: boolean
+            default: false
+            x-model: 3d
+          remesh_ratio:
+            description: >-
+              With remesh: an edge is short below 1/remesh_ratio and long above remesh_ratio times
+              its local isotropic length (l/L of a row lattice of spacing s and row spacing h is
+              about 0.93 (s/h)^(+-1/2); a fresh icosphere is within 0.88-1.13). > 1.
+            type: number
+            exclusiveMinimum: 1
+            default: 1.5
+            x-model: 3d
   physics:
     description: Material parameters of the shell (units eta_s, R, t_a).
     type: object

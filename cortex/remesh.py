@@ -1,0 +1,263 @@
+"""Node-count-preserving remeshing: paired edge collapse and edge split (issue 11, item 2).
+
+Why.  Sliding nodes (:mod:`cortex.regularise`) and Delaunay flips (:mod:`cortex.flips`) keep the
+number of nodes in every ring row of a deepening neck: its triangles become needles, short
+around the ring and long along the meridian (2562 nodes at R_f = 0.33: 0.025 × 0.080 R), and a
+staggered row lattice is Delaunay at any aspect ratio, so no flip cures them.  Only a change of
+the node count *per row* does: a row around the neck must lose nodes and the meridian must gain
+rows.  With N fixed (the trajectory's node dimension, checkpoints and solver set-up stay as
+they are) every removed node is re-used at once: one pass pairs
+
+* an **edge collapse** of a short edge (a, b) — a and b merge at the point of the fitted surface
+  over the edge's midpoint (the local fit of the endpoint with the better fit condition), the
+  two triangles on the edge vanish, b's other triangles take a — with
+* an **edge split** of a long edge (u, v) — the freed index b becomes a new node on the fitted
+  surface over the midpoint of (u, v) (the fit of the better conditioned endpoint), and the two
+  triangles (u, v, x), (v, u, y) on the edge become (u, m, x), (m, v, x), (v, m, y), (m, u, y)
+  (the two new ones in the collapse's freed face slots: the face count is kept too).
+
+Short and long are relative to the local isotropic edge length of the node areas,
+L_ab = ½(L_a + L_b), L_ν = (12 A_ν/(√3 k_ν))^½ (:func:`cortex.regularise.isotropic_lengths`):
+an edge is short when l < L/ρ and long when l > ρL (``ratio`` ρ > 1, ``mesh.regularisation.
+remesh_ratio``).  On a lattice of rows spaced h with spacing s along them l/L ≈ 0.93 (s/h)^±½,
+so with ρ = 1.5 a neck's ring edges and its meridional edges qualify together once h/s > 2.6
+(triangle quality 0.6), and a fresh icosphere (l/L within 0.88–1.13) has none: a remeshed run
+starts as the unremeshed one.  Because the target is local the node that a neck's ring row
+loses is, as a rule, re-used in the neck (the shortest collapse pairs with the longest split).
+
+Guards (each op is checked on the current mesh; the ops of one pass are applied together):
+
+* collapse: the link condition (a and b share exactly the two neighbours c, d of the edge's
+  triangles: the mesh stays a closed manifold), the merged node's valence k_a + k_b − 4 ≤
+  ``max_valence`` and k_c − 1, k_d − 1 ≥ ``min_valence``; no triangle of the merged node turns by
+  more than MAX_TURN from its old normal, and none is worse than min(``quality_floor``, the worst
+  old triangle around a and b);
+* split: k_x + 1, k_y + 1 ≤ ``max_valence`` (the new node has valence 4, so ``min_valence`` ≤ 4);
+  the four new triangles turn by less than MAX_TURN and are not worse than min(``quality_floor``,
+  the worse old one);
+* independence: an op's nodes (collapse: a, b and their 1-rings; split: u, v, x, y) must not be
+  nodes or 1-ring neighbours of an op taken before in the same pass (candidates in order:
+  shortest collapse, longest split).
+
+Fields.  No node of an unchanged index moves, so the remap W (``W @ f``: the field at the new
+nodes) has identity rows except two per pair: the merged node's row evaluates the local fit of
+its source endpoint at the merged point, the new node's row that of its source at the split
+point (rows of :func:`cortex.regularise.fit_rows`).  W reproduces linear fields exactly and a
+smooth field to the quadratic fit's accuracy (O(h³)); W applied to the positions gives the new
+positions (the points on the fits).  The connectivity changes: a new :class:`cortex.mesh.Mesh`
+with a fresh ``topology_cache``.
+
+Units: lengths in R; ``ratio`` and qualities dimensionless.
+
+>>> from cortex.mesh import icosphere
+>>> from cortex.fit import Geometry
+>>> m = icosphere(642)
+>>> new, W, pairs = remesh(m, Geometry(m), ratio=1.5)        # nothing to do on an icosphere
+>>> new is m, W is None, pairs
+(True, True, 0)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from cortex.flips import edge_quads
+from cortex.mesh import Mesh, triangle_qualities
+from cortex.regularise import fit_rows, isotropic_lengths
+
+__all__ = ["MIN_VALENCE", "MAX_VALENCE", "QUALITY_FLOOR", "MAX_TURN", "remesh", "edge_ratios"]
+
+#: Smallest valence a collapse may leave at the two nodes opposite the edge (a split node has 4).
+MIN_VALENCE = 4
+#: Largest valence a collapse (merged node) or a split (the two opposite nodes) may make.
+MAX_VALENCE = 8
+#: A new triangle must not be worse than min(QUALITY_FLOOR, the worst old triangle it replaces).
+QUALITY_FLOOR = 0.3
+#: Largest angle [degrees] between a changed triangle's new normal and its old one.
+MAX_TURN = 30.0
+
+
+def edge_ratios(mesh):
+    """(quads, ratio): every edge as its quadrilateral (:func:`cortex.flips.edge_quads`) and its
+    length over the local isotropic length ½(L_a + L_b) (module docstring).
+
+    >>> from cortex.mesh import icosphere
+    >>> r = edge_ratios(icosphere(2562))[1]
+    >>> bool(0.85 < r.min() and r.max() < 1.15)
+    True
+    """
+    quads = edge_quads(mesh.faces, mesh.n_nodes)
+    a, b = quads[0], quads[1]
+    p = mesh.points
+    size = isotropic_lengths(mesh)
+    return quads, np.linalg.norm(p[b] - p[a], axis=1) / (0.5 * (size[a] + size[b]))
+
+
+def _unit(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _normals(tri):
+    """Unit normals (M, 3) of triangles given by their corner points (M, 3, 3)."""
+    return _unit(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))
+
+
+class _Pass:
+    """The state of one remeshing pass: the mesh, its incidences and the nodes already locked."""
+
+    def __init__(self, mesh, geometry, min_valence, max_valence, quality_floor):
+        self.mesh, self.geometry = mesh, geometry
+        self.points, self.faces = mesh.points, mesh.faces
+        self.valence = mesh.valence
+        self.min_valence, self.max_valence, self.floor = int(min_valence), int(max_valence), float(quality_floor)
+        self.cos_turn = np.cos(np.radians(MAX_TURN))
+        order = np.argsort(self.faces.ravel(), kind="stable")
+        self.face_ptr = np.concatenate([[0], np.cumsum(np.bincount(self.faces.ravel(), minlength=mesh.n_nodes))])
+        self.face_idx = order // 3
+        self.quality = triangle_qualities(self.points, self.faces)
+        self.normal = mesh.face_normals
+        self.locked = np.zeros(mesh.n_nodes, dtype=bool)
+
+    def ring(self, i):
+        return self.mesh.ring_idx[self.mesh.ring_ptr[i]:self.mesh.ring_ptr[i + 1]]
+
+    def faces_of(self, i):
+        return self.face_idx[self.face_ptr[i]:self.face_ptr[i + 1]]
+
+    def lock(self, nodes):
+        nodes = np.asarray(nodes)
+        self.locked[nodes] = True
+        self.locked[self.mesh.ring_idx[np.concatenate([np.arange(self.mesh.ring_ptr[k], self.mesh.ring_ptr[k + 1])
+                                                       for k in nodes])]] = True
+
+    def source(self, i, j):
+        """The endpoint whose fit carries the new point (the better conditioned, ties: i)."""
+        cond = self.geometry.fit.condition
+        return j if cond[j] < cond[i] else i
+
+    def on_fit(self, source, target):
+        """(row weights (K+1,), stencil (K+1,), point (3,)): the fit of ``source`` over the in-plane
+        point of ``target`` (3,)."""
+        frame = self.geometry.fit.frame[source]
+        local = frame[:2] @ (target - self.points[source])
+        weights, stencil = fit_rows(self.geometry, np.array([source]), local[None, :])
+        return weights[0], stencil[0], weights[0] @ self.points[stencil[0]]
+
+    def acceptable(self, new_tri, old_normals, old_quality) -> bool:
+        """No new triangle turned by more than MAX_TURN or worse than the quality floor."""
+        if np.any(np.einsum("mi,mi->m", _normals(new_tri), old_normals) < self.cos_turn):
+            return False
+        q = triangle_qualities(new_tri.reshape(-1, 3), np.arange(3 * len(new_tri)).reshape(-1, 3))
+        return bool(q.min() >= min(self.floor, old_quality))
+
+    def collapse(self, a, b, c, d, f1, f2):
+        """The collapse op of edge (a, b) (None if a guard refuses it)."""
+        ra, rb = self.ring(a), self.ring(b)
+        core = np.unique(np.concatenate([[a, b], ra, rb]))
+        if self.locked[core].any() or c == d:
+            return None
+        if set(ra.tolist()) & set(rb.tolist()) != {int(c), int(d)}:
+            return None  # the link condition
+        v = self.valence
+        if v[a] + v[b] - 4 > self.max_valence or min(v[c], v[d]) - 1 < self.min_valence:
+            return None
+        src = self.source(a, b)
+        weights, stencil, x = self.on_fit(src, 0.5 * (self.points[a] + self.points[b]))
+        around = np.setdiff1d(np.union1d(self.faces_of(a), self.faces_of(b)), [f1, f2])
+        tri_nodes = np.where(self.faces[around] == b, a, self.faces[around])
+        tri = self.points[tri_nodes]
+        tri[tri_nodes == a] = x
+        if not self.acceptable(tri, self.normal[around], float(self.quality[np.concatenate([around, [f1, f2]])].min())):
+            return None
+        return dict(kind="collapse", core=core, keep=int(a), free=int(b), faces=(int(f1), int(f2)),
+                    changed=around, weights=weights, stencil=stencil, point=x)
+
+    def split(self, u, v, x, y, g1, g2):
+        """The split op of edge (u, v) (None if a guard refuses it)."""
+        core = np.array([u, v, x, y])
+        if self.locked[core].any() or x == y:
+            return None
+        if max(self.valence[x], self.valence[y]) + 1 > self.max_valence:
+            return None
+        src = self.source(u, v)
+        weights, stencil, m = self.on_fit(src, 0.5 * (self.points[u] + self.points[v]))
+        p = self.points
+        tri = np.array([[p[u], m, p[x]], [m, p[v], p[x]], [p[v], m, p[y]], [m, p[u], p[y]]])
+        old = self.normal[[g1, g1, g2, g2]]
+        if not self.acceptable(tri, old, float(min(self.quality[g1], self.quality[g2]))):
+            return None
+        return dict(kind="split", core=core, edge=(int(u), int(v), int(x), int(y)), faces=(int(g1), int(g2)),
+                    weights=weights, stencil=stencil, point=m)
+
+
+def remesh(mesh, geometry, ratio: float, min_valence: int = MIN_VALENCE, max_valence: int = MAX_VALENCE,
+           quality_floor: float = QUALITY_FLOOR, max_pairs: int | None = None):
+    """(mesh, W, pairs): one pass of paired edge collapses and splits (module docstring) of the
+    closed ``mesh`` with its local fits ``geometry`` (:class:`cortex.fit.Geometry` of ``mesh``).
+
+    Returns the new :class:`cortex.mesh.Mesh` (same N and face count, a fresh ``topology_cache``),
+    the sparse (N, N) remap W of the nodal fields and the number of collapse–split pairs; when no
+    pair passes the guards, (``mesh``, None, 0).  ``ratio`` > 1: an edge is short below 1/ratio
+    and long above ratio times its local isotropic length; ``max_pairs``: at most this many pairs.
+    """
+    ratio = float(ratio)
+    if not ratio > 1.0:
+        raise ValueError(f"mesh.regularisation.remesh_ratio: must be > 1, got {ratio!r}")
+    if not 3 <= int(min_valence) <= 4:
+        raise ValueError(f"remesh: min_valence must be 3 or 4 (a split node has valence 4), got {min_valence!r}")
+    quads, rho = edge_ratios(mesh)
+    short = np.flatnonzero(rho < 1.0 / ratio)
+    long = np.flatnonzero(rho > ratio)
+    if not short.size or not long.size:
+        return mesh, None, 0
+    short = short[np.argsort(rho[short], kind="stable")]
+    long = long[np.argsort(-rho[long], kind="stable")]
+    state = _Pass(mesh, geometry, min_valence, max_valence, quality_floor)
+    limit = np.inf if max_pairs is None else int(max_pairs)
+    pairs, i, j = [], 0, 0
+    while len(pairs) < limit:
+        col = None
+        while col is None and i < len(short):  # a loop over the (few) candidate edges, not over the nodes
+            col = state.collapse(*(int(q[short[i]]) for q in quads))
+            i += 1
+        if col is None:
+            break
+        state.lock(col["core"])  # so that the split is independent of it
+        spl = None
+        while spl is None and j < len(long):
+            spl = state.split(*(int(q[long[j]]) for q in quads))
+            j += 1
+        if spl is None:
+            break
+        state.lock(spl["core"])
+        pairs.append((col, spl))
+    if not pairs:
+        return mesh, None, 0
+    return _apply(mesh, pairs) + (len(pairs),)
+
+
+def _apply(mesh, pairs):
+    """(new mesh, W) of the chosen (collapse, split) pairs."""
+    n = mesh.n_nodes
+    faces = np.array(mesh.faces, dtype=np.int64, copy=True)
+    rows = {}
+    for col, spl in pairs:
+        a, b = col["keep"], col["free"]
+        around = col["changed"]
+        faces[around] = np.where(faces[around] == b, a, faces[around])
+        rows[a] = (col["weights"], col["stencil"])
+        u, v, x, y = spl["edge"]
+        g1, g2 = spl["faces"]
+        f1, f2 = col["faces"]
+        m = b  # the freed index is the new node
+        faces[g1], faces[f1] = (u, m, x), (m, v, x)
+        faces[g2], faces[f2] = (v, m, y), (m, u, y)
+        rows[m] = (spl["weights"], spl["stencil"])
+    changed = np.array(sorted(rows))
+    keep = np.setdiff1d(np.arange(n), changed)
+    r = [keep, np.repeat(changed, [len(rows[k][0]) for k in changed])]
+    c = [keep, np.concatenate([rows[k][1] for k in changed])]
+    w = [np.ones(len(keep)), np.concatenate([rows[k][0] for k in changed])]
+    remap = sp.csr_matrix((np.concatenate(w), (np.concatenate(r), np.concatenate(c))), shape=(n, n))
+    return Mesh(remap @ mesh.points, faces), remap
