@@ -6,7 +6,7 @@ study) or ``time.t_end``.  :func:`reachable_depth` makes one row per run (dimens
 
 * ``n_nodes``, ``integrator``, ``dt``, ``fit``, ``regularisation`` — the run (``fit`` e.g.
   ``quadratic 1-ring collocation``; ``isotropic-flips``: the method with
-  ``mesh.regularisation.flips``);
+  ``mesh.regularisation.flips``, ``-remesh`` with ``mesh.regularisation.remesh``);
 * ``status``, ``reason``, ``end_time`` [t_a], ``furrow_radius`` [R] — where and why it ended
   (the furrow radius of its last step: the reachable depth);
 * ``min_triangle_quality``, ``max_fit_condition``, ``max_volume_drift`` — the mesh at the end;
@@ -57,9 +57,10 @@ def furrow_curve(ds, name="furrow_radius"):
 
 def _regularisation(ds) -> str:
     """The run's ``mesh.regularisation.method``, with ``-flips`` appended when it flipped edges
-    (``mesh.regularisation.flips``)."""
+    (``mesh.regularisation.flips``) and ``-remesh`` when it remeshed (``mesh.regularisation.remesh``)."""
     method = str(ds.attrs.get("mesh_regularisation_method", "none"))
-    return method + "-flips" if int(ds.attrs.get("mesh_regularisation_flips", 0) or 0) else method
+    method += "-flips" if int(ds.attrs.get("mesh_regularisation_flips", 0) or 0) else ""
+    return method + "-remesh" if int(ds.attrs.get("mesh_regularisation_remesh", 0) or 0) else method
 
 
 def _fit(ds) -> str:

@@ -272,7 +272,8 @@ class Regulariser:
     """
 
     def __init__(self, reference, method: str = "laplacian", strength: float = 0.5, geometry_of=None,
-                 flips: bool = False, remesh: bool = False, remesh_ratio: float | None = None):
+                 flips: bool = False, remesh: bool = False, remesh_ratio: float | None = None,
+                 remesh_target: str = "local"):
         if method not in METHODS:
             raise ValueError(f"mesh.regularisation.method: unknown method {method!r} (choose from {', '.join(METHODS)})")
         strength = float(strength)
@@ -289,7 +290,7 @@ class Regulariser:
         if remesh and not (isinstance(remesh_ratio, (int, float)) and remesh_ratio > 1.0):
             raise ValueError(f"mesh.regularisation.remesh_ratio: must be a number > 1, got {remesh_ratio!r}")
         self.method, self.strength, self.flips = method, strength, bool(flips)
-        self.remeshing, self.remesh_ratio = bool(remesh), remesh_ratio
+        self.remeshing, self.remesh_ratio, self.remesh_target = bool(remesh), remesh_ratio, remesh_target
         self.geometry_of = geometry_of or Geometry
         self.reference = reference
         if method in ("laplacian", "isotropic"):
@@ -330,7 +331,7 @@ class Regulariser:
         from cortex.remesh import remesh
 
         geometry = geometry if geometry is not None else self.geometry_of(mesh)
-        new, remap, _ = remesh(mesh, geometry, self.remesh_ratio)
+        new, remap, _ = remesh(mesh, geometry, self.remesh_ratio, self.remesh_target)
         return new, remap
 
     def flip(self, mesh):

@@ -66,7 +66,8 @@ from cortex.flips import edge_quads
 from cortex.mesh import Mesh, triangle_qualities
 from cortex.regularise import fit_rows, isotropic_lengths
 
-__all__ = ["MIN_VALENCE", "MAX_VALENCE", "QUALITY_FLOOR", "MAX_TURN", "remesh", "edge_ratios"]
+__all__ = ["MIN_VALENCE", "MAX_VALENCE", "QUALITY_FLOOR", "MAX_TURN", "TARGETS", "remesh", "edge_ratios",
+           "curvature_lengths"]
 
 #: Smallest valence a collapse may leave at the two nodes opposite the edge (a split node has 4).
 MIN_VALENCE = 4
@@ -78,9 +79,36 @@ QUALITY_FLOOR = 0.3
 MAX_TURN = 30.0
 
 
-def edge_ratios(mesh):
+def curvature_lengths(mesh, geometry) -> np.ndarray:
+    """Target edge lengths L_ν (N,) [R] graded by the curvature with the mesh's node count:
+    L_ν = c m_ν^(-1/2), m_ν = 1 + ½ R² |C|²_ν (|C|² = κ₁² + κ₂² of the fitted curvature tensor,
+    averaged with the 1-ring: 2 on a sphere of radius R = 1, so m = 2 there), and c such that an
+    equilateral lattice of these lengths has N nodes, Σ_ν A_ν m_ν / (½√3 c²) = N.  Sphere: the
+    uniform ½√3 L² = A/N; a neck of radius r needs |C|⁻¹ ~ r: edges ~ c r/√½ where it is deep.
+
+    >>> from cortex.mesh import icosphere
+    >>> from cortex.fit import Geometry
+    >>> m = icosphere(642)
+    >>> L = curvature_lengths(m, Geometry(m))
+    >>> bool(np.ptp(L) < 1e-3 * L.mean()), bool(abs(0.5 * np.sqrt(3) * L.mean() ** 2 * m.n_nodes / m.area - 1) < 2e-3)
+    (True, True)
+    """
+    c2 = np.einsum("nij,nij->n", geometry.curvature_tensor, geometry.curvature_tensor)
+    c2 = 0.5 * (c2 + np.add.reduceat(c2[mesh.ring_idx], mesh.ring_ptr[:-1]) / mesh.valence)
+    monitor = 1.0 + 0.5 * c2
+    scale2 = float(mesh.node_areas @ monitor) / (0.5 * np.sqrt(3.0) * mesh.n_nodes)
+    return np.sqrt(scale2 / monitor)
+
+
+#: The target lengths of ``mesh.regularisation.remesh_target`` (the enum of cortex/schemas/run.yaml).
+TARGETS = ("local", "curvature")
+
+
+def edge_ratios(mesh, geometry=None, target: str = "local"):
     """(quads, ratio): every edge as its quadrilateral (:func:`cortex.flips.edge_quads`) and its
-    length over the local isotropic length ½(L_a + L_b) (module docstring).
+    length over the target ½(L_a + L_b): ``local`` the isotropic lengths of the node areas
+    (:func:`cortex.regularise.isotropic_lengths`), ``curvature`` the curvature-graded lengths
+    with the mesh's node count (:func:`curvature_lengths`, needs ``geometry``).
 
     >>> from cortex.mesh import icosphere
     >>> r = edge_ratios(icosphere(2562))[1]
@@ -90,7 +118,12 @@ def edge_ratios(mesh):
     quads = edge_quads(mesh.faces, mesh.n_nodes)
     a, b = quads[0], quads[1]
     p = mesh.points
-    size = isotropic_lengths(mesh)
+    if target == "local":
+        size = isotropic_lengths(mesh)
+    elif target == "curvature":
+        size = curvature_lengths(mesh, geometry)
+    else:
+        raise ValueError(f"mesh.regularisation.remesh_target: unknown target {target!r} (choose from {', '.join(TARGETS)})")
     return quads, np.linalg.norm(p[b] - p[a], axis=1) / (0.5 * (size[a] + size[b]))
 
 
@@ -191,8 +224,8 @@ class _Pass:
                     weights=weights, stencil=stencil, point=m)
 
 
-def remesh(mesh, geometry, ratio: float, min_valence: int = MIN_VALENCE, max_valence: int = MAX_VALENCE,
-           quality_floor: float = QUALITY_FLOOR, max_pairs: int | None = None):
+def remesh(mesh, geometry, ratio: float, target: str = "local", min_valence: int = MIN_VALENCE,
+           max_valence: int = MAX_VALENCE, quality_floor: float = QUALITY_FLOOR, max_pairs: int | None = None):
     """(mesh, W, pairs): one pass of paired edge collapses and splits (module docstring) of the
     closed ``mesh`` with its local fits ``geometry`` (:class:`cortex.fit.Geometry` of ``mesh``).
 
@@ -206,7 +239,7 @@ def remesh(mesh, geometry, ratio: float, min_valence: int = MIN_VALENCE, max_val
         raise ValueError(f"mesh.regularisation.remesh_ratio: must be > 1, got {ratio!r}")
     if not 3 <= int(min_valence) <= 4:
         raise ValueError(f"remesh: min_valence must be 3 or 4 (a split node has valence 4), got {min_valence!r}")
-    quads, rho = edge_ratios(mesh)
+    quads, rho = edge_ratios(mesh, geometry, target)
     short = np.flatnonzero(rho < 1.0 / ratio)
     long = np.flatnonzero(rho > ratio)
     if not short.size or not long.size:

@@ -156,6 +156,16 @@ properties:
             exclusiveMinimum: 1
             default: 1.5
             x-model: 3d
+          remesh_target:
+            description: >-
+              With remesh, the edge lengths aimed at: local, the isotropic length of the node areas
+              (keeps the local node density: redistributes the nodes of a neck between its rows);
+              curvature, lengths graded by the fitted curvature, c (1 + |C|^2/2)^(-1/2) with c from the
+              node count (nodes move from the flat poles into a deep neck).
+            type: string
+            enum: [local, curvature]
+            default: local
+            x-model: 3d
   physics:
     description: Material parameters of the shell (units eta_s, R, t_a).
     type: object
