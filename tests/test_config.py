@@ -460,7 +460,7 @@ def test_hash_changes_with_every_value(plain_scenes):
         assert h not in seen, path
         seen.add(h)
         count += 1
-    assert count == 2 + 7 + 6 + 10 + 13 + 8 + 4  # every leaf but base_dir: top, mesh, physics, active, time, solver, output
+    assert count == 2 + 10 + 6 + 10 + 13 + 8 + 4  # every leaf but base_dir: top, mesh, physics, active, time, solver, output
 
 
 @pytest.mark.parametrize("text", ['time: {integrator: "\\U99999999"}', 'scene: "\\U0011ffff"', "[" * 5000])

@@ -155,7 +155,6 @@ properties:
             type: number
             exclusiveMinimum: 1
             default: 1.5
-            x-model: 3d
           remesh_target:
             description: >-
               With remesh, the edge lengths aimed at: local, the isotropic length of the node areas
@@ -165,7 +164,6 @@ properties:
             type: string
             enum: [local, curvature]
             default: local
-            x-model: 3d
   physics:
     description: Material parameters of the shell (units eta_s, R, t_a).
     type: object
