@@ -158,24 +158,22 @@ class _Pass:
     def faces_of(self, i):
         return self.face_idx[self.face_ptr[i]:self.face_ptr[i + 1]]
 
-    def lock(self, nodes):
+    def region(self, nodes):
+        """``nodes`` and their 1-ring neighbours (what an op there changes or depends on)."""
         nodes = np.asarray(nodes)
-        self.locked[nodes] = True
-        self.locked[self.mesh.ring_idx[np.concatenate([np.arange(self.mesh.ring_ptr[k], self.mesh.ring_ptr[k + 1])
-                                                       for k in nodes])]] = True
+        ptr = self.mesh.ring_ptr
+        return np.union1d(nodes, self.mesh.ring_idx[np.concatenate([np.arange(ptr[k], ptr[k + 1]) for k in nodes])])
 
-    def source(self, i, j):
-        """The endpoint whose fit carries the new point (the better conditioned, ties: i)."""
-        cond = self.geometry.fit.condition
-        return j if cond[j] < cond[i] else i
-
-    def on_fit(self, source, target):
-        """(row weights (K+1,), stencil (K+1,), point (3,)): the fit of ``source`` over the in-plane
-        point of ``target`` (3,)."""
-        frame = self.geometry.fit.frame[source]
-        local = frame[:2] @ (target - self.points[source])
-        weights, stencil = fit_rows(self.geometry, np.array([source]), local[None, :])
-        return weights[0], stencil[0], weights[0] @ self.points[stencil[0]]
+    def on_fit(self, i, j):
+        """(row weights, stencil, point): the mean of the fits of i and j over the edge's midpoint
+        (each fit evaluated at the midpoint's in-plane point of its chart; symmetric in i, j)."""
+        target = 0.5 * (self.points[i] + self.points[j])
+        nodes = np.array([i, j])
+        frame = self.geometry.fit.frame[nodes]
+        local = np.einsum("nai,ni->na", frame[:, :2], target - self.points[nodes])
+        weights, stencil = fit_rows(self.geometry, nodes, local)
+        weights, stencil = 0.5 * weights.ravel(), stencil.ravel()
+        return weights, stencil, weights @ self.points[stencil]
 
     def acceptable(self, new_tri, old_normals, old_quality) -> bool:
         """No new triangle turned by more than MAX_TURN or worse than the quality floor."""
@@ -187,41 +185,65 @@ class _Pass:
     def collapse(self, a, b, c, d, f1, f2):
         """The collapse op of edge (a, b) (None if a guard refuses it)."""
         ra, rb = self.ring(a), self.ring(b)
-        core = np.unique(np.concatenate([[a, b], ra, rb]))
-        if self.locked[core].any() or c == d:
-            return None
-        if set(ra.tolist()) & set(rb.tolist()) != {int(c), int(d)}:
+        if c == d or set(ra.tolist()) & set(rb.tolist()) != {int(c), int(d)}:
             return None  # the link condition
         v = self.valence
         if v[a] + v[b] - 4 > self.max_valence or min(v[c], v[d]) - 1 < self.min_valence:
             return None
-        src = self.source(a, b)
-        weights, stencil, x = self.on_fit(src, 0.5 * (self.points[a] + self.points[b]))
+        weights, stencil, x = self.on_fit(a, b)
         around = np.setdiff1d(np.union1d(self.faces_of(a), self.faces_of(b)), [f1, f2])
         tri_nodes = np.where(self.faces[around] == b, a, self.faces[around])
         tri = self.points[tri_nodes]
         tri[tri_nodes == a] = x
         if not self.acceptable(tri, self.normal[around], float(self.quality[np.concatenate([around, [f1, f2]])].min())):
             return None
-        return dict(kind="collapse", core=core, keep=int(a), free=int(b), faces=(int(f1), int(f2)),
+        return dict(core=np.unique(np.concatenate([[a, b], ra, rb])), keep=int(a), free=int(b), faces=(int(f1), int(f2)),
                     changed=around, weights=weights, stencil=stencil, point=x)
 
     def split(self, u, v, x, y, g1, g2):
         """The split op of edge (u, v) (None if a guard refuses it)."""
-        core = np.array([u, v, x, y])
-        if self.locked[core].any() or x == y:
+        if x == y or max(self.valence[x], self.valence[y]) + 1 > self.max_valence:
             return None
-        if max(self.valence[x], self.valence[y]) + 1 > self.max_valence:
-            return None
-        src = self.source(u, v)
-        weights, stencil, m = self.on_fit(src, 0.5 * (self.points[u] + self.points[v]))
+        weights, stencil, m = self.on_fit(u, v)
         p = self.points
         tri = np.array([[p[u], m, p[x]], [m, p[v], p[x]], [p[v], m, p[y]], [m, p[u], p[y]]])
         old = self.normal[[g1, g1, g2, g2]]
         if not self.acceptable(tri, old, float(min(self.quality[g1], self.quality[g2]))):
             return None
-        return dict(kind="split", core=core, edge=(int(u), int(v), int(x), int(y)), faces=(int(g1), int(g2)),
+        return dict(core=np.array([u, v, x, y]), edge=(int(u), int(v), int(x), int(y)), faces=(int(g1), int(g2)),
                     weights=weights, stencil=stencil, point=m)
+
+    def take_group(self, make, quads, edges, rho, start):
+        """(ops taken, next start): the next group of tied candidates ``edges[start:]`` (their ratios
+        ``rho`` equal to TIE) that pass the guards (``make``: :meth:`collapse` or :meth:`split`) and
+        whose nodes are outside the regions (nodes and 1-rings) of the ops taken before; members
+        of the group that conflict with each other are all left out, so the choice does not depend
+        on the node numbering (a mirror-symmetric mesh stays mirror-symmetric)."""
+        stop = start + 1
+        while stop < len(edges) and abs(rho[edges[stop]] - rho[edges[start]]) <= TIE * rho[edges[start]]:
+            stop += 1
+        group = []
+        for e in edges[start:stop]:
+            op = make(*(int(q[e]) for q in quads))
+            if op is not None and not self.locked[op["core"]].any():
+                group.append(op)
+        regions = [self.region(op["core"]) for op in group]
+        free = [k for k, op in enumerate(group)
+                if not any(np.isin(op["core"], regions[m]).any() for m in range(len(group)) if m != k)]
+        for k in free:
+            self.locked[regions[k]] = True
+        return [group[k] for k in free], stop
+
+
+#: Relative difference of two edge ratios below which they count as equal (a tie, e.g. mirror images).
+TIE = 1e-9
+
+
+def _cut(levels, k):
+    """The largest k' <= k that does not split a group of tied levels."""
+    while 0 < k < len(levels) and abs(levels[k] - levels[k - 1]) <= TIE * abs(levels[k - 1]):
+        k -= 1
+    return k
 
 
 def remesh(mesh, geometry, ratio: float, target: str = "local", min_valence: int = MIN_VALENCE,
@@ -232,7 +254,8 @@ def remesh(mesh, geometry, ratio: float, target: str = "local", min_valence: int
     Returns the new :class:`cortex.mesh.Mesh` (same N and face count, a fresh ``topology_cache``),
     the sparse (N, N) remap W of the nodal fields and the number of collapse–split pairs; when no
     pair passes the guards, (``mesh``, None, 0).  ``ratio`` > 1: an edge is short below 1/ratio
-    and long above ratio times its local isotropic length; ``max_pairs``: at most this many pairs.
+    and long above ratio times its target length (``target``: ``local`` or ``curvature``,
+    :func:`edge_ratios`); ``max_pairs``: at most this many pairs.
     """
     ratio = float(ratio)
     if not ratio > 1.0:
@@ -248,25 +271,34 @@ def remesh(mesh, geometry, ratio: float, target: str = "local", min_valence: int
     long = long[np.argsort(-rho[long], kind="stable")]
     state = _Pass(mesh, geometry, min_valence, max_valence, quality_floor)
     limit = np.inf if max_pairs is None else int(max_pairs)
-    pairs, i, j = [], 0, 0
-    while len(pairs) < limit:
-        col = None
-        while col is None and i < len(short):  # a loop over the (few) candidate edges, not over the nodes
-            col = state.collapse(*(int(q[short[i]]) for q in quads))
-            i += 1
-        if col is None:
+    collapses, splits, col_levels, split_levels = [], [], [], []
+    i = j = 0
+    # alternate: the next group of shortest edges to collapse, then long edges to split until as
+    # many (a loop over the candidate edges, not over the nodes)
+    while min(len(collapses), len(splits)) < limit:
+        if len(collapses) <= len(splits):
+            if i >= len(short):
+                break
+            level = rho[short[i]]
+            ops, i = state.take_group(state.collapse, quads, short, rho, i)
+            collapses += ops
+            col_levels += [level] * len(ops)
+        else:
+            if j >= len(long):
+                break
+            level = rho[long[j]]
+            ops, j = state.take_group(state.split, quads, long, rho, j)
+            splits += ops
+            split_levels += [level] * len(ops)
+    k = min(len(collapses), len(splits), limit)
+    while True:  # as many collapses as splits, without splitting a tie (so that symmetric ops go together)
+        k2 = _cut(split_levels, _cut(col_levels, k))
+        if k2 == k:
             break
-        state.lock(col["core"])  # so that the split is independent of it
-        spl = None
-        while spl is None and j < len(long):
-            spl = state.split(*(int(q[long[j]]) for q in quads))
-            j += 1
-        if spl is None:
-            break
-        state.lock(spl["core"])
-        pairs.append((col, spl))
-    if not pairs:
+        k = k2
+    if k == 0:
         return mesh, None, 0
+    pairs = list(zip(collapses[:k], splits[:k]))
     return _apply(mesh, pairs) + (len(pairs),)
 
 
