@@ -62,12 +62,12 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from cortex.flips import edge_quads
+from cortex.flips import apply_flips, edge_quads
 from cortex.mesh import Mesh, triangle_qualities
 from cortex.regularise import fit_rows, isotropic_lengths
 
 __all__ = ["MIN_VALENCE", "MAX_VALENCE", "QUALITY_FLOOR", "MAX_TURN", "TARGETS", "remesh", "edge_ratios",
-           "curvature_lengths"]
+           "curvature_lengths", "equalise_valences"]
 
 #: Smallest valence a collapse may leave at the two nodes opposite the edge (a split node has 4).
 MIN_VALENCE = 4
@@ -77,6 +77,10 @@ MAX_VALENCE = 8
 QUALITY_FLOOR = 0.3
 #: Largest angle [degrees] between a changed triangle's new normal and its old one.
 MAX_TURN = 30.0
+#: After the ops of a pass, flips that even out the valences (:func:`equalise_valences`).  Off: measured
+#: worse (2562 furrow, isotropic + flips + curvature remesh: R_f 0.287 at t = 5.47 with them, 0.263
+#: at t = 5.26 without; without the Delaunay flips 0.49 at t = 2.42, grid mode).
+VALENCE_FLIPS = False
 
 
 def curvature_lengths(mesh, geometry) -> np.ndarray:
@@ -325,4 +329,66 @@ def _apply(mesh, pairs):
     c = [keep, np.concatenate([rows[k][1] for k in changed])]
     w = [np.ones(len(keep)), np.concatenate([rows[k][0] for k in changed])]
     remap = sp.csr_matrix((np.concatenate(w), (np.concatenate(r), np.concatenate(c))), shape=(n, n))
-    return Mesh(remap @ mesh.points, faces), remap
+    points = remap @ mesh.points
+    if VALENCE_FLIPS:
+        faces = equalise_valences(points, faces)[0]
+    return Mesh(points, faces), remap
+
+
+def _tie_free(priority, nodes, n_nodes):
+    """Candidates (indices) with pairwise disjoint ``nodes`` (M, 4): each taken one has the largest
+    priority at each of its nodes, and no other candidate there ties with it (to TIE: tied
+    conflicting candidates are all left out, whatever the node numbering)."""
+    if not len(priority):
+        return np.zeros(0, dtype=np.int64)
+    best = np.full(n_nodes, -np.inf)
+    np.maximum.at(best, nodes.ravel(), np.repeat(priority, nodes.shape[1]))
+    top = (priority[:, None] >= best[nodes] - TIE * np.abs(best[nodes])).all(axis=1)
+    count = np.zeros(n_nodes, dtype=np.int64)
+    np.add.at(count, nodes[top].ravel(), 1)
+    return np.flatnonzero(top & (count[nodes] == 1).all(axis=1))
+
+
+def equalise_valences(points, faces, rounds: int = 4, min_valence: int = MIN_VALENCE, max_valence: int = MAX_VALENCE,
+                      quality_floor: float = QUALITY_FLOOR):
+    """(faces, flips): edge flips (a, b) → (c, d) that lower Σ (k − 6)² over the quadrilateral's
+    four nodes (a split leaves a valence-4 node, a collapse a valence-7/8 one), guarded like the
+    ops of :func:`remesh` (no duplicate edge, no turn of a triangle by more than MAX_TURN, no
+    triangle worse than min(``quality_floor``, the worse old one), valences within the bounds);
+    independent, tie-free rounds (vectorised over the edges).
+
+    >>> from cortex.mesh import icosphere
+    >>> m = icosphere(162)
+    >>> equalise_valences(m.points, m.faces)[1]             # 5s and 6s only: nothing to gain
+    0
+    """
+    p = np.asarray(points, dtype=float)
+    faces = np.asarray(faces, dtype=np.int64)
+    n, total = len(p), 0
+    cos_turn = np.cos(np.radians(MAX_TURN))
+    for _ in range(int(rounds)):
+        a, b, c, d, f1, f2 = edge_quads(faces, n)
+        k = np.bincount(faces.ravel(), minlength=n)
+        gain = ((k[a] - 6) ** 2 + (k[b] - 6) ** 2 + (k[c] - 6) ** 2 + (k[d] - 6) ** 2
+                - (k[a] - 7) ** 2 - (k[b] - 7) ** 2 - (k[c] - 5) ** 2 - (k[d] - 5) ** 2)
+        s = np.flatnonzero((gain > 0) & (k[a] > min_valence) & (k[b] > min_valence) & (k[c] < max_valence)
+                           & (k[d] < max_valence) & (c != d))
+        existing = np.sort(a * n + b)
+        lo, hi = np.minimum(c[s], d[s]), np.maximum(c[s], d[s])
+        pos = np.clip(np.searchsorted(existing, lo * n + hi), 0, len(existing) - 1)
+        s = s[existing[pos] != lo * n + hi]
+        old1, old2 = np.stack([a[s], b[s], c[s]], 1), np.stack([b[s], a[s], d[s]], 1)
+        new1, new2 = np.stack([a[s], d[s], c[s]], 1), np.stack([b[s], c[s], d[s]], 1)
+        n_old = _normals(p[old1]) + _normals(p[old2])
+        ok = (np.einsum("mi,mi->m", _normals(p[new1]), _unit(n_old)) > cos_turn) & \
+             (np.einsum("mi,mi->m", _normals(p[new2]), _unit(n_old)) > cos_turn)
+        q_old = np.minimum(triangle_qualities(p, old1), triangle_qualities(p, old2))
+        q_new = np.minimum(triangle_qualities(p, new1), triangle_qualities(p, new2))
+        ok &= q_new >= np.minimum(float(quality_floor), q_old)
+        s, q_new = s[ok], q_new[ok]
+        take = _tie_free(gain[s] + q_new, np.stack([a[s], b[s], c[s], d[s]], axis=1), n)
+        if not take.size:
+            break
+        faces = apply_flips(faces, tuple(x[s[take]] for x in (a, b, c, d, f1, f2)))
+        total += int(take.size)
+    return faces, total
