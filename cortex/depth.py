@@ -6,7 +6,8 @@ study) or ``time.t_end``.  :func:`reachable_depth` makes one row per run (dimens
 
 * ``n_nodes``, ``integrator``, ``dt``, ``fit``, ``regularisation`` — the run (``fit`` e.g.
   ``quadratic 1-ring collocation``; ``isotropic-flips``: the method with
-  ``mesh.regularisation.flips``, ``-remesh`` with ``mesh.regularisation.remesh``);
+  ``mesh.regularisation.flips``, ``-remesh`` with ``mesh.regularisation.remesh``,
+  ``-remesh-curvature`` with its curvature target);
 * ``status``, ``reason``, ``end_time`` [t_a], ``furrow_radius`` [R] — where and why it ended
   (the furrow radius of its last step: the reachable depth);
 * ``min_triangle_quality``, ``max_fit_condition``, ``max_volume_drift`` — the mesh at the end;
@@ -57,10 +58,14 @@ def furrow_curve(ds, name="furrow_radius"):
 
 def _regularisation(ds) -> str:
     """The run's ``mesh.regularisation.method``, with ``-flips`` appended when it flipped edges
-    (``mesh.regularisation.flips``) and ``-remesh`` when it remeshed (``mesh.regularisation.remesh``)."""
+    (``mesh.regularisation.flips``) and ``-remesh`` when it remeshed (``mesh.regularisation.remesh``;
+    ``-remesh-curvature`` with ``remesh_target: curvature``)."""
     method = str(ds.attrs.get("mesh_regularisation_method", "none"))
     method += "-flips" if int(ds.attrs.get("mesh_regularisation_flips", 0) or 0) else ""
-    return method + "-remesh" if int(ds.attrs.get("mesh_regularisation_remesh", 0) or 0) else method
+    if int(ds.attrs.get("mesh_regularisation_remesh", 0) or 0):
+        target = str(ds.attrs.get("mesh_regularisation_remesh_target", "local"))
+        method += "-remesh" if target == "local" else f"-remesh-{target}"
+    return method
 
 
 def _fit(ds) -> str:

@@ -53,6 +53,12 @@ no node, so no nodal field needs a remap for it; the mesh gets a new connectivit
 ``topology_cache``), the sweep's weights are those of :meth:`Regulariser.weights_of`, and the
 sweep keeps the volume from before the flips.
 
+Remeshing (``remesh: true``, :mod:`cortex.remesh`): before the flips, one pass of paired edge
+collapses and splits (N and the face count kept: the freed node of a collapse is re-used at a
+split), with targets from the node areas (``remesh_target: local``) or graded by the curvature
+(``curvature``: nodes move into a deep neck); the pass's remap W₁ of the nodal fields (the fits of
+the changed edges' endpoints) is composed with the sweep's, W = W_sweep W₁.
+
 Measured (2562 nodes, bdf2, Δt = 1/66, furrow scene; the curve difference of
 :func:`cortex.depth.reachable_depth` against the unregularised run, t < 1.39): ``isotropic``
 alone ends at R_f = 0.230 (t = 5.55, folded neck; curve 0.49 %); with flips the mesh stays

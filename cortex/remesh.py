@@ -3,27 +3,36 @@
 Why.  Sliding nodes (:mod:`cortex.regularise`) and Delaunay flips (:mod:`cortex.flips`) keep the
 number of nodes in every ring row of a deepening neck: its triangles become needles, short
 around the ring and long along the meridian (2562 nodes at R_f = 0.33: 0.025 × 0.080 R), and a
-staggered row lattice is Delaunay at any aspect ratio, so no flip cures them.  Only a change of
-the node count *per row* does: a row around the neck must lose nodes and the meridian must gain
-rows.  With N fixed (the trajectory's node dimension, checkpoints and solver set-up stay as
-they are) every removed node is re-used at once: one pass pairs
+staggered row lattice is Delaunay at any aspect ratio, so no flip cures them; and the normal
+motion carries nodes out of the neck (|z| < 0.1: 252 → 80 nodes by t = 1.7 unregularised, → 192
+with isotropic sweeps and flips).  Only a change of the node count *per row* helps: a row around
+the neck must lose nodes and the meridian must gain rows.  With N fixed (the trajectory's node
+dimension, checkpoints and solver set-up stay as they are) every removed node is re-used at
+once: one pass pairs
 
-* an **edge collapse** of a short edge (a, b) — a and b merge at the point of the fitted surface
-  over the edge's midpoint (the local fit of the endpoint with the better fit condition), the
-  two triangles on the edge vanish, b's other triangles take a — with
-* an **edge split** of a long edge (u, v) — the freed index b becomes a new node on the fitted
-  surface over the midpoint of (u, v) (the fit of the better conditioned endpoint), and the two
-  triangles (u, v, x), (v, u, y) on the edge become (u, m, x), (m, v, x), (v, m, y), (m, u, y)
-  (the two new ones in the collapse's freed face slots: the face count is kept too).
+* an **edge collapse** of a short edge (a, b) — a and b merge at the point over the edge's
+  midpoint given by the mean of the two endpoints' local fits (each evaluated at the midpoint's
+  in-plane point of its chart), the two triangles on the edge vanish, b's other triangles take
+  a — with
+* an **edge split** of a long edge (u, v) — the freed index b becomes a new node over the
+  midpoint of (u, v) (the mean of the fits of u and v), and the two triangles (u, v, x),
+  (v, u, y) on the edge become (u, m, x), (m, v, x), (v, m, y), (m, u, y) (the two new ones in
+  the collapse's freed face slots: the face count is kept too).
 
-Short and long are relative to the local isotropic edge length of the node areas,
-L_ab = ½(L_a + L_b), L_ν = (12 A_ν/(√3 k_ν))^½ (:func:`cortex.regularise.isotropic_lengths`):
-an edge is short when l < L/ρ and long when l > ρL (``ratio`` ρ > 1, ``mesh.regularisation.
-remesh_ratio``).  On a lattice of rows spaced h with spacing s along them l/L ≈ 0.93 (s/h)^±½,
-so with ρ = 1.5 a neck's ring edges and its meridional edges qualify together once h/s > 2.6
-(triangle quality 0.6), and a fresh icosphere (l/L within 0.88–1.13) has none: a remeshed run
-starts as the unremeshed one.  Because the target is local the node that a neck's ring row
-loses is, as a rule, re-used in the neck (the shortest collapse pairs with the longest split).
+Short and long are relative to a target length L_ab = ½(L_a + L_b): an edge is short when
+l < L/ρ and long when l > ρL (``ratio`` ρ > 1, ``mesh.regularisation.remesh_ratio``), with
+(``target``, ``mesh.regularisation.remesh_target``)
+
+* ``local`` — the isotropic length of the node areas, L_ν = (12 A_ν/(√3 k_ν))^½
+  (:func:`cortex.regularise.isotropic_lengths`): keeps the local node density.  On a lattice of
+  rows spaced h with spacing s along them l/L ≈ 0.93 (s/h)^±½, so with ρ = 1.5 a neck's ring
+  edges and its meridional edges qualify together once h/s > 2.6 (triangle quality 0.6);
+* ``curvature`` — lengths graded by the fitted curvature with the mesh's node count,
+  L_ν = c (1 + ½|C|²_ν)^(-½) (:func:`curvature_lengths`): nodes move from the flat poles into a
+  deep neck, whose ring and meridian curvatures grow like 1/R_f.
+
+A fresh icosphere has no candidate for either (l/L within 0.88–1.13): a remeshed run starts as
+the unremeshed one, bitwise, until the first pair.
 
 Guards (each op is checked on the current mesh; the ops of one pass are applied together):
 
@@ -36,16 +45,31 @@ Guards (each op is checked on the current mesh; the ops of one pass are applied 
   the four new triangles turn by less than MAX_TURN and are not worse than min(``quality_floor``,
   the worse old one);
 * independence: an op's nodes (collapse: a, b and their 1-rings; split: u, v, x, y) must not be
-  nodes or 1-ring neighbours of an op taken before in the same pass (candidates in order:
-  shortest collapse, longest split).
+  nodes or 1-ring neighbours of an op taken before in the same pass.  The candidates come in
+  order (the shortest collapses, then as many of the longest splits, alternately), a group of
+  tied candidates (ratios equal to TIE, e.g. mirror images) at a time; tied candidates that
+  conflict with each other are all left out, and the pairs are cut so that no tied group is
+  split.  So the choice does not depend on the node numbering and a mirror-symmetric mesh stays
+  mirror-symmetric to round-off — which matters: the furrow has an antisymmetric mode (the
+  neck sliding along the axis, the ring's ζ-weighted centre leaving the centroid's plane) that
+  grows at 2.2–3 /t_a in every 3D furrow run (642 and 2562 nodes, with or without flips,
+  measured from round-off 1e-16 to 1e-2; the axisymmetric reference imposes the mirror
+  symmetry and cannot have it).  Breaking ties by index seeded it at 1e-5–1e-4 by t ≈ 0.6 and
+  the neck slid off (2562, isotropic + flips + curvature remesh: the furrow reopened from
+  R_f = 0.366 at t = 3.2); with the tie rule it stays at 1e-11 by t = 5.
 
 Fields.  No node of an unchanged index moves, so the remap W (``W @ f``: the field at the new
-nodes) has identity rows except two per pair: the merged node's row evaluates the local fit of
-its source endpoint at the merged point, the new node's row that of its source at the split
-point (rows of :func:`cortex.regularise.fit_rows`).  W reproduces linear fields exactly and a
-smooth field to the quadratic fit's accuracy (O(h³)); W applied to the positions gives the new
-positions (the points on the fits).  The connectivity changes: a new :class:`cortex.mesh.Mesh`
-with a fresh ``topology_cache``.
+nodes) has identity rows except two per pair: the merged and the new node's rows evaluate the
+mean of their edge's two fits at their points (rows of :func:`cortex.regularise.fit_rows`).  W
+reproduces linear fields exactly and a smooth field to the quadratic fit's accuracy (O(h³),
+measured order 2.9–3.0); W applied to the positions gives the new positions.  The connectivity
+changes: a new :class:`cortex.mesh.Mesh` with a fresh ``topology_cache``.
+
+Measured (2562 nodes, bdf2, Δt = 1/66, furrow_stop 0.1; see the report in the branch ``remesh``):
+``local`` never fires with isotropic sweeps and flips (the run is the one without remeshing);
+``curvature`` fills the neck (|z| < 0.1: 252 → 572 nodes by t = 5.3) and the furrow is faster
+(R_f 0.419 at t = 3 against 0.448 without, 0.241 in 1D) but ends in grid-mode bursts at the
+neck's valence defects (isotropic + flips: R_f = 0.263 at t = 5.26), short of 0.1 R.
 
 Units: lengths in R; ``ratio`` and qualities dimensionless.
 

@@ -168,3 +168,20 @@ def test_remesh_that_never_fires_changes_nothing():
     assert "face_nodes_t" not in on
     for name in ("furrow_radius", "volume", "position", "zeta"):
         assert np.array_equal(on[name].values, off[name].values), name
+
+
+def test_depth_table_names_the_remeshed_runs():
+    from test_regularise import fake_run
+
+    from cortex.depth import reachable_depth
+
+    plain = fake_run("none", [1.0, 0.9, 0.8, 0.7], [3, 2, 1, 0.9])
+    local = fake_run("isotropic", [1.0, 0.9, 0.8 * 1.01, 0.7], [3, 2, 1, 0.9])
+    graded = fake_run("isotropic", [1.0, 0.9 * 1.002, 0.8, 0.7], [3, 2, 1, 0.9])
+    for ds in (local, graded):
+        ds.attrs.update(mesh_regularisation_flips=np.int64(1), mesh_regularisation_remesh=np.int64(1),
+                        mesh_regularisation_remesh_target="local")
+    graded.attrs["mesh_regularisation_remesh_target"] = "curvature"
+    table = reachable_depth([plain, local, graded])
+    assert table.regularisation.values.tolist() == ["none", "isotropic-flips-remesh", "isotropic-flips-remesh-curvature"]
+    assert table.curve_difference.values[1:] == pytest.approx([0.01, 0.002], rel=1e-9)
