@@ -267,13 +267,6 @@ class _Pass:
 TIE = 1e-9
 
 
-def _cut(levels, k):
-    """The largest k' <= k that does not split a group of tied levels."""
-    while 0 < k < len(levels) and abs(levels[k] - levels[k - 1]) <= TIE * abs(levels[k - 1]):
-        k -= 1
-    return k
-
-
 def remesh(mesh, geometry, ratio: float, target: str = "local", min_valence: int = MIN_VALENCE,
            max_valence: int = MAX_VALENCE, quality_floor: float = QUALITY_FLOOR, max_pairs: int | None = None):
     """(mesh, W, pairs): one pass of paired edge collapses and splits (module docstring) of the
@@ -299,33 +292,37 @@ def remesh(mesh, geometry, ratio: float, target: str = "local", min_valence: int
     long = long[np.argsort(-rho[long], kind="stable")]
     state = _Pass(mesh, geometry, min_valence, max_valence, quality_floor)
     limit = np.inf if max_pairs is None else int(max_pairs)
-    collapses, splits, col_levels, split_levels = [], [], [], []
-    i = j = 0
-    # alternate: the next group of shortest edges to collapse, then long edges to split until as
-    # many (a loop over the candidate edges, not over the nodes)
-    while min(len(collapses), len(splits)) < limit:
-        if len(collapses) <= len(splits):
-            if i >= len(short):
-                break
-            level = rho[short[i]]
+    col_groups, split_groups = [], []
+    nc = ns = i = j = 0
+    splits_done = False
+    # alternate: the next group of shortest edges to collapse, then groups of long edges to split
+    # until as many; once no split is left, only collapse groups that the splits taken can match
+    # (a loop over the candidate edges, not over the nodes)
+    while i < len(short) and min(nc, ns) < limit and not (splits_done and nc == ns):
+        if nc <= ns or splits_done:
             ops, i = state.take_group(state.collapse, quads, short, rho, i)
-            collapses += ops
-            col_levels += [level] * len(ops)
-        else:
-            if j >= len(long):
-                break
-            level = rho[long[j]]
+            if ops and not (splits_done and nc + len(ops) > ns):
+                col_groups.append(ops)
+                nc += len(ops)
+        elif j < len(long):
             ops, j = state.take_group(state.split, quads, long, rho, j)
-            splits += ops
-            split_levels += [level] * len(ops)
-    k = min(len(collapses), len(splits), limit)
-    while True:  # as many collapses as splits, without splitting a tie (so that symmetric ops go together)
-        k2 = _cut(split_levels, _cut(col_levels, k))
-        if k2 == k:
-            break
-        k = k2
-    if k == 0:
+            if ops:
+                split_groups.append(ops)
+                ns += len(ops)
+        else:
+            splits_done = True
+            while nc > ns:  # the last collapse groups cannot be matched: left out (their regions stay locked)
+                nc -= len(col_groups.pop())
+    while nc != ns or nc > limit:  # whole tied groups only (so that symmetric ops go together)
+        if ns > nc or ns > limit:
+            ns -= len(split_groups.pop())
+        else:
+            nc -= len(col_groups.pop())
+    if nc == 0:
         return mesh, None, 0
+    collapses = [op for g in col_groups for op in g]
+    splits = [op for g in split_groups for op in g]
+    k = nc
     pairs = list(zip(collapses[:k], splits[:k]))
     return _apply(mesh, pairs) + (len(pairs),)
 
