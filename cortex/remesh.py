@@ -98,7 +98,9 @@ MIN_VALENCE = 4
 #: Largest valence a collapse (merged node) or a split (the two opposite nodes) may make.
 MAX_VALENCE = 8
 #: A new triangle must not be worse than min(QUALITY_FLOOR, the worst old triangle it replaces).
-QUALITY_FLOOR = 0.3
+#: Measured (2562 furrow, isotropic + flips + curvature remesh): 0.3 → R_f 0.255 at t = 5.30,
+#: 0.5 → 0.227 at t = 5.89, 0.6 → 0.511 at t = 1.95 (all ended by grid mode: single runs, sensitive).
+QUALITY_FLOOR = 0.5
 #: Largest angle [degrees] between a changed triangle's new normal and its old one.
 MAX_TURN = 30.0
 #: After the ops of a pass, flips that even out the valences (:func:`equalise_valences`).  Off: measured
