@@ -305,7 +305,7 @@ class SurfaceModel(Model):
             self.regulariser = Regulariser(self.mesh0, reg["method"], float(reg.get("strength", 0.5)),
                                            geometry_of=self.geometry, flips=reg.get("flips", False),
                                            remesh=reg.get("remesh", False), remesh_ratio=reg.get("remesh_ratio"),
-                                           remesh_target=reg.get("remesh_target", "local"))
+                                           remesh_target=reg.get("remesh_target", "curvature"))
         # the connectivity may change (the trajectory then stores the faces of every frame)
         self.flips = self.regulariser is not None and (self.regulariser.flips or self.regulariser.remeshing)
         # the fill-reducing ordering from the initial shape, whatever step a run starts (or resumes) at

@@ -55,9 +55,11 @@ sweep keeps the volume from before the flips.
 
 Remeshing (``remesh: true``, :mod:`cortex.remesh`): before the flips, one pass of paired edge
 collapses and splits (N and the face count kept: the freed node of a collapse is re-used at a
-split), with targets from the node areas (``remesh_target: local``) or graded by the curvature
-(``curvature``: nodes move into a deep neck); the pass's remap W₁ of the nodal fields (the fits of
-the changed edges' endpoints) is composed with the sweep's, W = W_sweep W₁.
+split), with targets graded by the curvature (``remesh_target: curvature``, the default: nodes move
+into a deep neck) or from the node areas (``local``); the pass's remap W₁ of the nodal fields (the
+fits of the changed edges' endpoints) is composed with the sweep's, W = W_sweep W₁.  Measured
+(2562 furrow, isotropic + flips + curvature remesh): R_f = 0.227 at t = 5.89 (grid mode), the
+neck 252 → 602 nodes (|z| < 0.1); see :mod:`cortex.remesh`.
 
 Measured (2562 nodes, bdf2, Δt = 1/66, furrow scene; the curve difference of
 :func:`cortex.depth.reachable_depth` against the unregularised run, t < 1.39): ``isotropic``
@@ -279,7 +281,7 @@ class Regulariser:
 
     def __init__(self, reference, method: str = "laplacian", strength: float = 0.5, geometry_of=None,
                  flips: bool = False, remesh: bool = False, remesh_ratio: float | None = None,
-                 remesh_target: str = "local"):
+                 remesh_target: str = "curvature"):
         if method not in METHODS:
             raise ValueError(f"mesh.regularisation.method: unknown method {method!r} (choose from {', '.join(METHODS)})")
         strength = float(strength)

@@ -65,11 +65,15 @@ reproduces linear fields exactly and a smooth field to the quadratic fit's accur
 measured order 2.9–3.0); W applied to the positions gives the new positions.  The connectivity
 changes: a new :class:`cortex.mesh.Mesh` with a fresh ``topology_cache``.
 
-Measured (2562 nodes, bdf2, Δt = 1/66, furrow_stop 0.1; see the report in the branch ``remesh``):
-``local`` never fires with isotropic sweeps and flips (the run is the one without remeshing);
-``curvature`` fills the neck (|z| < 0.1: 252 → 572 nodes by t = 5.3) and the furrow is faster
-(R_f 0.419 at t = 3 against 0.448 without, 0.241 in 1D) but ends in grid-mode bursts at the
-neck's valence defects (isotropic + flips: R_f = 0.263 at t = 5.26), short of 0.1 R.
+Measured (2562 nodes, bdf2, Δt = 1/66, furrow_stop 0.1, isotropic sweeps + flips; the 1D
+reference on 400 intervals): ``local`` never fires (the run is the one without remeshing: grid
+mode at t = 4.85, R_f = 0.369); ``curvature`` fills the neck (|z| < 0.1: 252 → 602 nodes by
+t = 5.9) and the furrow is faster (lag behind 1D at t = 3: +77 % against +86 %; with ratio 1.3
++56 %) but the runs end in grid-mode bursts at the neck's valence defects: R_f = 0.227 at
+t = 5.89 (ratio 1.5), 0.232 at t = 4.50 (ratio 1.3, a fold) — short of 0.1 R.  The curve
+differs from the unregularised one by 0.61 % (1.13 % at ratio 1.3: the faster furrow) before
+that run's growing mode.  Valence-equalising flips after the pass (VALENCE_FLIPS) and a valence
+bound of 8 on the Delaunay flips were measured worse (0.287 at t = 5.47; 0.387 at t = 3.55).
 
 Units: lengths in R; ``ratio`` and qualities dimensionless.
 
@@ -269,7 +273,7 @@ class _Pass:
 TIE = 1e-9
 
 
-def remesh(mesh, geometry, ratio: float, target: str = "local", min_valence: int = MIN_VALENCE,
+def remesh(mesh, geometry, ratio: float, target: str = "curvature", min_valence: int = MIN_VALENCE,
            max_valence: int = MAX_VALENCE, quality_floor: float = QUALITY_FLOOR, max_pairs: int | None = None):
     """(mesh, W, pairs): one pass of paired edge collapses and splits (module docstring) of the
     closed ``mesh`` with its local fits ``geometry`` (:class:`cortex.fit.Geometry` of ``mesh``).

@@ -282,7 +282,7 @@ def test_mesh_file_relative_to_the_config_folder(tmp_path, plain_scenes):
     assert r["mesh"] == {"n_nodes": None, "file": "meshes/cell.vtp", "n_intervals": 200,
                          "regularisation": {"method": "none", "strength": 0.5, "every": 1, "flips": False,
                                                            "remesh": False, "remesh_ratio": 1.5,
-                                                           "remesh_target": "local"}}
+                                                           "remesh_target": "curvature"}}
     assert cc.mesh_path(r) == tmp_path.resolve() / "meshes" / "cell.vtp"
     assert resolve(r) == r
     assert cc.mesh_path(resolve({})) is None

@@ -34,7 +34,7 @@ def smooth(x):
 
 def test_a_pass_keeps_n_closes_the_mesh_and_improves_the_worst_triangle():
     m, (a, b), (u, v) = hand_made()
-    new, w, pairs = remesh.remesh(m, Geometry(m), ratio=1.5)
+    new, w, pairs = remesh.remesh(m, Geometry(m), ratio=1.5, target="local")
     assert pairs == 1  # the short edge collapses, its freed node splits the long edge
     assert (new.n_nodes, new.n_faces) == (m.n_nodes, m.n_faces)  # Mesh() validated: closed, manifold, outward
     assert new.n_nodes - len(new.edges) + new.n_faces == 2  # Euler characteristic of the sphere
@@ -68,7 +68,7 @@ def test_the_remap_is_exact_for_linear_fields_and_third_order_for_smooth_ones():
     errors, sizes = [], []
     for n_nodes in (162, 642, 2562):
         m = hand_made(n_nodes)[0]
-        new, w, pairs = remesh.remesh(m, Geometry(m), ratio=1.5)
+        new, w, pairs = remesh.remesh(m, Geometry(m), ratio=1.5, target="local")
         assert pairs == 1
         assert np.allclose(w @ m.points, new.points, rtol=0, atol=1e-15)  # W carries the positions
         c = np.array([0.3, -0.2, 0.7])
@@ -83,7 +83,7 @@ def test_the_remap_is_exact_for_linear_fields_and_third_order_for_smooth_ones():
 
 def test_nothing_to_do_on_an_icosphere_and_the_guards():
     m = icosphere(642)
-    assert remesh.remesh(m, Geometry(m), ratio=1.5)[1] is None
+    assert remesh.remesh(m, Geometry(m), ratio=1.5, target="local")[1] is None
     assert remesh.remesh(m, Geometry(m), ratio=1.5, target="curvature")[1] is None
     with pytest.raises(ValueError, match="remesh_ratio"):
         remesh.remesh(m, Geometry(m), ratio=1.0)
@@ -91,10 +91,10 @@ def test_nothing_to_do_on_an_icosphere_and_the_guards():
         remesh.remesh(m, Geometry(m), ratio=1.5, target="median")
     # the valence guard: with max_valence 6 the long edge's opposite nodes (valence 6) cannot gain one
     h = hand_made()[0]
-    assert remesh.remesh(h, Geometry(h), ratio=1.5, max_valence=6)[2] == 0
+    assert remesh.remesh(h, Geometry(h), ratio=1.5, target="local", max_valence=6)[2] == 0
     # the pairing: no split without a collapse (only the long edge is off)
     only_long = Mesh(np.where(np.arange(162)[:, None] == hand_made()[1][1], icosphere(162).points, h.points), h.faces)
-    assert remesh.remesh(only_long, Geometry(only_long), ratio=1.5)[2] == 0
+    assert remesh.remesh(only_long, Geometry(only_long), ratio=1.5, target="local")[2] == 0
 
 
 def test_curvature_target_grades_the_edges_with_the_node_count():
@@ -112,9 +112,9 @@ def test_curvature_target_grades_the_edges_with_the_node_count():
 def test_config_keys():
     props = config.schema()["properties"]["mesh"]["properties"]["regularisation"]["properties"]
     assert props["remesh"]["default"] is False and props["remesh_ratio"]["default"] == 1.5
-    assert tuple(props["remesh_target"]["enum"]) == remesh.TARGETS and props["remesh_target"]["default"] == "local"
+    assert tuple(props["remesh_target"]["enum"]) == remesh.TARGETS and props["remesh_target"]["default"] == "curvature"
     reg = config.resolve({})["mesh"]["regularisation"]
-    assert (reg["remesh"], reg["remesh_ratio"], reg["remesh_target"]) == (False, 1.5, "local")
+    assert (reg["remesh"], reg["remesh_ratio"], reg["remesh_target"]) == (False, 1.5, "curvature")
     with pytest.raises(config.ConfigError, match="remesh_ratio"):
         config.resolve({"mesh": {"regularisation": {"method": "isotropic", "remesh": True, "remesh_ratio": 1.0}}})
     with pytest.raises(config.ConfigError, match="remesh_target"):
@@ -137,7 +137,8 @@ def hand_made_file(folder):
 
 def remesh_run_config(folder, **time):
     return config.resolve({"mesh": {"file": str(hand_made_file(folder)),
-                                    "regularisation": {"method": "isotropic", "flips": True, "remesh": True, "every": 2}},
+                                    "regularisation": {"method": "isotropic", "flips": True, "remesh": True,
+                                                       "remesh_target": "local", "every": 2}},
                            "time": {"integrator": "bdf2", "dt": 0.02, "t_end": 0.3, "save_every": 4, **time},
                            "output": {"checkpoint_every": 5}})
 

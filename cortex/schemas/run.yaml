@@ -157,13 +157,15 @@ properties:
             default: 1.5
           remesh_target:
             description: >-
-              With remesh, the edge lengths aimed at: local, the isotropic length of the node areas
-              (keeps the local node density: redistributes the nodes of a neck between its rows);
-              curvature, lengths graded by the fitted curvature, c (1 + |C|^2/2)^(-1/2) with c from the
-              node count (nodes move from the flat poles into a deep neck).
+              With remesh, the edge lengths aimed at: curvature, lengths graded by the fitted
+              curvature, c (1 + |C|^2/2)^(-1/2) with c from the node count (nodes move from the flat
+              poles into a deep neck: 2562-node furrow, isotropic + flips, 252 -> 602 nodes in
+              |z| < 0.1, R_f 0.227 at t = 5.89); local, the isotropic length of the node areas
+              (keeps the local node density; never fired on that furrow with isotropic sweeps and
+              flips).
             type: string
             enum: [local, curvature]
-            default: local
+            default: curvature
   physics:
     description: Material parameters of the shell (units eta_s, R, t_a).
     type: object
