@@ -139,7 +139,7 @@ properties:
             description: >-
               Node-count-preserving remeshing before the flips of every sweep (cortex.remesh): each
               pass pairs edge collapses of short edges with splits of long ones (relative to the
-              local isotropic length of the node areas, threshold remesh_ratio), the freed node
+              target length of remesh_target, threshold remesh_ratio), the freed node
               re-used at the split; the two nodes of a collapse merge, and a split node appears, on
               the local surface fit, which also carries the fields there. Guarded against folds,
               non-manifold collapses, valences outside 4..8 and bad triangles. Changes the
@@ -150,7 +150,7 @@ properties:
           remesh_ratio:
             description: >-
               With remesh: an edge is short below 1/remesh_ratio and long above remesh_ratio times
-              its local isotropic length (l/L of a row lattice of spacing s and row spacing h is
+              its target length (remesh_target; for the local target, l/L of a row lattice of spacing s and row spacing h is
               about 0.93 (s/h)^(+-1/2); a fresh icosphere is within 0.88-1.13). > 1.
             type: number
             exclusiveMinimum: 1
