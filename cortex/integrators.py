@@ -430,6 +430,11 @@ class LinearlyImplicitMidpoint(_LinearlyImplicit):
     normal force at ½(X^k + X^{k+1}) = X^k + ½Δt v^n n_P, linearised about P;
     X^{k+1} = X^k + Δt v^n n_P.  Start: one linearly implicit Euler step.
     Its stiffest modes are reflected (R(∞) = −1), not damped: on fine meshes prefer bdf2.
+    Measured (stability map, furrow to t = 0.3, ``config/paper.yaml``; bdf2 and the linearly
+    implicit Euler step are stable to the map's cap Δt = 0.0375 in every cell): with η_cb = 0 it
+    is stable to Δt = 3.9e-3 at 2562 nodes and only to 4.8e-4 at 10242 (a grid mode from 5.3e-4, 3×
+    the explicit limit); with η_cb = 1e-6 to 5.0e-3 at 10242; at 642 nodes, and from η_cb = 1e-4,
+    it reaches the cap.
     """
 
     order = 2

@@ -306,7 +306,9 @@ properties:
           in the resolved config by its name. explicit-euler: the paper's rule,
           nodes move along their fitted normals (MODEL.md section 4), stable only for dt ~ h^2;
           linearly-implicit (first order; both models), implicit-midpoint and bdf2 (second order;
-          bdf2 also damps the stiffest modes; 3D model): the normal force taken at the moved shape
+          bdf2 also damps the stiffest modes, implicit-midpoint does not and fails on fine meshes:
+          with eta_cb = 0 stable only to dt = 3.9e-3 at 2562 nodes, 4.8e-4 at 10242; 3D model):
+          the normal force taken at the moved shape
           and linearised (cortex.implicit, cortex.axisym.stepping), stable far beyond the explicit
           step limit; rosenbrock2 (axisymmetric model): the two-stage Rosenbrock-W scheme ROS2 on
           the same linearisation, second order, stable to dt = 0.02 on the furrow.
