@@ -11,6 +11,10 @@ study) or ``time.t_end``.  :func:`reachable_depth` makes one row per run (dimens
 * ``status``, ``reason``, ``end_time`` [t_a], ``furrow_radius`` [R] — where and why it ended
   (the furrow radius of its last step: the reachable depth);
 * ``min_triangle_quality``, ``max_fit_condition``, ``max_volume_drift`` — the mesh at the end;
+* ``waist_radius`` [R], ``waist_offset`` [R] — the neck of the last saved frame
+  (:func:`cortex.dynamics.waist`: the smallest section radius along the axis and its distance
+  from the centroid's plane). It equals ``furrow_radius`` for a mirror-symmetric furrow; a neck that
+  slid along the axis shows as an offset and a waist below the furrow radius;
 * ``growth_time`` [t_a] — the first time the largest normal speed is GROWTH above its smallest
   value so far (the onset of a growing mode: in the runs measured the furrow's own speed falls
   from 2.2 to 0.09 R/t_a over t = 0…4 at 2562 nodes while a grid-scale mode makes it grow; in a
@@ -84,6 +88,20 @@ def load_run(run):
     return run if isinstance(run, xr.Dataset) else xr.load_dataset(run)
 
 
+def _last_waist(ds) -> dict:
+    """``waist_radius`` and ``waist_offset`` of the run's last saved frame
+    (:func:`cortex.dynamics.waist` about the run's division axis); NaN without saved frames."""
+    from cortex import scenes
+    from cortex.dynamics import waist
+    from cortex.trajectory import mesh_at
+
+    if "position" not in ds or ds.sizes.get("frame", 0) == 0:
+        return dict(waist_radius=float("nan"), waist_offset=float("nan"))
+    axis = scenes.tilted_axis(ds.attrs.get("active_axis", (0.0, 0.0, 1.0)), float(ds.attrs.get("active_tilt", 0.0)))
+    radius, offset = waist(mesh_at(ds), axis)
+    return dict(waist_radius=radius, waist_offset=offset)
+
+
 def reachable_depth(runs, reference=None):
     """One row per depth run (NetCDF paths or Datasets), see the module docstring; ``reference``:
     the axisymmetric run (path or Dataset) the 3D depths are compared with, or None."""
@@ -102,7 +120,7 @@ def reachable_depth(runs, reference=None):
             min_triangle_quality=float(np.nanmin(ds["triangle_quality"].values)),
             max_fit_condition=float(np.nanmax(ds["fit_condition"].values)),
             max_volume_drift=float(np.nanmax(np.abs(ds["volume_drift"].values))),
-            growth_time=growth_time(t, speed), curve=(t, r)))
+            growth_time=growth_time(t, speed), curve=(t, r), **_last_waist(ds)))
         if ref is not None:
             inside = ref[0][0] <= t[-1] <= ref[0][-1] + 1e-12
             r1 = float(np.interp(t[-1], *ref)) if inside else float("nan")

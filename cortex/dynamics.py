@@ -109,6 +109,49 @@ def furrow_radius(mesh: Mesh, axis, center=None) -> float:
     return float(np.sum(_segment_distance_integral(radial[:, 0], radial[:, 1])) / np.sum(seg))
 
 
+def waist(mesh: Mesh, axis, samples: int = 61) -> tuple[float, float]:
+    """(radius, offset) of the neck: the interior local minimum of the section radius
+    :func:`furrow_radius` along ``axis`` nearest the centroid's plane, and its offset from that
+    plane [R]; (NaN, NaN) when the section radius has no interior minimum (no neck, e.g. a sphere).
+
+    The furrow radius is the section through the centroid: the same for a mirror-symmetric
+    furrow, but a neck that slides along the axis (an antisymmetric mode every 3D furrow carries,
+    growing at 2-3 per t_a from round-off) would read there as a reopening furrow.  Sections at
+    ``samples`` planes over the middle 80 % of the body's extent bracket the minimum; a bounded
+    scalar minimisation refines it.
+
+    A neck off the centre: r(z) = √(1 − z²) (1 − ½ exp(−((z − 0.2)/0.3)²)), whose exact minimum
+    is r = 0.4894 at z = 0.2099:
+
+    >>> import numpy as np
+    >>> m = icosphere(2562)
+    >>> p = m.points.copy()
+    >>> p[:, :2] *= (1 - 0.5 * np.exp(-((p[:, 2] - 0.2) / 0.3) ** 2))[:, None]
+    >>> necked = Mesh(p, m.faces)
+    >>> r, s = waist(necked, [0, 0, 1])
+    >>> round(r, 3), round(float(necked.centroid[2]) + s, 3), round(furrow_radius(necked, [0, 0, 1]), 3)
+    (0.492, 0.201, 0.728)
+    >>> waist(m, [0, 0, 1])
+    (nan, nan)
+    """
+    from scipy.optimize import minimize_scalar
+
+    a = unit(axis)
+    c = mesh.centroid
+    height = (mesh.points - c) @ a
+    offsets = np.linspace(0.8 * height.min(), 0.8 * height.max(), samples)
+    radius = np.array([furrow_radius(mesh, a, c + s * a) for s in offsets])
+    inner = np.arange(1, samples - 1)
+    minima = inner[(radius[inner] < radius[inner - 1]) & (radius[inner] <= radius[inner + 1])]
+    if minima.size == 0:
+        return float("nan"), float("nan")
+    k = int(minima[np.argmin(np.abs(offsets[minima]))])
+    best = minimize_scalar(lambda s: furrow_radius(mesh, a, c + s * a), bounds=(offsets[k - 1], offsets[k + 1]),
+                           method="bounded", options={"xatol": 1e-6})
+    s = float(best.x) if best.fun <= radius[k] else float(offsets[k])
+    return float(min(best.fun, radius[k])), s
+
+
 def _segment_distance_integral(r0: np.ndarray, r1: np.ndarray) -> np.ndarray:
     """∫ |r(s)| dl along the straight segments r0 → r1 (M, 3), exactly.
 

@@ -181,3 +181,29 @@ def test_reachable_depth_pairs_a_regularised_run_with_the_unregularised_run_of_i
                                          "quartic 2-ring collocation"]
     # against the quartic partner (0.2 %), not the quadratic one (25 % at t = 0.3)
     assert table.curve_difference.values[2] == pytest.approx(0.002, rel=1e-9)
+
+
+def test_depth_table_waist_finds_a_neck_that_slid_off_the_centroid_plane():
+    """The depth table's waist (cortex.dynamics.waist of the last saved frame): a neck at z = 0.2
+    (exact minimum r = 0.4894 at z = 0.2099) is found there, below the furrow radius through the
+    centroid's plane; the mirror-symmetric neck has no offset and equals the furrow radius."""
+    import xarray as xr
+
+    from cortex.depth import _last_waist
+    from cortex.dynamics import furrow_radius
+    from cortex.mesh import Mesh, icosphere
+
+    sphere = icosphere(2562)
+    for centre, radius, height in ((0.2, 0.4894, 0.2099), (0.0, 0.5, 0.0)):
+        p = sphere.points.copy()
+        p[:, :2] *= (1 - 0.5 * np.exp(-((p[:, 2] - centre) / 0.3) ** 2))[:, None]
+        mesh = Mesh(p, sphere.faces)
+        ds = xr.Dataset({"position": (("frame", "node", "xyz"), p[None]), "face_nodes": (("face", "three"), sphere.faces)},
+                        attrs={"active_axis": np.array([0.0, 0.0, 1.0]), "active_tilt": 0.0})
+        found = _last_waist(ds)
+        assert found["waist_radius"] == pytest.approx(radius, abs=5e-3)
+        assert mesh.centroid[2] + found["waist_offset"] == pytest.approx(height, abs=0.015)
+        if centre == 0.0:
+            assert found["waist_radius"] == pytest.approx(furrow_radius(mesh, [0, 0, 1]), rel=1e-6)
+        else:
+            assert found["waist_radius"] < furrow_radius(mesh, [0, 0, 1]) - 0.2
