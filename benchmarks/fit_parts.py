@@ -18,8 +18,8 @@ import time
 
 import numpy as np
 
-# Geometry's cached properties of the force balance that the fit kernels compute (∂g, ∂g⁻¹, ∂C, C^ab,
-# ∂C^ab are cortex.force_kernels')
+# Geometry's cached properties of the force balance that the fit kernels compute (besides the chart
+# derivatives ∂g, ∂g⁻¹, ∂C, C^ab, ∂C^ab)
 CALCULUS = ("christoffel", "log_area_gradient", "mean_curvature_gradient", "tangent_projectors", "tangent_basis")
 
 

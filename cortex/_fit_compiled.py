@@ -453,23 +453,23 @@ def _node_slope(local, mask, row, scale, degree, fallback_degree, threshold, exp
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def _workspace(degree, width):  # pragma: no cover - compiled
+    """The scratch arrays of one node's fit of ``degree`` on ``width`` stencil entries, allocated
+    once per kernel call: (mmax, up, wp, basis, alpha, scratch, lu, dvec, d, e, x, piv) — piv the
+    Cholesky factor's reciprocal diagonal."""
+    mmax = n_coefficients(max(degree, 2))
+    return (mmax, np.empty(degree + 1), np.empty(degree + 1), np.empty((width, mmax)), np.empty((mmax, mmax)),
+            np.empty((mmax, mmax)), np.empty((mmax, mmax)), np.empty(2 * mmax), np.empty(mmax), np.empty(mmax),
+            np.empty(mmax), np.empty(mmax))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def fit_weights(local, mask, scale, degree, fallback_degree, threshold, singular_ratio, check, exp_i, exp_j, coef,
                 weights, condition, degrees, status):  # pragma: no cover - compiled
     """fit.fit_weights over the rows of local (N, K+1, ≥2); weights (N, 6, K+1), condition (N,)
     (not written without ``check`` at degree 2), degrees (N,), status (N,) filled."""
     n, width = local.shape[0], local.shape[1]
-    mmax = n_coefficients(max(degree, 2))
-    up = np.empty(degree + 1)
-    wp = np.empty(degree + 1)
-    basis = np.empty((width, mmax))
-    alpha = np.empty((mmax, mmax))
-    scratch = np.empty((mmax, mmax))
-    lu = np.empty((mmax, mmax))
-    dvec = np.empty(2 * mmax)
-    d = np.empty(mmax)
-    e = np.empty(mmax)
-    x = np.empty(mmax)
-    piv = np.empty(mmax)  # the Cholesky factor's reciprocal diagonal
+    mmax, up, wp, basis, alpha, scratch, lu, dvec, d, e, x, piv = _workspace(degree, width)
     inv5 = np.empty((5, mmax))
     none = np.empty(0)
     shape = np.empty((1, 6))
@@ -484,18 +484,7 @@ def slopes(local, mask, scale, degree, fallback_degree, threshold, exp_i, exp_j,
     """fit._slope_from_local over the rows of local (N, K+1, 3): (A, B) into shape[:, 1:3] (the
     rest of the (N, 6) shape zero). Returns False at the first node that fails."""
     n, width = local.shape[0], local.shape[1]
-    mmax = n_coefficients(max(degree, 2))
-    up = np.empty(degree + 1)
-    wp = np.empty(degree + 1)
-    basis = np.empty((width, mmax))
-    alpha = np.empty((mmax, mmax))
-    scratch = np.empty((mmax, mmax))
-    lu = np.empty((mmax, mmax))
-    dvec = np.empty(2 * mmax)
-    d = np.empty(mmax)
-    e = np.empty(mmax)
-    x = np.empty(mmax)
-    piv = np.empty(mmax)  # the Cholesky factor's reciprocal diagonal
+    mmax, up, wp, basis, alpha, scratch, lu, dvec, d, e, x, piv = _workspace(degree, width)
     slope = np.empty(2)
     for i in range(n):
         if _node_slope(local, mask, i, scale[i], degree, fallback_degree, threshold, exp_i, exp_j, coef, up, wp, basis,
@@ -580,18 +569,7 @@ def fit_surface(points, stencil, mask, normals, reference, degree, realign, fall
     its chart normal, then the checked fit (weights, condition, degrees, shape) in that frame.
     status[i] as fit_weights (FAILED also for a first pass that fails)."""
     n, width = stencil.shape
-    mmax = n_coefficients(max(degree, 2))
-    up = np.empty(degree + 1)
-    wp = np.empty(degree + 1)
-    basis = np.empty((width, mmax))
-    alpha = np.empty((mmax, mmax))
-    scratch = np.empty((mmax, mmax))
-    lu = np.empty((mmax, mmax))
-    dvec = np.empty(2 * mmax)
-    d = np.empty(mmax)
-    e = np.empty(mmax)
-    x = np.empty(mmax)
-    piv = np.empty(mmax)  # the Cholesky factor's reciprocal diagonal
+    mmax, up, wp, basis, alpha, scratch, lu, dvec, d, e, x, piv = _workspace(degree, width)
     inv5 = np.empty((5, mmax))
     local = np.empty((1, width, 3))
     lmask = np.empty((1, width), dtype=np.bool_)
@@ -715,6 +693,75 @@ def folded_faces(vertex_normals, faces, face_normals, out):  # pragma: no cover 
             out[count] = f
             count += 1
     return count
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def chart_derivatives(e, x2, gi, c, cc, dcart):  # pragma: no cover - compiled
+    """∂_γ g_ab, ∂_γ g^ab, ∂_γ C_ab, C^ab and ∂_γ C^ab (the cached properties of
+    :class:`cortex.fit.Geometry`), node by node.
+
+    e (N,2,3) tangents, x2 (N,2,2,3) ∂_a∂_b X, gi (N,2,2) g^ab, c (N,2,2) C_ab, cc (N,3,3) the
+    Cartesian curvature tensor, dcart (N,2,3,3) its fitted chart derivatives."""
+    n = e.shape[0]
+    dg = np.empty((n, 2, 2, 2))
+    dgi = np.empty((n, 2, 2, 2))
+    dc = np.empty((n, 2, 2, 2))
+    cup = np.empty((n, 2, 2))
+    dcup = np.empty((n, 2, 2, 2))
+    xe = np.empty((2, 2, 2))  # ∂_ab X · e_c
+    t1 = np.empty((2, 2, 2))
+    cgi = np.empty((2, 2))
+    tmp = np.empty((2, 2))
+    xc = np.empty(3)
+    for p in range(n):
+        g = gi[p]
+        for a in range(2):
+            for b in range(2):
+                for k in range(2):
+                    xe[a, b, k] = x2[p, a, b, 0] * e[p, k, 0] + x2[p, a, b, 1] * e[p, k, 1] + x2[p, a, b, 2] * e[p, k, 2]
+        for y in range(2):
+            for a in range(2):
+                for b in range(2):
+                    dg[p, y, a, b] = xe[a, y, b] + xe[b, y, a]
+            # ∂_γ g^ab = −g^am ∂_γ g_mv g^vb
+            for a in range(2):
+                for v in range(2):
+                    tmp[a, v] = g[a, 0] * dg[p, y, 0, v] + g[a, 1] * dg[p, y, 1, v]
+            for a in range(2):
+                for b in range(2):
+                    dgi[p, y, a, b] = -(tmp[a, 0] * g[0, b] + tmp[a, 1] * g[1, b])
+        # ∂_γ C_de = t1[γ,d,e] + t2[γ,d,e] + t1[γ,e,d]; t1 = ∂_dγX C e_e, t2 = e_d ∂_γC e_e
+        for y in range(2):
+            for d in range(2):
+                for j in range(3):
+                    xc[j] = x2[p, d, y, 0] * cc[p, 0, j] + x2[p, d, y, 1] * cc[p, 1, j] + x2[p, d, y, 2] * cc[p, 2, j]
+                for k in range(2):
+                    t1[y, d, k] = xc[0] * e[p, k, 0] + xc[1] * e[p, k, 1] + xc[2] * e[p, k, 2]
+        for y in range(2):
+            for d in range(2):
+                for k in range(2):
+                    s = 0.0
+                    for i in range(3):
+                        s += e[p, d, i] * (dcart[p, y, i, 0] * e[p, k, 0] + dcart[p, y, i, 1] * e[p, k, 1]
+                                           + dcart[p, y, i, 2] * e[p, k, 2])
+                    dc[p, y, d, k] = t1[y, d, k] + s + t1[y, k, d]
+        # C^ab = g^am C_mv g^vb and its derivative
+        for a in range(2):
+            for b in range(2):
+                cgi[a, b] = c[p, a, 0] * g[0, b] + c[p, a, 1] * g[1, b]
+        for a in range(2):
+            for b in range(2):
+                cup[p, a, b] = g[a, 0] * cgi[0, b] + g[a, 1] * cgi[1, b]
+        for y in range(2):
+            for a in range(2):
+                for v in range(2):
+                    tmp[a, v] = g[a, 0] * dc[p, y, 0, v] + g[a, 1] * dc[p, y, 1, v]
+            for a in range(2):
+                for b in range(2):
+                    half_ab = dgi[p, y, a, 0] * cgi[0, b] + dgi[p, y, a, 1] * cgi[1, b]
+                    half_ba = dgi[p, y, b, 0] * cgi[0, a] + dgi[p, y, b, 1] * cgi[1, a]
+                    dcup[p, y, a, b] = half_ab + half_ba + (tmp[a, 0] * g[0, b] + tmp[a, 1] * g[1, b])
+    return dg, dgi, dc, cup, dcup
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

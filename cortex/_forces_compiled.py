@@ -1,5 +1,6 @@
-"""The numba kernel of :mod:`cortex.force_kernels` (imported only when numba is installed and
-enabled; cached on disk by numba): the loop form of :func:`cortex.forces.force_coefficients`."""
+"""The numba kernels of :mod:`cortex.force_kernels` (imported only when numba is installed and
+enabled; cached on disk by numba): the loop forms of :func:`cortex.forces.force_coefficients` and
+of :func:`cortex.assembly.velocity_block`'s Cartesian case."""
 
 import numba
 import numpy as np
@@ -125,75 +126,6 @@ def force_coefficients(e, x2, nrm, gi, dgi, lg, c, dc, cup, dcup, nd, eta_s, lam
             moment[p, i, 4] = g[1, 1] * nrm[p, i]
             moment[p, i, 5] = g[0, 1] * nrm[p, i] + g[1, 0] * nrm[p, i]
     return vt, vn, moment, zeta
-
-
-@numba.njit(cache=True, nogil=True)
-def chart_derivatives(e, x2, gi, c, cc, dcart):
-    """∂_γ g_ab, ∂_γ g^ab, ∂_γ C_ab, C^ab and ∂_γ C^ab (the cached properties of
-    :class:`cortex.fit.Geometry`), node by node.
-
-    e (N,2,3) tangents, x2 (N,2,2,3) ∂_a∂_b X, gi (N,2,2) g^ab, c (N,2,2) C_ab, cc (N,3,3) the
-    Cartesian curvature tensor, dcart (N,2,3,3) its fitted chart derivatives."""
-    n = e.shape[0]
-    dg = np.empty((n, 2, 2, 2))
-    dgi = np.empty((n, 2, 2, 2))
-    dc = np.empty((n, 2, 2, 2))
-    cup = np.empty((n, 2, 2))
-    dcup = np.empty((n, 2, 2, 2))
-    xe = np.empty((2, 2, 2))  # ∂_ab X · e_c
-    t1 = np.empty((2, 2, 2))
-    cgi = np.empty((2, 2))
-    tmp = np.empty((2, 2))
-    xc = np.empty(3)
-    for p in range(n):
-        g = gi[p]
-        for a in range(2):
-            for b in range(2):
-                for k in range(2):
-                    xe[a, b, k] = x2[p, a, b, 0] * e[p, k, 0] + x2[p, a, b, 1] * e[p, k, 1] + x2[p, a, b, 2] * e[p, k, 2]
-        for y in range(2):
-            for a in range(2):
-                for b in range(2):
-                    dg[p, y, a, b] = xe[a, y, b] + xe[b, y, a]
-            # ∂_γ g^ab = −g^am ∂_γ g_mv g^vb
-            for a in range(2):
-                for v in range(2):
-                    tmp[a, v] = g[a, 0] * dg[p, y, 0, v] + g[a, 1] * dg[p, y, 1, v]
-            for a in range(2):
-                for b in range(2):
-                    dgi[p, y, a, b] = -(tmp[a, 0] * g[0, b] + tmp[a, 1] * g[1, b])
-        # ∂_γ C_de = t1[γ,d,e] + t2[γ,d,e] + t1[γ,e,d]; t1 = ∂_dγX C e_e, t2 = e_d ∂_γC e_e
-        for y in range(2):
-            for d in range(2):
-                for j in range(3):
-                    xc[j] = x2[p, d, y, 0] * cc[p, 0, j] + x2[p, d, y, 1] * cc[p, 1, j] + x2[p, d, y, 2] * cc[p, 2, j]
-                for k in range(2):
-                    t1[y, d, k] = xc[0] * e[p, k, 0] + xc[1] * e[p, k, 1] + xc[2] * e[p, k, 2]
-        for y in range(2):
-            for d in range(2):
-                for k in range(2):
-                    s = 0.0
-                    for i in range(3):
-                        s += e[p, d, i] * (dcart[p, y, i, 0] * e[p, k, 0] + dcart[p, y, i, 1] * e[p, k, 1]
-                                           + dcart[p, y, i, 2] * e[p, k, 2])
-                    dc[p, y, d, k] = t1[y, d, k] + s + t1[y, k, d]
-        # C^ab = g^am C_mv g^vb and its derivative
-        for a in range(2):
-            for b in range(2):
-                cgi[a, b] = c[p, a, 0] * g[0, b] + c[p, a, 1] * g[1, b]
-        for a in range(2):
-            for b in range(2):
-                cup[p, a, b] = g[a, 0] * cgi[0, b] + g[a, 1] * cgi[1, b]
-        for y in range(2):
-            for a in range(2):
-                for v in range(2):
-                    tmp[a, v] = g[a, 0] * dc[p, y, 0, v] + g[a, 1] * dc[p, y, 1, v]
-            for a in range(2):
-                for b in range(2):
-                    half_ab = dgi[p, y, a, 0] * cgi[0, b] + dgi[p, y, a, 1] * cgi[1, b]
-                    half_ba = dgi[p, y, b, 0] * cgi[0, a] + dgi[p, y, b, 1] * cgi[1, a]
-                    dcup[p, y, a, b] = half_ab + half_ba + (tmp[a, 0] * g[0, b] + tmp[a, 1] * g[1, b])
-    return dg, dgi, dc, cup, dcup
 
 
 @numba.njit(cache=True, nogil=True)

@@ -509,11 +509,13 @@ class Geometry:
     # ---- chart calculus used by the force balance ----------------------------------------
     @cached_property
     def _compiled_chart(self):
-        """(∂g, ∂g⁻¹, ∂C, C^αβ, ∂C^αβ) from the compiled kernel (:mod:`cortex.force_kernels`), or
-        None (numba not there): the properties below then compute each with numpy."""
-        from cortex import force_kernels
-
-        return force_kernels.chart_derivatives(self)
+        """(∂g, ∂g⁻¹, ∂C, C^αβ, ∂C^αβ) from the compiled kernel (:func:`cortex.fit_kernels.chart_derivatives`),
+        or None (numba not there): the properties below then compute each with numpy."""
+        if not fit_kernels.used(self.n_nodes):
+            return None
+        dcart = self.derivatives(self.curvature_tensor, D_XI, D_ETA + 1)  # the stencil's part (N, 2, 3, 3)
+        return fit_kernels.chart_derivatives(self.tangents, self.second, self.inv_metric, self.curvature,
+                                             self.curvature_tensor, dcart)
 
     @cached_property
     def metric_derivative(self) -> np.ndarray:

@@ -14,9 +14,9 @@ step).  The kernels here loop over nodes, each node the formulas of the numpy co
 * :func:`chart_geometry` — :class:`cortex.fit.Geometry`'s chart quantities after the fit
   (tangents, metric, curvature, H, the Cartesian curvature tensor …), :func:`folded_faces` —
   :func:`cortex.fit.check_not_folded`'s test;
-* :func:`christoffel`, :func:`mean_curvature_gradient`, :func:`tangent_frames` — Geometry's
-  cached properties of the force balance that :func:`cortex.force_kernels.chart_derivatives`
-  (∂g, ∂g⁻¹, ∂C, C^αβ, ∂C^αβ) does not compute.
+* :func:`chart_derivatives` (∂g, ∂g⁻¹, ∂C, C^αβ, ∂C^αβ), :func:`christoffel`,
+  :func:`mean_curvature_gradient`, :func:`tangent_frames` — Geometry's cached properties of the
+  force balance.
 
 The results equal the numpy path's to round-off (the sums in another order, the normal matrices
 factored by Cholesky instead of LU; the equilibrated condition numbers from the Householder
@@ -43,8 +43,8 @@ import numpy as np
 
 from cortex import compiled
 
-__all__ = ["available", "chart_geometry", "christoffel", "fit_surface", "fit_weights", "folded_faces",
-           "mean_curvature_gradient", "slopes", "tangent_frames"]
+__all__ = ["available", "chart_derivatives", "chart_geometry", "christoffel", "fit_surface", "fit_weights",
+           "folded_faces", "mean_curvature_gradient", "slopes", "tangent_frames", "used"]
 
 _STATE = {"checked": False, "kernel": None}
 MAX_DEGREE = 4
@@ -70,6 +70,11 @@ def _module():
 def _kernel(n_nodes: int):
     """The compiled module for a call on ``n_nodes`` nodes, or None (numpy path)."""
     return _module() if n_nodes >= MIN_NODES else None
+
+
+def used(n_nodes: int) -> bool:
+    """Whether a call on ``n_nodes`` nodes takes the compiled kernels."""
+    return _kernel(n_nodes) is not None
 
 
 def _tables():
@@ -221,3 +226,15 @@ def tangent_frames(normal, tangents):
     projectors, basis = np.empty((n, 3, 3)), np.empty((n, 2, 3))
     kernel.tangent_frames(normal, tangents, projectors, basis)
     return projectors, basis
+
+
+def chart_derivatives(tangents, second, inv_metric, curvature, curvature_tensor, dcart):
+    """(∂_γ g_ab, ∂_γ g^ab, ∂_γ C_ab, C^ab, ∂_γ C^ab) of :class:`cortex.fit.Geometry` from its chart
+    quantities and the stencil's chart gradient ``dcart`` (N, 2, 3, 3) of the Cartesian curvature
+    tensor, or None without the kernels."""
+    kernel = _kernel(tangents.shape[0])
+    if kernel is None:
+        return None
+    f64 = np.ascontiguousarray
+    return kernel.chart_derivatives(f64(tangents), f64(second), f64(inv_metric), f64(curvature),
+                                    f64(curvature_tensor), f64(dcart))

@@ -1,12 +1,13 @@
-"""Compiled kernel of the force coefficients (optional: numba), with the numpy code of
-:func:`cortex.forces.force_coefficients` as the fallback.
+"""Compiled kernels of the force coefficients and the deformable velocity block (optional:
+numba), with the numpy code of :func:`cortex.forces.force_coefficients` and
+:func:`cortex.assembly.velocity_block` as the fallback.
 
 The numpy code evaluates the tensor contractions of MODEL.md §2 as batched products of 2 × 2 and
 2 × 3 blocks, ~40 numpy calls on (N, …) arrays whose per-call cost dominates (2562 nodes: ~8 ms
-a step), and the chart calculus behind them (the derivatives of the metric and the curvature,
-:class:`cortex.fit.Geometry`'s cached properties) the same way. The kernels are the same sums node
-by node (:mod:`cortex._forces_compiled`); the results equal the numpy code's to round-off
-(``tests/test_force_kernels.py``). Switched by
+a step). The kernels are the same sums node by node (:mod:`cortex._forces_compiled`); the results
+equal the numpy code's to round-off (``tests/test_force_kernels.py``). The chart calculus they
+read (∂g, ∂g⁻¹, ∂C, C^αβ, ∂C^αβ: :class:`cortex.fit.Geometry`'s cached properties) is compiled
+with the fits, :func:`cortex.fit_kernels.chart_derivatives`. Switched by
 :mod:`cortex.compiled` (numba installed, ``CORTEX_NUMBA`` not 0), and used from :data:`MIN_NODES`
 nodes.
 """
@@ -17,7 +18,7 @@ import numpy as np
 
 from cortex import compiled
 
-__all__ = ["force_coefficients", "chart_derivatives", "velocity_block", "MIN_NODES"]
+__all__ = ["force_coefficients", "velocity_block", "MIN_NODES"]
 
 #: meshes below this many nodes take the numpy path (:data:`cortex.compiled.MIN_NODES`, shared with
 #: the fit kernels)
@@ -40,20 +41,6 @@ def force_coefficients(geo, eta_s: float, eta_b: float):
         f64(geo.tangents), f64(geo.second), f64(geo.normal), f64(geo.inv_metric), f64(geo.inv_metric_derivative),
         f64(geo.log_area_gradient), f64(geo.curvature), f64(geo.curvature_derivative), f64(cup), f64(dcup),
         f64(geo.normal_derivative), float(eta_s), float(eta_b) - float(eta_s))
-
-
-def chart_derivatives(geo):
-    """(∂_γ g_ab, ∂_γ g^ab, ∂_γ C_ab, C^ab, ∂_γ C^ab) of ``geo`` (a :class:`cortex.fit.Geometry`)
-    from the compiled kernel, or None when it is not available."""
-    kernel = _kernel(geo.n_nodes)
-    if kernel is None:
-        return None
-    from cortex.fit import D_ETA, D_XI
-
-    f64 = np.ascontiguousarray
-    dcart = geo.derivatives(geo.curvature_tensor, D_XI, D_ETA + 1)  # (N, 2, 3, 3): the stencil's part
-    return kernel.chart_derivatives(f64(geo.tangents), f64(geo.second), f64(geo.inv_metric), f64(geo.curvature),
-                                    f64(geo.curvature_tensor), f64(dcart))
 
 
 def velocity_block(coeffs, weights, normal_s):

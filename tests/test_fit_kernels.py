@@ -326,7 +326,7 @@ def _term_scale(geo, field):
 @pytest.mark.parametrize("name, degree, rings", [("furrow642", 2, 1), ("jittered642", 4, 2), ("ico2562", 2, 1)])
 def test_chart_calculus_equals_the_numpy_path(name, degree, rings, monkeypatch):
     """Geometry's Γ, Γ^β_βα, ∇H, P and tangent basis (the cached properties of the force balance
-    that cortex.force_kernels does not compute) from the same geometry, to a few eps of the
+    besides the chart derivatives) from the same geometry, to a few eps of the
     scale of their terms: |∂∂X| |e| |g⁻¹|² for Γ; Σ|w_γ| |H| |e| |g⁻¹|² for ∇H (the stencil's
     gradient). Measured ≤ 0.71 eps of them, P and the basis bitwise (FMA on other CPUs: 4 eps
     allowed)."""
@@ -341,6 +341,24 @@ def test_chart_calculus_equals_the_numpy_path(name, degree, rings, monkeypatch):
     for field in names:
         a, b = getattr(fast, field), getattr(slow, field)
         assert a.shape == b.shape and np.abs(a - b).max() <= 4 * EPS * _term_scale(fast, field), field
+
+
+@pytest.mark.parametrize("name", ["jittered642", "furrow642"])
+def test_chart_derivatives_equal_the_numpy_path(name, monkeypatch):
+    """Geometry's ∂g, ∂g⁻¹, ∂C, C^αβ and ∂C^αβ (cortex.fit_kernels.chart_derivatives) against the
+    numpy properties, to 1e-13 of the size of their summands (∂g is a difference of
+    O(|∂∂X||e|) terms that nearly cancel in the node's own chart)."""
+    mesh = MESHES[name]()
+    fast = Geometry(mesh)
+    assert fast._compiled_chart is not None
+    slow = Geometry(mesh)
+    assert _numpy(monkeypatch, lambda: slow._compiled_chart) is None  # cached: the properties below take numpy
+    terms = np.abs(slow.second).max() * np.abs(slow.tangents).max() * max(1.0, np.abs(slow.inv_metric).max()) ** 2
+    for field in ("metric_derivative", "inv_metric_derivative", "curvature_derivative"):
+        a, b = getattr(fast, field), getattr(slow, field)
+        assert np.abs(a - b).max() <= 1e-13 * max(np.abs(b).max(), terms), field
+    for a, b in zip(fast.raised_curvature, slow.raised_curvature):
+        assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()
 
 
 @pytest.mark.filterwarnings("ignore:invalid value encountered in divide:RuntimeWarning")  # the numpy path's

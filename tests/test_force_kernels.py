@@ -57,24 +57,6 @@ def test_cortex_numba_0_takes_the_numpy_path(monkeypatch):
     np.testing.assert_array_equal(forces.force_coefficients(geo, 1.0, 1.0).vt, forces._force_coefficients(geo, 1.0, 1.0).vt)
 
 
-@pytest.mark.parametrize("mesh_of", [lambda: _jittered(642, 0.15, 4), _furrowed], ids=["jittered", "furrowed"])
-def test_compiled_chart_derivatives_equal_the_numpy_ones(mesh_of, monkeypatch):
-    mesh = mesh_of()
-    fast = Geometry(mesh)
-    assert fast._compiled_chart is not None
-    monkeypatch.setenv("CORTEX_NUMBA", "0")
-    slow = Geometry(mesh)
-    assert slow._compiled_chart is None
-    # round-off relative to the size of the summands (∂g is a difference of O(|∂∂X||e|) terms
-    # that nearly cancel in the node's own chart)
-    terms = np.abs(slow.second).max() * np.abs(slow.tangents).max() * max(1.0, np.abs(slow.inv_metric).max()) ** 2
-    for name in ("metric_derivative", "inv_metric_derivative", "curvature_derivative"):
-        a, b = getattr(fast, name), getattr(slow, name)
-        assert np.abs(a - b).max() <= 1e-13 * max(np.abs(b).max(), terms), name
-    for a, b in zip(fast.raised_curvature, slow.raised_curvature):
-        assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()
-
-
 @pytest.mark.parametrize("rings,degree", [(1, 2), (2, 4)])
 def test_compiled_velocity_block_equals_the_numpy_one(rings, degree, monkeypatch):
     from cortex import assembly

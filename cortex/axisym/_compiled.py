@@ -245,6 +245,17 @@ def equation(y, f, h, a_mid, b_mid, d_mid, k, deformable):  # pragma: no cover -
 @numba.njit(cache=True, nogil=True)
 def _value_slope(poly, col, pole, s, spacing, pole_zone):  # pragma: no cover - compiled
     """Value and slope of column col of a parity spline at s (the exact odd/even part near the pole)."""
+    value, slope = _poly_value_slope(poly, col, s, spacing)
+    if abs(s) < pole_zone:
+        mvalue, mslope = _poly_value_slope(poly, col, -s, spacing)
+        value = 0.5 * (value + pole * mvalue)
+        slope = 0.5 * (slope - pole * mslope)
+    return value, slope
+
+
+@numba.njit(cache=True, nogil=True)
+def _poly_value_slope(poly, col, s, spacing):  # pragma: no cover - compiled
+    """Value and slope at s of column col of the spline's interval polynomials (Horner's rule)."""
     u = s / spacing
     jf = np.floor(u)
     t = u - jf
@@ -252,16 +263,6 @@ def _value_slope(poly, col, pole, s, spacing, pole_zone):  # pragma: no cover - 
     a1, a2, a3, a4, a5 = poly[j, 1, col], poly[j, 2, col], poly[j, 3, col], poly[j, 4, col], poly[j, 5, col]
     value = poly[j, 0, col] + t * (a1 + t * (a2 + t * (a3 + t * (a4 + t * a5))))
     slope = (a1 + t * (2.0 * a2 + t * (3.0 * a3 + t * (4.0 * a4 + t * 5.0 * a5)))) / spacing
-    if abs(s) < pole_zone:
-        u = -s / spacing
-        jf = np.floor(u)
-        t = u - jf
-        j = int(jf) + 3
-        a1, a2, a3, a4, a5 = poly[j, 1, col], poly[j, 2, col], poly[j, 3, col], poly[j, 4, col], poly[j, 5, col]
-        mvalue = poly[j, 0, col] + t * (a1 + t * (a2 + t * (a3 + t * (a4 + t * a5))))
-        mslope = (a1 + t * (2.0 * a2 + t * (3.0 * a3 + t * (4.0 * a4 + t * 5.0 * a5)))) / spacing
-        value = 0.5 * (value + pole * mvalue)
-        slope = 0.5 * (slope - pole * mslope)
     return value, slope
 
 
