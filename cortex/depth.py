@@ -11,6 +11,9 @@ study) or ``time.t_end``.  :func:`reachable_depth` makes one row per run (dimens
 * ``status``, ``reason``, ``end_time`` [t_a], ``furrow_radius`` [R] — where and why it ended
   (the furrow radius of its last step: the reachable depth);
 * ``min_triangle_quality``, ``max_fit_condition``, ``max_volume_drift`` — the mesh at the end;
+* ``max_furrow_asymmetry`` — the largest ``furrow_asymmetry`` of the run's steps (the azimuthal
+  Fourier amplitudes of the furrow section, :func:`cortex.dynamics.furrow_modes`: how far the neck
+  left the circle; NaN for a trajectory without it);
 * ``waist_radius`` [R], ``waist_offset`` [R] — the neck of the last saved frame
   (:func:`cortex.dynamics.waist`: the smallest section radius along the axis and its distance
   from the centroid's plane). It equals ``furrow_radius`` for a mirror-symmetric furrow; a neck that
@@ -120,6 +123,8 @@ def reachable_depth(runs, reference=None):
             min_triangle_quality=float(np.nanmin(ds["triangle_quality"].values)),
             max_fit_condition=float(np.nanmax(ds["fit_condition"].values)),
             max_volume_drift=float(np.nanmax(np.abs(ds["volume_drift"].values))),
+            max_furrow_asymmetry=(float(np.nanmax(ds["furrow_asymmetry"].values)) if "furrow_asymmetry" in ds
+                                  else float("nan")),
             growth_time=growth_time(t, speed), curve=(t, r), **_last_waist(ds)))
         if ref is not None:
             inside = ref[0][0] <= t[-1] <= ref[0][-1] + 1e-12

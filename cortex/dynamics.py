@@ -16,7 +16,8 @@ Work that depends only on the connectivity (fit stencils, nested-dissection orde
 sparsity pattern) is computed on the first step and shared by every moved mesh
 (:meth:`cortex.Mesh.moved`, ``Mesh.topology_cache``).
 
-Diagnostics of every step: ``volume``, ``area``, ``furrow_radius``, ``pole_distance``,
+Diagnostics of every step: ``volume``, ``area``, ``furrow_radius``, ``furrow_asymmetry``
+(:func:`furrow_modes`), ``pole_distance``,
 ``pressure``, ``max_speed``, ``max_normal_speed``, ``residual``, ``fit_condition``,
 ``fit_fallbacks`` (the nodes whose fit of degree > 2 fell back to a lower degree,
 :data:`cortex.fit.FALLBACK_CONDITION`), ``triangle_quality``, ``grid_mode``, ``solve_time`` (see :data:`cortex.trajectory.VARIABLES`),
@@ -80,13 +81,10 @@ def unit(axis) -> np.ndarray:
     return a / np.linalg.norm(a)
 
 
-def furrow_radius(mesh: Mesh, axis, center=None) -> float:
-    """Mean distance from the axis of the surface's section by the plane through ``center``
-    (default: the surface centroid) normal to ``axis``, weighted by the section's length.
-
-    >>> round(furrow_radius(icosphere(2562), [0, 0, 1]), 3)
-    0.999
-    """
+def _section(mesh: Mesh, axis, center=None):
+    """(a, radial): the unit ``axis`` and the segments (M, 2, 3) [R] of the surface's section by the
+    plane through ``center`` (default: the centroid) normal to it, as vectors from the axis
+    (their components along the axis removed); ``radial`` is empty when the plane misses the surface."""
     a = unit(axis)
     c = mesh.centroid if center is None else np.asarray(center, dtype=float)
     x = mesh.points - c
@@ -97,16 +95,63 @@ def furrow_radius(mesh: Mesh, axis, center=None) -> float:
     h0, h1 = h, h[:, [1, 2, 0]]
     cross = (h0 > 0) != (h1 > 0)
     faces = np.flatnonzero(cross.sum(axis=1) == 2)
-    if faces.size == 0:
-        return float("nan")
     k = np.argsort(~cross[faces], axis=1, kind="stable")[:, :2]  # the two crossing edges
     i0 = f[faces[:, None], k]
     i1 = f[faces[:, None], (k + 1) % 3]
     w = height[i0] / (height[i0] - height[i1])
     p = x[i0] + w[..., None] * (x[i1] - x[i0])  # (M, 2, 3) section points
-    radial = p - (p @ a)[..., None] * a
-    seg = np.linalg.norm(p[:, 1] - p[:, 0], axis=1)
+    return a, p - (p @ a)[..., None] * a
+
+
+def furrow_radius(mesh: Mesh, axis, center=None) -> float:
+    """Mean distance from the axis of the surface's section by the plane through ``center``
+    (default: the surface centroid) normal to ``axis``, weighted by the section's length.
+
+    >>> round(furrow_radius(icosphere(2562), [0, 0, 1]), 3)
+    0.999
+    """
+    _, radial = _section(mesh, axis, center)
+    if radial.size == 0:
+        return float("nan")
+    seg = np.linalg.norm(radial[:, 1] - radial[:, 0], axis=1)
     return float(np.sum(_segment_distance_integral(radial[:, 0], radial[:, 1])) / np.sum(seg))
+
+
+def furrow_modes(mesh: Mesh, axis, center=None, modes: int = 4) -> np.ndarray:
+    """|c_m| / c_0 (``modes``,) for m = 1 … ``modes``: the azimuthal Fourier amplitudes of the
+    section radius r(φ) (the section of :func:`furrow_radius`; c_m = (1/π) ∮ r e^{−imφ} dφ,
+    c_0 = (1/2π) ∮ r dφ, the midpoint rule on each section segment); all 0 for a circle about the
+    axis (NaN where the plane misses the surface).  m = 1 is an off-axis section, m = 2 an
+    elliptical one: a 3D furrow on the icosphere whose equator is a row of nodes (the default
+    orientation, ``active.tilt`` = 0) grows an elliptical neck, c_2/c_0 from 2e-4 to 3e-2 by
+    t = 1.5 (2562 nodes; 10242 the same, whatever the initial shape's m = 2: a mode the mesh
+    forces, not an instability of the seed), which the same icosphere turned by a generic rotation
+    does not (3.5e-4 at t = 1.2; 3.3e-3 at t = 1.5 with ``active.tilt`` = 37°).
+
+    An ellipsoid with semi-axes 1.1, 1, 1 (the icosphere turned off its symmetry axes first):
+    the exact amplitudes are c_2/c_0 = 0.04763 and c_4/c_0 = 0.00170, the odd ones 0:
+
+    >>> from scipy.spatial.transform import Rotation
+    >>> m = icosphere(2562)
+    >>> p = m.points @ Rotation.from_euler("zyx", [0.3, 0.7, 1.1]).as_matrix().T
+    >>> p[:, 0] *= 1.1
+    >>> np.round(furrow_modes(Mesh(p, m.faces), [0, 0, 1], center=np.zeros(3)), 4)
+    array([0.    , 0.0475, 0.    , 0.0018])
+    """
+    a, radial = _section(mesh, axis, center)
+    if radial.size == 0:
+        return np.full(int(modes), np.nan)
+    e1 = unit(np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0]))
+    e2 = np.cross(a, e1)
+    u, v = radial @ e1, radial @ e2  # (M, 2)
+    phi = np.arctan2(v, u)
+    span = np.abs(np.angle(np.exp(1j * (phi[:, 1] - phi[:, 0]))))
+    mid = phi[:, 0] + 0.5 * np.angle(np.exp(1j * (phi[:, 1] - phi[:, 0])))
+    r = 0.5 * (np.hypot(u[:, 0], v[:, 0]) + np.hypot(u[:, 1], v[:, 1]))
+    c0 = np.sum(r * span) / (2.0 * np.pi)
+    m = np.arange(1, int(modes) + 1)
+    cm = np.exp(-1j * np.outer(m, mid)) @ (r * span) / np.pi
+    return np.abs(cm) / c0
 
 
 def waist(mesh: Mesh, axis, samples: int = 61) -> tuple[float, float]:
@@ -504,7 +549,8 @@ class SurfaceModel(Model):
             extra.update(folded_area=folded_area(mesh, h), min_mean_curvature=float(np.min(h)))
         return dict(
             volume=float(mesh.volume), area=float(mesh.area),
-            furrow_radius=furrow_radius(mesh, axis), pole_distance=pole_distance(mesh, axis),
+            furrow_radius=furrow_radius(mesh, axis), furrow_asymmetry=float(np.max(furrow_modes(mesh, axis))),
+            pole_distance=pole_distance(mesh, axis),
             pressure=float(solution.pressure),
             max_speed=float(np.max(np.linalg.norm(solution.velocity, axis=1))),
             max_normal_speed=float(np.max(np.abs(vn))),

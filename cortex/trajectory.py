@@ -43,6 +43,9 @@ VARIABLES: dict[str, tuple[str, str]] = {
     "area": ("cortex surface area in units of R^2", "1"),
     "furrow_radius": ("mean distance from the division axis of the surface's section by the plane "
                       "through the centroid normal to the axis, in units of R", "1"),
+    "furrow_asymmetry": ("largest relative azimuthal Fourier amplitude |c_m|/c_0, m = 1..4, of the radius of "
+                         "the furrow section (cortex.dynamics.furrow_modes; 0 for a section circular about the "
+                         "axis, m = 2 an elliptical neck)", "1"),
     "pole_distance": ("distance between the two poles along the division axis in units of R", "1"),
     "pressure": ("pressure difference inside minus outside in units of eta_s/(R t_a)", "1"),
     "max_speed": ("largest node speed |v| in units of R/t_a", "1"),

@@ -42,6 +42,30 @@ def test_furrow_radius_of_spheres_and_ellipsoids():
     assert dynamics.pole_distance(e, [0, 0, 1]) == pytest.approx(3.0, rel=1e-12)
 
 
+def test_furrow_modes_of_an_off_axis_sphere_and_the_recorded_asymmetry():
+    """A unit sphere whose centre is δ off the axis: its section through the centre plane is the
+    unit circle about a point δ from the axis, r(φ) = δ cos φ + (1 − δ² sin² φ)^½, whose exact
+    amplitudes are c_1/c_0 = δ / (1 − δ²/4 − …) and c_2/c_0 = O(δ²)."""
+    from scipy.spatial.transform import Rotation
+
+    delta = 0.05
+    m = icosphere(2562)
+    p = m.points @ Rotation.from_euler("zyx", [0.3, 0.7, 1.1]).as_matrix().T + [delta, 0.0, 0.0]
+    phi = np.linspace(0, 2 * np.pi, 100001)[:-1]
+    r = delta * np.cos(phi) + np.sqrt(1 - delta**2 * np.sin(phi) ** 2)
+    exact_modes = [abs(np.mean(r * np.exp(-1j * k * phi))) * 2 / r.mean() for k in (1, 2, 3, 4)]
+    got = dynamics.furrow_modes(m.moved(p), [0, 0, 1], center=np.zeros(3))
+    assert got[0] == pytest.approx(exact_modes[0], rel=5e-3)
+    np.testing.assert_allclose(got[1:], exact_modes[1:], atol=5e-4)
+    assert np.all(np.isnan(dynamics.furrow_modes(m, [0, 0, 1], center=[0.0, 0.0, 2.0])))
+    # every 3D step records the largest of them; the furrow starts as round as the equator polygon
+    # of the 642-node icosphere (c_4/c_0 = 2.2e-3, c_2/c_0 = 9.7e-4; 5.4e-4 and 2.4e-4 at 2562)
+    ds = furrow_run()
+    a = ds.furrow_asymmetry.values
+    assert a.shape == ds.time.shape and np.all(np.isfinite(a))
+    assert a[0] == pytest.approx(float(np.max(dynamics.furrow_modes(icosphere(642), [0, 0, 1])))) and a[0] < 3e-3
+
+
 def test_grid_mode_indicator_smooth_versus_checkerboard():
     m = icosphere(2562)
     smooth = exact.real_sph_harm(2, 0, m.points)
