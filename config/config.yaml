@@ -102,6 +102,7 @@ viscosity_ratio:
 depth:
   run: {time: {t_end: 3.0, furrow_stop: 0.1, save_every: 100}}
   regularisations: [none, isotropic]
+  fits: [{degree: 2, rings: 1}]
   grid:
     - {resolution: [642], dt: [2.0e-3], integrator: [explicit-euler]}
     - {resolution: [642], dt: [2.5e-2], integrator: [bdf2, linearly-implicit]}

@@ -89,10 +89,13 @@ viscosity_ratio:
   seed: 1
   eta_cb: 0.0
 
-# reachable depth: 642 and 2562 nodes (explicit Euler below the step limit of each mesh)
+# reachable depth: 642 and 2562 nodes (explicit Euler below the step limit of each mesh); the
+# quartic 2-ring fit with umbrella sweeps and edge flips is the deepest close to the 1D reference
+# measured (2562 nodes, bdf2, dt = 1/66: R_f = 0.228 at t = 3.26, 5 % behind the 1D furrow)
 depth:
   run: {time: {t_end: 10.0, furrow_stop: 0.1, save_every: 100}}
-  regularisations: [none, laplacian, isotropic]
+  regularisations: [none, laplacian, isotropic, umbrella, umbrella-flips]
+  fits: [{degree: 2, rings: 1}, {degree: 4, rings: 2}]
   grid:
     - {resolution: [642], dt: [2.0e-3], integrator: [explicit-euler]}
     - {resolution: [2562], dt: [5.0e-4], integrator: [explicit-euler]}

@@ -216,15 +216,25 @@ properties:
       and per mesh regularisation, until it fails, reaches time.furrow_stop or t_end (cortex.depth)
     type: object
     additionalProperties: false
-    required: [regularisations, grid]
+    required: [regularisations, fits, grid]
     properties:
       run: {$ref: "#/$defs/run", default: {}}
       regularisations:
-        description: mesh.regularisation.method of the runs (none is the reference of the others)
+        description: >-
+          mesh regularisations of the runs, as the depth table names them: a
+          mesh.regularisation.method (none is the reference of the others) with optional
+          -flips (mesh.regularisation.flips) and -remesh or -remesh-curvature
+          (mesh.regularisation.remesh with its local or curvature target), e.g. umbrella-flips
+          (checked by cortex.depth.regularisation_settings)
         type: array
         minItems: 1
         uniqueItems: true
-        items: {$ref: "../cortex/schemas/run.yaml#/properties/mesh/properties/regularisation/properties/method"}
+        items: {type: string, minLength: 1}
+      fits:
+        description: local surface fits of the runs (a regularised run is compared with the unregularised run of its fit)
+        type: array
+        minItems: 1
+        items: {$ref: "#/$defs/fit"}
       grid:
         type: array
         minItems: 1

@@ -39,7 +39,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["GROWTH", "AGREEMENT", "growth_time", "reachable_depth", "furrow_curve", "load_run"]
+__all__ = ["GROWTH", "AGREEMENT", "growth_time", "reachable_depth", "furrow_curve", "load_run",
+           "regularisation_settings", "regularisation_label", "label_pattern"]
 
 #: A normal speed this factor above its smallest value so far marks a growing mode.
 GROWTH = 1.25
@@ -63,16 +64,65 @@ def furrow_curve(ds, name="furrow_radius"):
     return np.asarray(ds["time"].values, dtype=float), np.asarray(ds[name].values, dtype=float)
 
 
+def regularisation_label(method: str = "none", flips: bool = False, remesh: bool = False,
+                         remesh_target: str = "local") -> str:
+    """The name of a mesh regularisation (``mesh.regularisation`` keys): the method, ``-flips``
+    with edge flips, ``-remesh`` with remeshing to the ``local`` target, ``-remesh-curvature``
+    with the ``curvature`` one; the depth table's ``regularisation`` column and the depth study's
+    ``regularisations`` (:func:`regularisation_settings` is the inverse).
+
+    >>> regularisation_label("isotropic", flips=True, remesh=True, remesh_target="curvature")
+    'isotropic-flips-remesh-curvature'
+    """
+    label = str(method) + ("-flips" if flips else "")
+    if remesh:
+        label += "-remesh" if remesh_target == "local" else f"-remesh-{remesh_target}"
+    return label
+
+
+def label_pattern() -> str:
+    """The regular expression of every :func:`regularisation_label` (the methods of
+    :data:`cortex.regularise.METHODS`, the targets of :data:`cortex.remesh.TARGETS`)."""
+    from cortex.regularise import METHODS
+    from cortex.remesh import TARGETS
+
+    others = [t for t in TARGETS if t != "local"]
+    return rf"(?:{'|'.join(METHODS)})(?:-flips)?(?:-remesh(?:-(?:{'|'.join(others)}))?)?"
+
+
+def regularisation_settings(label: str) -> dict:
+    """The ``mesh.regularisation`` keys of a :func:`regularisation_label` (ValueError naming
+    ``depth.regularisations`` for anything else).
+
+    >>> regularisation_settings("umbrella-flips")
+    {'method': 'umbrella', 'flips': True, 'remesh': False}
+    >>> regularisation_settings("isotropic-flips-remesh-curvature")
+    {'method': 'isotropic', 'flips': True, 'remesh': True, 'remesh_target': 'curvature'}
+    """
+    import re
+
+    text = str(label)
+    if re.fullmatch(label_pattern(), text) is None:
+        from cortex.regularise import METHODS
+
+        raise ValueError(f"depth.regularisations: {label!r} is not a regularisation: a method ({', '.join(METHODS)}) "
+                         "with optional -flips and -remesh or -remesh-curvature, e.g. umbrella-flips")
+    head, _, target = text.partition("-remesh")
+    method = head.removesuffix("-flips")
+    out = dict(method=method, flips=head.endswith("-flips"), remesh="-remesh" in text)
+    if out["remesh"]:
+        out["remesh_target"] = target.lstrip("-") or "local"
+    if method == "none" and (out["flips"] or out["remesh"]):
+        raise ValueError(f"depth.regularisations: {label!r}: flips and remeshing need a method other than none")
+    return out
+
+
 def _regularisation(ds) -> str:
-    """The run's ``mesh.regularisation.method``, with ``-flips`` appended when it flipped edges
-    (``mesh.regularisation.flips``) and ``-remesh`` when it remeshed (``mesh.regularisation.remesh``;
-    ``-remesh-curvature`` with ``remesh_target: curvature``)."""
-    method = str(ds.attrs.get("mesh_regularisation_method", "none"))
-    method += "-flips" if int(ds.attrs.get("mesh_regularisation_flips", 0) or 0) else ""
-    if int(ds.attrs.get("mesh_regularisation_remesh", 0) or 0):
-        target = str(ds.attrs.get("mesh_regularisation_remesh_target", "local"))
-        method += "-remesh" if target == "local" else f"-remesh-{target}"
-    return method
+    """The run's :func:`regularisation_label` from its ``mesh.regularisation`` attributes."""
+    return regularisation_label(str(ds.attrs.get("mesh_regularisation_method", "none")),
+                                bool(int(ds.attrs.get("mesh_regularisation_flips", 0) or 0)),
+                                bool(int(ds.attrs.get("mesh_regularisation_remesh", 0) or 0)),
+                                str(ds.attrs.get("mesh_regularisation_remesh_target", "local")))
 
 
 def _fit(ds) -> str:

@@ -580,7 +580,8 @@ def plot_scaling(rows, path, dpi: int = 150):
 
 def plot_reachable_depth(runs, path, dpi: int = 150, reference=None):
     """Reachable furrow depth: the furrow radius against time of every depth run (one panel per
-    N; colour: integrator; line style: regularisation, solid none; a marker where each run
+    N; colour: integrator; line style: regularisation, solid none; thick lines the fits of degree
+    > 2 when the runs have several fits; a marker where each run
     ended, labelled by its reason unless t_end), the axisymmetric ``reference`` run in black.
 
     ``runs``: trajectory paths or Datasets; returns the table of :func:`cortex.depth.reachable_depth`.
@@ -593,6 +594,7 @@ def plot_reachable_depth(runs, path, dpi: int = 150, reference=None):
     sizes = sorted(set(int(n) for n in table.n_nodes.values))
     integrators = sorted(set(str(i) for i in table.integrator.values))
     colours = {name: f"C{i}" for i, name in enumerate(integrators)}
+    several_fits = len(set(str(f) for f in table.fit.values)) > 1
     fig, axes = _figure(ncols=len(sizes), figsize=(5.2 * len(sizes), 4.2), squeeze=False, sharey=True)
     for ax, n in zip(axes[0], sizes):
         for i, ds in enumerate(datasets):
@@ -602,7 +604,9 @@ def plot_reachable_depth(runs, path, dpi: int = 150, reference=None):
             t, r = furrow_curve(ds)
             reg, integrator = str(row.regularisation.values), str(row.integrator.values)
             style = {"none": "-", "laplacian": "--", "isotropic": ":"}.get(reg, "-.")
-            ax.plot(t, r, style, color=colours[integrator], label=f"{integrator} dt={float(row.dt):g}, {reg}")
+            fit = f", {str(row.fit.values).removesuffix(' collocation')}" if several_fits else ""
+            ax.plot(t, r, style, color=colours[integrator], lw=2.0 if fit and "quadratic" not in fit else 1.2,
+                    label=f"{integrator} dt={float(row.dt):g}, {reg}{fit}")
             ax.plot(t[-1], r[-1], "x" if str(row.status.values) in ("unstable", "failed") else "o",
                     color=colours[integrator])
             if str(row.reason.values) != "t_end":

@@ -206,6 +206,10 @@ def test_dry_run_builds_the_dag(tmp_path, configfile):
     cells = sum(len(g["resolution"]) * len(g.get("eta_cb", [1])) * len(g["dt"]) * len(g.get("integrator", [1]))
                 for g in config["stability"]["grid"])
     assert counts["stability_cell"] == cells  # one bisection job per (N, eta_cb, integrator)
+    depth = config["depth"]
+    fits = depth.get("fits") or yaml.safe_load((REPO / "config/config.yaml").read_text())["depth"]["fits"]
+    runs = sum(len(g["resolution"]) * len(g["dt"]) * len(g["integrator"]) for g in depth["grid"])
+    assert counts["depth_run"] == runs * len(fits) * len(depth["regularisations"])  # one run per fit x regularisation
     for rule in ("aggregate_validation", "accuracy_table", "stability_table", "export", "plot_convergence",
                  "plot_accuracy_speed", "plot_furrow_radius", "plot_stability_map", "aggregate_viscosity_ratio",
                  "plot_viscosity_ratio", "all"):
@@ -221,6 +225,8 @@ def test_dry_run_builds_the_dag(tmp_path, configfile):
     ("furrow: {grid: [{model: 3d, resolution: [162], dt: [-1.0e-3]}]}\n",
      "furrow.grid.0.dt.0: -0.001 is less than or equal to the minimum of 0"),
     ("run: {time: {integrator: magic}}\n", "run.time.integrator: 'magic' is not one of"),
+    ("depth: {regularisations: [none, umbrela-flips]}\n", "depth.regularisations: 'umbrela-flips' is not a regularisation"),
+    ("depth: {regularisations: [none-flips]}\n", "depth.regularisations: 'none-flips': flips and remeshing need a method"),
 ])
 def test_bad_config_stops_at_start_naming_the_key(tmp_path, bad, key):
     config = tmp_path / "bad.yaml"

@@ -207,3 +207,20 @@ def test_depth_table_waist_finds_a_neck_that_slid_off_the_centroid_plane():
             assert found["waist_radius"] == pytest.approx(furrow_radius(mesh, [0, 0, 1]), rel=1e-6)
         else:
             assert found["waist_radius"] < furrow_radius(mesh, [0, 0, 1]) - 0.2
+
+
+@pytest.mark.parametrize("label", ["none", "umbrella", "isotropic-flips", "laplacian-remesh",
+                                   "umbrella-flips-remesh-curvature"])
+def test_depth_labels_and_their_settings_are_inverse(label):
+    """The depth study's regularisation names (config depth.regularisations, the table's column) and
+    the mesh.regularisation keys the pipeline sets for them: the table names a run with exactly the
+    label that made it."""
+    from cortex.depth import _regularisation, regularisation_settings
+
+    settings = regularisation_settings(label)
+    attrs = {f"mesh_regularisation_{k}": (int(v) if isinstance(v, bool) else v) for k, v in settings.items()}
+    import xarray as xr
+
+    assert _regularisation(xr.Dataset(attrs=attrs)) == label
+    run = config.resolve({"mesh": {"regularisation": settings}})
+    assert all(run["mesh"]["regularisation"][k] == v for k, v in settings.items())

@@ -1,34 +1,48 @@
-# Reachable furrow depth (issue 11, item 2): one furrow run per (N, integrator, dt) x mesh
-# regularisation (mesh.regularisation.method), run until it fails, reaches time.furrow_stop or
+# Reachable furrow depth (issue 11, item 2): one furrow run per (N, integrator, dt) x local fit x
+# mesh regularisation (a label of cortex.depth.regularisation_label: the mesh.regularisation method,
+# -flips, -remesh[-curvature]), run until it fails, reaches time.furrow_stop or
 # t_end; the table (cortex.depth.reachable_depth) holds where and why each run ended and how far
 # the regularised furrow-radius curve is from the unregularised one; the figure shows the curves.
 # The runs are their own rule (not `simulate`): the regularisation is one more swept key.
 
-DEPTH_RUN = "results/depth/{base}/N{res}_{integrator}_dt{dt}_{reg}.nc"
+DEPTH_RUN = "results/depth/{base}/N{res}_{integrator}_dt{dt}_fit{fit}_{reg}.nc"
+
+from cortex.depth import label_pattern, regularisation_settings
+
+try:  # the labels are the depth table's (cortex.depth.regularisation_label): refused here, by name
+    DEPTH_REGULARISATIONS = {reg: regularisation_settings(reg) for reg in config["depth"]["regularisations"]}
+except ValueError as error:
+    raise WorkflowError(f"Error validating config file: {error}") from None
 
 
 def depth_runs():
     """Every trajectory file of the depth study (config section `depth`)."""
     section = config["depth"]
     base = base_name(study_run("depth"))
+    fits = [f"d{f['degree']}r{f['rings']}" for f in section["fits"]]
     paths = []
     for entry in section["grid"]:
         for res, dt, integrator in itertools.product(entry["resolution"], entry["dt"], entry["integrator"]):
-            for reg in section["regularisations"]:
-                paths.append(DEPTH_RUN.format(base=base, res=int(res), integrator=integrator, dt=num(dt), reg=reg))
+            for fit, reg in itertools.product(fits, section["regularisations"]):
+                paths.append(DEPTH_RUN.format(base=base, res=int(res), integrator=integrator, dt=num(dt), fit=fit,
+                                              reg=reg))
     return list(dict.fromkeys(paths))
 
 
 def depth_overrides(w):
+    degree, rings = w.fit[1:].split("r")
+    settings = regularisation_settings(w.reg)
     return ["model=3d", f"mesh.n_nodes={int(w.res)}", f"time.dt={float(w.dt)!r}", f"time.integrator={w.integrator}",
-            f"mesh.regularisation.method={w.reg}"]
+            f"solver.fit_degree={int(degree)}", f"solver.fit_rings={int(rings)}",
+            *(f"mesh.regularisation.{key}={str(value).lower() if isinstance(value, bool) else value}"
+              for key, value in settings.items())]
 
 
 rule depth_run:
     output:
         DEPTH_RUN,
     wildcard_constraints:
-        reg=_enum("mesh", "regularisation", "method"),
+        reg=label_pattern(),
     params:
         run=lambda w: BASES[w.base],
         overrides=depth_overrides,
