@@ -65,18 +65,23 @@ def furrow_curve(ds, name="furrow_radius"):
 
 
 def regularisation_label(method: str = "none", flips: bool = False, remesh: bool = False,
-                         remesh_target: str = "local") -> str:
+                         remesh_target: str = "local", tangential_flow: float = 0.0) -> str:
     """The name of a mesh regularisation (``mesh.regularisation`` keys): the method, ``-flips``
     with edge flips, ``-remesh`` with remeshing to the ``local`` target, ``-remesh-curvature``
-    with the ``curvature`` one; the depth table's ``regularisation`` column and the depth study's
-    ``regularisations`` (:func:`regularisation_settings` is the inverse).
+    with the ``curvature`` one, ``-flow<α>`` with ``tangential_flow`` α > 0; the depth table's
+    ``regularisation`` column and the depth study's ``regularisations``
+    (:func:`regularisation_settings` is the inverse).
 
     >>> regularisation_label("isotropic", flips=True, remesh=True, remesh_target="curvature")
     'isotropic-flips-remesh-curvature'
+    >>> regularisation_label("umbrella", flips=True, tangential_flow=0.2)
+    'umbrella-flips-flow0.2'
     """
     label = str(method) + ("-flips" if flips else "")
     if remesh:
         label += "-remesh" if remesh_target == "local" else f"-remesh-{remesh_target}"
+    if tangential_flow:
+        label += f"-flow{float(tangential_flow):g}"
     return label
 
 
@@ -87,7 +92,8 @@ def label_pattern() -> str:
     from cortex.remesh import TARGETS
 
     others = [t for t in TARGETS if t != "local"]
-    return rf"(?:{'|'.join(METHODS)})(?:-flips)?(?:-remesh(?:-(?:{'|'.join(others)}))?)?"
+    return (rf"(?:{'|'.join(METHODS)})(?:-flips)?(?:-remesh(?:-(?:{'|'.join(others)}))?)?"
+            r"(?:-flow(?:0?\.[0-9]+|1|1\.0*|[0-9.]+e-?[0-9]+))?")
 
 
 def regularisation_settings(label: str) -> dict:
@@ -106,14 +112,20 @@ def regularisation_settings(label: str) -> dict:
         from cortex.regularise import METHODS
 
         raise ValueError(f"depth.regularisations: {label!r} is not a regularisation: a method ({', '.join(METHODS)}) "
-                         "with optional -flips and -remesh or -remesh-curvature, e.g. umbrella-flips")
+                         "with optional -flips, -remesh or -remesh-curvature and -flow<fraction in (0, 1]>, e.g. umbrella-flips-flow0.2")
+    text, _, flow = text.partition("-flow")
     head, _, target = text.partition("-remesh")
     method = head.removesuffix("-flips")
     out = dict(method=method, flips=head.endswith("-flips"), remesh="-remesh" in text)
     if out["remesh"]:
         out["remesh_target"] = target.lstrip("-") or "local"
-    if method == "none" and (out["flips"] or out["remesh"]):
-        raise ValueError(f"depth.regularisations: {label!r}: flips and remeshing need a method other than none")
+    if flow:
+        out["tangential_flow"] = float(flow)
+        if not 0.0 < out["tangential_flow"] <= 1.0:
+            raise ValueError(f"depth.regularisations: {label!r}: the tangential flow fraction must be in (0, 1]")
+    if method == "none" and (out["flips"] or out["remesh"] or flow):
+        raise ValueError(f"depth.regularisations: {label!r}: flips, remeshing and a tangential flow need a method "
+                         "other than none")
     return out
 
 
@@ -122,7 +134,8 @@ def _regularisation(ds) -> str:
     return regularisation_label(str(ds.attrs.get("mesh_regularisation_method", "none")),
                                 bool(int(ds.attrs.get("mesh_regularisation_flips", 0) or 0)),
                                 bool(int(ds.attrs.get("mesh_regularisation_remesh", 0) or 0)),
-                                str(ds.attrs.get("mesh_regularisation_remesh_target", "local")))
+                                str(ds.attrs.get("mesh_regularisation_remesh_target", "local")),
+                                float(ds.attrs.get("mesh_regularisation_tangential_flow", 0.0) or 0.0))
 
 
 def _fit(ds) -> str:

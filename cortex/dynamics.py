@@ -387,13 +387,17 @@ class SurfaceModel(Model):
         if reg.get("remesh") and reg.get("method", "none") == "none":
             raise ValueError("mesh.regularisation.remesh: true needs a mesh.regularisation.method other than none "
                              "(the remeshing comes with the sweeps), got method none")
+        if reg.get("tangential_flow", 0.0) and reg.get("method", "none") == "none":
+            raise ValueError(f"mesh.regularisation.tangential_flow: {reg['tangential_flow']!r} needs a "
+                             "mesh.regularisation.method other than none (the nodes slide with the sweeps), got method none")
         if reg.get("method", "none") != "none" and not self.fixed_shape:
             from cortex.regularise import Regulariser
 
             self.regulariser = Regulariser(self.mesh0, reg["method"], float(reg.get("strength", 0.5)),
                                            geometry_of=self.geometry, flips=reg.get("flips", False),
                                            remesh=reg.get("remesh", False), remesh_ratio=reg.get("remesh_ratio"),
-                                           remesh_target=reg.get("remesh_target", "curvature"))
+                                           remesh_target=reg.get("remesh_target", "curvature"),
+                                           tangential_flow=reg.get("tangential_flow", 0.0))
         # the connectivity may change (the trajectory then stores the faces of every frame)
         self.flips = self.regulariser is not None and (self.regulariser.flips or self.regulariser.remeshing)
         # the fill-reducing ordering from the initial shape, whatever step a run starts (or resumes) at
@@ -463,11 +467,15 @@ class SurfaceModel(Model):
         new.extra["update_time"] = time.perf_counter() - t0
         return new
 
-    def regularise(self, state: SurfaceState):
+    def regularise(self, state: SurfaceState, flow: Flow | None = None, dt: float = 0.0):
         """(state, W): the state after one tangential regularisation sweep (same t and step) and the
         sparse remap W of the nodal fields (``W @ f``: the field at the new points), or
         (state, None) when no sweep is due (method none, or ``state.step`` not a multiple of
         ``mesh.regularisation.every``).
+
+        ``flow``, ``dt``: the step's flow and time step that produced ``state``; with
+        ``mesh.regularisation.tangential_flow`` = α the sweep also moves each node by α dt v_t, v_t
+        the tangential part of the flow's velocity at the node (:meth:`cortex.regularise.Regulariser.step`).
 
         ζ stays attached to the material points moving normally: the material labels (initial
         positions) are carried to the new points, ``W @ labels``, and ζ is the initial tension of
@@ -494,7 +502,13 @@ class SurfaceModel(Model):
         if mesh is not state.mesh:
             node_order(mesh, self.reach)
             self.reset_reuse()
-        points, remap = self.regulariser.step(mesh, self.geometry(mesh), volume=float(state.mesh.volume))
+        drift = None
+        if self.regulariser.tangential_flow and flow is not None and dt:
+            v, n = flow.velocity, flow.geometry.normal
+            drift = self.regulariser.tangential_flow * dt * (v - np.einsum("ni,ni->n", v, n)[:, None] * n)
+            if carried is not None:  # the remeshed nodes' share of it, as for any field
+                drift = carried @ drift
+        points, remap = self.regulariser.step(mesh, self.geometry(mesh), volume=float(state.mesh.volume), drift=drift)
         if carried is not None:  # the fields at the remeshed nodes first, then the sweep's
             remap = (remap @ carried).tocsr()
         labels = remap @ (state.labels if state.labels is not None else state.mesh.points)

@@ -119,13 +119,14 @@ def remap_history(history: dict, remap) -> None:
             geometry=SimpleNamespace(normal=normal), normal_velocity=np.einsum("ni,ni->n", velocity, normal))
 
 
-def regularised(model, state, history: dict):
+def regularised(model, state, history: dict, solution=None, dt: float = 0.0):
     """The state after the model's tangential mesh regularisation (``mesh.regularisation``, 3D;
-    a model without ``regularise`` is returned unchanged), with ``history`` remapped."""
+    a model without ``regularise`` is returned unchanged), with ``history`` remapped;
+    ``solution``, ``dt``: the step's flow and time step (``mesh.regularisation.tangential_flow``)."""
     regularise = getattr(model, "regularise", None)
     if regularise is None:
         return state
-    state, remap = regularise(state)
+    state, remap = regularise(state, solution, dt)
     if remap is not None:
         remap_history(history, remap)
     return state
@@ -152,7 +153,7 @@ class ExplicitEuler(Integrator):
         return solution
 
     def advance(self, model, state, solution, dt, history):
-        return regularised(model, model.advance(state, solution, dt), history)
+        return regularised(model, model.advance(state, solution, dt), history, solution, dt)
 
     def error_estimate(self, model, state, solution, new_state, dt, history):
         """Heun against Euler: ½Δt max_ν |u_ν(t + Δt) − u_ν(t)|, u = v^n n (3D).  The flow on the
@@ -354,7 +355,7 @@ class _LinearlyImplicit(Integrator):
 
         points = self._moved_points(state, history["plan"], solution, dt)
         history["last"] = {"points": np.array(state.mesh.points), "step": state.step, "dt": dt}
-        return regularised(model, _move_to(model, state, points, dt), history)
+        return regularised(model, _move_to(model, state, points, dt), history, solution, dt)
 
 
 def _check_linear_bvp(integrator, config: dict) -> None:

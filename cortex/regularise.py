@@ -281,7 +281,7 @@ class Regulariser:
 
     def __init__(self, reference, method: str = "laplacian", strength: float = 0.5, geometry_of=None,
                  flips: bool = False, remesh: bool = False, remesh_ratio: float | None = None,
-                 remesh_target: str = "curvature"):
+                 remesh_target: str = "curvature", tangential_flow: float = 0.0):
         if method not in METHODS:
             raise ValueError(f"mesh.regularisation.method: unknown method {method!r} (choose from {', '.join(METHODS)})")
         strength = float(strength)
@@ -297,7 +297,10 @@ class Regulariser:
             raise ValueError("mesh.regularisation.remesh: needs a method other than none (the remeshing comes with the sweeps)")
         if remesh and not (isinstance(remesh_ratio, (int, float)) and remesh_ratio > 1.0):
             raise ValueError(f"mesh.regularisation.remesh_ratio: must be a number > 1, got {remesh_ratio!r}")
+        if not (isinstance(tangential_flow, (int, float, np.floating)) and 0.0 <= float(tangential_flow) <= 1.0):
+            raise ValueError(f"mesh.regularisation.tangential_flow: must be a number in [0, 1], got {tangential_flow!r}")
         self.method, self.strength, self.flips = method, strength, bool(flips)
+        self.tangential_flow = float(tangential_flow)
         self.remeshing, self.remesh_ratio, self.remesh_target = bool(remesh), remesh_ratio, remesh_target
         self.geometry_of = geometry_of or Geometry
         self.reference = reference
@@ -354,11 +357,12 @@ class Regulariser:
         faces, count = flip_edges(mesh.points, mesh.faces)
         return Mesh(mesh.points, faces) if count else mesh
 
-    def step(self, mesh, geometry: Geometry | None = None, volume: float | None = None):
+    def step(self, mesh, geometry: Geometry | None = None, volume: float | None = None, drift=None):
         """(points, W): the regularised node positions (N, 3) and the remap matrix W of the nodal
         fields (``W @ f``: the field at the new points); (mesh.points, None) for ``none``.
         ``volume``: the polyhedral volume to keep (default: ``mesh``'s; after flips, the volume
-        before them)."""
+        before them).  ``drift`` (N, 3) [R]: a displacement added to the sweep's, d_ν = ω P_ν(pull)
+        + P_ν drift_ν (``tangential_flow``: α Δt v_t of the step's flow), landing on the fit as any."""
         if self.method == "none":
             return np.array(mesh.points), None
         geometry = geometry if geometry is not None else self.geometry_of(mesh)
@@ -366,6 +370,8 @@ class Regulariser:
         pull = None
         if self.method == "isotropic":
             pull = 0.5 * _ring_pull(mesh.points, ring, weights) + 0.5 * spring_pull(mesh)
+        if drift is not None:
+            pull = (_ring_pull(mesh.points, ring, weights) if pull is None else pull) + np.asarray(drift) / self.strength
         local = tangential_shift(geometry, ring, weights, self.strength, pull)
         w = interpolation_matrix(geometry, local)
         return keep_volume(w @ mesh.points, mesh, geometry.normal, target=volume), w

@@ -282,7 +282,7 @@ def test_mesh_file_relative_to_the_config_folder(tmp_path, plain_scenes):
     assert r["mesh"] == {"n_nodes": None, "file": "meshes/cell.vtp", "n_intervals": 200,
                          "regularisation": {"method": "none", "strength": 0.5, "every": 1, "flips": False,
                                                            "remesh": False, "remesh_ratio": 1.5,
-                                                           "remesh_target": "curvature"}}
+                                                           "remesh_target": "curvature", "tangential_flow": 0.0}}
     assert cc.mesh_path(r) == tmp_path.resolve() / "meshes" / "cell.vtp"
     assert resolve(r) == r
     assert cc.mesh_path(resolve({})) is None
@@ -460,7 +460,7 @@ def test_hash_changes_with_every_value(plain_scenes):
         assert h not in seen, path
         seen.add(h)
         count += 1
-    assert count == 2 + 10 + 6 + 10 + 13 + 8 + 4  # every leaf but base_dir: top, mesh, physics, active, time, solver, output
+    assert count == 2 + 11 + 6 + 10 + 13 + 8 + 4  # every leaf but base_dir: top, mesh, physics, active, time, solver, output
 
 
 @pytest.mark.parametrize("text", ['time: {integrator: "\\U99999999"}', 'scene: "\\U0011ffff"', "[" * 5000])

@@ -107,7 +107,8 @@ def test_model_keys_come_from_the_schema():
     keys = cc.model_keys()
     assert set(keys["3d"]) == {"mesh.n_nodes", "mesh.file", "solver.method", "solver.fit_degree", "solver.fit_rings",
                                "solver.reference_neighbour", "output.float32", "mesh.regularisation.method",
-                               "mesh.regularisation.flips", "mesh.regularisation.remesh"}
+                               "mesh.regularisation.flips", "mesh.regularisation.remesh",
+                               "mesh.regularisation.tangential_flow"}
     assert set(keys["axisymmetric"]) == {"mesh.n_intervals", "solver.rtol", "solver.atol", "solver.max_nodes",
                                          "solver.bvp_method", "output.n_shape_samples"}
     props = cc.schema()["properties"]

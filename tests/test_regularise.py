@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import re
 
 import numpy as np
 import pytest
@@ -210,7 +211,7 @@ def test_depth_table_waist_finds_a_neck_that_slid_off_the_centroid_plane():
 
 
 @pytest.mark.parametrize("label", ["none", "umbrella", "isotropic-flips", "laplacian-remesh",
-                                   "umbrella-flips-remesh-curvature"])
+                                   "umbrella-flips-remesh-curvature", "umbrella-flips-flow0.2", "isotropic-flow1"])
 def test_depth_labels_and_their_settings_are_inverse(label):
     """The depth study's regularisation names (config depth.regularisations, the table's column) and
     the mesh.regularisation keys the pipeline sets for them: the table names a run with exactly the
@@ -219,8 +220,53 @@ def test_depth_labels_and_their_settings_are_inverse(label):
 
     settings = regularisation_settings(label)
     attrs = {f"mesh_regularisation_{k}": (int(v) if isinstance(v, bool) else v) for k, v in settings.items()}
+    assert regularisation_settings(label) == settings
     import xarray as xr
 
     assert _regularisation(xr.Dataset(attrs=attrs)) == label
     run = config.resolve({"mesh": {"regularisation": settings}})
     assert all(run["mesh"]["regularisation"][k] == v for k, v in settings.items())
+
+
+def test_tangential_flow_moves_the_nodes_with_that_fraction_of_the_flow(tmp_path):
+    """mesh.regularisation.tangential_flow = α: the sweep adds α Δt v_t to every node's move (v_t the
+    tangential part of the step's flow).  On a sphere the furrow's first flow is normal (|v_t| ≤ 5e-4
+    on 642 nodes), so on a prolate ellipsoid (|v_t| up to 0.41): the laplacian sweep leaves the
+    initial mesh where it is, and one explicit step with and without α differs by α Δt v_t in the
+    tangent planes (measured to 9.8e-5 of it: the landing on the fit), plus a normal offset that
+    keeps the volume (1.0e-2 of it)."""
+    import pyvista as pv
+
+    from cortex.fit import Geometry
+    from cortex.mesh import ellipsoid
+
+    m = ellipsoid(642, axes=(1.0, 1.0, 1.3))
+    pv.PolyData(m.points, np.hstack([np.full((len(m.faces), 1), 3), m.faces]).ravel()).save(tmp_path / "e.vtp")
+
+    def run(**reg):
+        return cortex.simulate({"scene": "furrow", "mesh": {"file": str(tmp_path / "e.vtp"), "n_nodes": None,
+                                                             "regularisation": {"method": "laplacian", **reg}},
+                                "time": {"integrator": "explicit-euler", "dt": 1e-3, "t_end": 1e-3, "save_every": 1}})
+
+    alpha, dt = 0.5, 1e-3
+    moved, plain = run(tangential_flow=alpha), run()
+    normal = Geometry(Mesh(moved.position.values[0], moved.face_nodes.values)).normal
+    v = moved.velocity.values[0]
+    vt = v - np.einsum("ni,ni->n", v, normal)[:, None] * normal
+    d = moved.position.values[1] - plain.position.values[1]
+    d_t = d - np.einsum("ni,ni->n", d, normal)[:, None] * normal
+    scale = np.abs(alpha * dt * vt).max()
+    assert scale > 1e-4
+    assert np.abs(d_t - alpha * dt * vt).max() < 3e-4 * scale
+    assert np.abs(np.einsum("ni,ni->n", d, normal)).max() < 2e-2 * scale
+    assert float(moved.attrs["mesh_regularisation_tangential_flow"]) == alpha
+
+
+@pytest.mark.parametrize("reg, message", [
+    ({"tangential_flow": 0.2}, "mesh.regularisation.tangential_flow: 0.2 needs a mesh.regularisation.method other than none"),
+    ({"method": "umbrella", "tangential_flow": 1.5}, "mesh.regularisation.tangential_flow"),
+])
+def test_tangential_flow_refuses_bad_settings_by_name(reg, message):
+    with pytest.raises((ValueError, config.ConfigError), match=re.escape(message)):
+        cortex.simulate({"scene": "furrow", "mesh": {"n_nodes": 162, "regularisation": reg},
+                         "time": {"dt": 1e-3, "t_end": 1e-3}})

@@ -166,6 +166,21 @@ properties:
             type: string
             enum: [local, curvature]
             default: curvature
+          tangential_flow:
+            description: >-
+              Fraction in [0, 1] of the cortex's tangential flow velocity the nodes also move with
+              at every sweep (an arbitrary Lagrangian-Eulerian mesh: 0 the normal motion only, 1
+              nodes carried by the flow); zeta stays attached to the material points moving
+              normally (the labels are remapped as for any sweep). The flow into the furrow brings
+              nodes into the neck and out of the poles; needs a method other than none.
+              Measured (2562-node furrow, bdf2, dt = 1/66, quartic 2-ring fit, umbrella sweeps and
+              flips): 0.2 reaches R_f = 0.167 (t = 4.58, a growing mode at the emptied poles),
+              within 0.01 R of the axisymmetric reference up to t = 1.7; 0: R_f = 0.228.
+            type: number
+            minimum: 0
+            maximum: 1
+            default: 0.0
+            x-model: 3d
   physics:
     description: Material parameters of the shell (units eta_s, R, t_a).
     type: object
