@@ -214,19 +214,26 @@ class Factorisation:
 
     Diagonal pivots in the nested-dissection order are tried first (fast, little fill); if that
     fails the matrix is refactorised with SuperLU's COLAMD and partial pivoting.
+
+    ``dtype``: the precision of the factors, float64 or float32 (SuperLU's single-precision
+    routines: half the memory traffic of a triangular solve; only for preconditioning, see
+    :data:`SINGLE_PRECISION`).  Right-hand sides and solutions are float64 either way.
     """
 
-    def __init__(self, matrix: sp.spmatrix, perm: np.ndarray | None = None):
+    def __init__(self, matrix: sp.spmatrix, perm: np.ndarray | None = None, dtype=np.float64):
         self.matrix = sp.csc_matrix(matrix)
         self.perm = perm
         self.pivoting = perm is None
+        self.dtype = np.dtype(dtype)
+        if self.dtype not in (np.dtype(np.float64), np.dtype(np.float32)):
+            raise ValueError(f"dtype must be float64 or float32, got {self.dtype}")
         self._lu = self._factor()
 
     def _factor(self):
         try:
             if self.pivoting:
-                return spla.splu(self.matrix, permc_spec="COLAMD")
-            permuted = self.matrix[self.perm][:, self.perm].tocsc()
+                return spla.splu(self.matrix.astype(self.dtype, copy=False), permc_spec="COLAMD")
+            permuted = self.matrix[self.perm][:, self.perm].tocsc().astype(self.dtype, copy=False)
             return spla.splu(
                 permuted, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
             )
@@ -237,10 +244,13 @@ class Factorisation:
             raise SingularSystem(f"the matrix is singular ({exc})") from exc
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
+        single = self.dtype != np.float64
         if self.pivoting:
-            return self._lu.solve(rhs)
-        out = np.empty_like(rhs)
-        out[self.perm] = self._lu.solve(rhs[self.perm])
+            out = self._lu.solve(rhs.astype(self.dtype) if single else rhs)
+            return out.astype(np.float64) if single else out
+        out = np.empty(rhs.shape)
+        permuted = rhs[self.perm]
+        out[self.perm] = self._lu.solve(permuted.astype(self.dtype) if single else permuted)
         return out
 
     @property
@@ -365,7 +375,8 @@ class BorderedSolver:
     pivoting of the whole bordered matrix (the dense border costs fill; the fallback).
     """
 
-    def __init__(self, n_mat, c, r, d, perm=None, whole=False, backend="superlu", cache=None, key=None):
+    def __init__(self, n_mat, c, r, d, perm=None, whole=False, backend="superlu", cache=None, key=None,
+                 dtype=np.float64):
         self.n, self.m = n_mat.shape[0], c.shape[1]
         self.whole = whole
         if whole:
@@ -375,7 +386,7 @@ class BorderedSolver:
         if backend == "pardiso":
             self.lu = PardisoFactorisation(n_mat, cache, ("pardiso", key))
         else:
-            self.lu = Factorisation(n_mat, perm)
+            self.lu = Factorisation(n_mat, perm, dtype)
         self.n_inv_c = self.lu.solve(c) if self.m else c
         self.schur = r @ self.n_inv_c - d
         self.r = r
@@ -408,11 +419,11 @@ def _pattern_cache(system):
     return getattr(system.mesh, "topology_cache", None)
 
 
-def _collocation_solver(system, perm, whole=False, backend="superlu"):
+def _collocation_solver(system, perm, whole=False, backend="superlu", dtype=np.float64):
     """K x + G p = f, B x = c."""
     g, b = system.multipliers, system.constraints
     solver = BorderedSolver(system.matrix, g, b, np.zeros((g.shape[1],) * 2), perm, whole, backend,
-                            _pattern_cache(system), ("collocation", system.matrix.shape[0]))
+                            _pattern_cache(system), ("collocation", system.matrix.shape[0]), dtype)
     return solver, solver.solve
 
 
@@ -481,6 +492,25 @@ REUSE_MIN_UNKNOWNS = {"superlu": 2000, "pardiso": 20000}
 #: own GMRES cycle (:func:`_gmres_cycle`, 42 steps, one run, load 1.3): above 10, 11, 12, 13
 #: iterations 32.7, 32.2, 32.2, 31.8 ms — flat; 10 kept.
 REUSE_REFRESH_ITERATIONS = 10
+#: Trajectories factorise in single precision (``reuse["single"]``, default): where the Krylov
+#: reuse is on, a (re)factorisation of the collocation system with SuperLU makes float32 factors
+#: of K and solves the float64 system by GMRES preconditioned with them to
+#: :data:`KRYLOV_CONVERGED` (:func:`_single_precision_solution`); the later steps are
+#: preconditioned by the same float32 factors.  The answer is the float64 system's at the Krylov
+#: solves' criterion; only the preconditioner is rounded.  Where the float32 factors need more
+#: GMRES iterations than :data:`REUSE_REFRESH_ITERATIONS` (or fail), the trajectory goes back to
+#: float64 factorisations.  The least-squares method keeps float64: its normal equations KᵀWK
+#: square K's condition (K alone: ~1e10 with its near-null rigid modes, ~5e4 without them).
+#: Measured, 642-node furrow (Δt = 1e-3, 30 explicit steps, one process, refresh above 10
+#: iterations): the Krylov steps need the same GMRES iterations as with float64 factors (the
+#: change of the matrix since the factorisation dominates the preconditioner's error, not the
+#: rounding); a refactorisation step 1–3 GMRES iterations; the quartic 2-ring factorisation
+#: 38–40 ms against ~60 ms with its float64 refinement, a triangular solve 0.53 against 0.71 ms
+#: (L+U 1.15M non-zeros); solve median 9.8–10.1 against 12.5–12.9 ms, mean 11.6–12.7 against
+#: 15.6–17.4 ms; quadratic (0.42M) median 5.0 against 5.6–5.8, mean 5.8–6.1 against 6.4–6.6 ms.
+#: Velocities within 2.8e-9 (quartic) and 1.9e-9 (quadratic) of a fresh float64 solve, relative
+#: to the largest (float64 factors: 1.1e-9, 1.9e-9).
+SINGLE_PRECISION = True
 #: relative residual (force and constraint, as in :func:`_relative_residuals`) a Krylov solve
 #: must reach: the default ``tolerance`` a fresh solve is accepted at.  Measured (2562-node
 #: furrow): its velocities match a fresh factorisation's to 2.9e-10 relative (1.6e-11 at 1e-10),
@@ -494,7 +524,7 @@ class _Counters(dict):
 
     def __init__(self):
         super().__init__(factorisations=0, krylov_solves=0, krylov_fallbacks=0, refreshes=0,
-                         iterations=[])
+                         iterations=[], single_fallbacks=0, single_iterations=[])
 
 
 def _reuse_key(system, method):
@@ -691,7 +721,11 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     REUSE_MAX_ITERATIONS)`` iterations is discarded and the system factorised afresh — never a
     less accurate answer.  ``reuse["stats"]`` counts factorisations, Krylov solves, fallbacks,
     refreshes and the iterations of every Krylov solve.  ``reuse["krylov"]``: True/False forces
-    the Krylov reuse on or off (default: on from :data:`REUSE_MIN_UNKNOWNS` unknowns).
+    the Krylov reuse on or off (default: on from :data:`REUSE_MIN_UNKNOWNS` unknowns).  Where it
+    is on, the collocation system's factorisations are float32 SuperLU factors preconditioning
+    GMRES to the same criterion (:data:`SINGLE_PRECISION`; ``reuse["single"]`` False keeps
+    float64; ``info["precision"]`` says which; ``stats["single_iterations"]`` the GMRES iterations
+    of those factorisation steps, ``stats["single_fallbacks"]`` how often float32 was given up).
 
     ``backend``: the sparse LU, one of :data:`BACKENDS` (default :func:`default_backend`);
     "pardiso" needs the optional ``pypardiso`` package and keeps its symbolic analysis on the
@@ -725,27 +759,43 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
                            getattr(system, "has_bulk_tension", False))
     t0 = time.perf_counter()
     stats = None
-    mode, iterations = "factorised", 0
+    mode, iterations, precision = "factorised", 0, "double"
     if reuse is not None:
         stats = reuse.setdefault("stats", _Counters())
         key = _reuse_key(system, method)
         previous = reuse.get("preconditioner")
         krylov = reuse.get("krylov", system.matrix.shape[0] >= REUSE_MIN_UNKNOWNS[backend])
+        max_it = int(reuse.get("max_iterations", REUSE_MAX_ITERATIONS))
+        refresh = int(reuse.get("refresh_iterations", REUSE_REFRESH_ITERATIONS))
         if (krylov and previous is not None and previous[0] == key and getattr(previous[1].lu, "valid", True)
                 and not reuse.get("stale", False)):
             _, lu, precondition = previous
-            max_it = int(reuse.get("max_iterations", REUSE_MAX_ITERATIONS))
             x, p, residual, worst, iterations = _krylov_solution(system, precondition, max_it, KRYLOV_CONVERGED,
                                                                  _extrapolated_guess(reuse, key))
             if np.isfinite(worst) and worst <= KRYLOV_CONVERGED:
                 mode = "krylov"
                 stats["krylov_solves"] += 1
                 stats["iterations"].append(iterations)
-                if iterations > int(reuse.get("refresh_iterations", REUSE_REFRESH_ITERATIONS)):
+                if iterations > refresh:
                     reuse["stale"] = True  # the next solve refactorises
             else:
                 stats["krylov_fallbacks"] += 1
-    if mode == "factorised":
+        if (mode == "factorised" and krylov and method == "collocation" and backend == "superlu"
+                and reuse.get("single", SINGLE_PRECISION)):
+            single = _single_precision_solution(system, perm, max_it, refresh, _extrapolated_guess(reuse, key))
+            if single is None:  # the float32 factors do not precondition these systems well: float64 from now on
+                reuse["single"] = False
+                stats["single_fallbacks"] += 1
+            else:
+                lu, solve, x, p, residual, worst, iterations = single
+                precision = "single"
+                stats["single_iterations"].append(iterations)
+    if precision == "single":
+        stats["factorisations"] += 1
+        if reuse.pop("stale", False):
+            stats["refreshes"] += 1
+        reuse["preconditioner"] = (_reuse_key(system, method), lu, solve)
+    elif mode == "factorised":
         lu, solve, x, p, residual, worst = _fresh_solution(builders, method, system, perm, refinements, tolerance,
                                                            backend)
         if stats is not None:
@@ -772,5 +822,25 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
         "reuse": mode,
         "backend": "superlu" if lu.whole else backend,
         "krylov_iterations": int(iterations),
+        "precision": "single" if getattr(lu.lu, "dtype", None) == np.float32 else "double",  # of the factors used
     }
     return x, p, info
+
+
+def _single_precision_solution(system, perm, max_iterations: int, refresh: int, guess=None):
+    """The fresh solve of a trajectory's (re)factorisation step in single precision: the bordered
+    solver of the collocation system with float32 SuperLU factors of K, used as the preconditioner
+    of GMRES on the float64 system (:func:`_krylov_solution`) to :data:`KRYLOV_CONVERGED`, the
+    criterion of every Krylov solve.  Returns (solver, solve, x, p, force residual, worst residual,
+    iterations), or None where the float32 factors fail or precondition worse than an aged
+    factorisation (not converged within ``max_iterations``, or more than ``refresh`` iterations:
+    the next step would refactorise anyway)."""
+    with np.errstate(over="ignore", invalid="ignore"):  # a float32 overflow shows as a non-finite residual
+        try:
+            lu, solve = _collocation_solver(system, perm, dtype=np.float32)
+        except SingularSystem:
+            return None
+        x, p, residual, worst, iterations = _krylov_solution(system, solve, max_iterations, KRYLOV_CONVERGED, guess)
+    if not (np.isfinite(worst) and worst <= KRYLOV_CONVERGED) or iterations > refresh:
+        return None
+    return lu, solve, x, p, residual, worst, iterations

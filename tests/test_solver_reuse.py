@@ -61,9 +61,10 @@ def test_reuse_gives_the_fresh_velocities_over_a_trajectory(trajectory, method):
 
 def test_a_very_different_matrix_is_factorised_afresh(trajectory):
     """Same connectivity, strongly deformed shape (an ellipsoid of aspect 2): the old
-    factorisation is no preconditioner any more, GMRES gives up and the system is refactorised."""
+    factorisation is no preconditioner any more, GMRES gives up and the system is refactorised
+    (float64 factors here: the same fresh solve; the float32 ones in the next test)."""
     systems, _ = trajectory
-    reuse = {"krylov": True, "backend": "superlu"}
+    reuse = {"krylov": True, "backend": "superlu", "single": False}
     solve_system(systems[0], reuse=reuse)
     mesh0 = systems[0].mesh
     stretched = mesh0.moved(mesh0.points * np.array([1.0, 1.0, 2.0]))
@@ -78,6 +79,56 @@ def test_a_very_different_matrix_is_factorised_afresh(trajectory):
     assert np.abs(x - x_ref).max() <= 1e-12 * np.abs(x_ref).max()  # the same fresh solve
     # and the new factorisation is the preconditioner from now on: the same system in 0–1 iterations
     _, _, info = solve_system(system, reuse=reuse)
+    assert info["reuse"] == "krylov" and info["krylov_iterations"] <= 1
+
+
+def test_single_precision_factors_precondition_to_the_float64_answer(trajectory):
+    """The default factorisation of a trajectory: float32 SuperLU factors of K precondition GMRES
+    on the float64 system.  Each solve reaches KRYLOV_CONVERGED and the velocities of a fresh
+    float64 solve to 1e-9 relative (measured 642 nodes: ≤ 1.9e-9 over 30 steps, 1e-9 in the first
+    four); the factorisation step needs 1–3 GMRES iterations; the factors are float32 (one
+    triangular solve alone leaves a residual of float32 size, not float64's)."""
+    systems, fresh = trajectory
+    reuse = {"krylov": True, "backend": "superlu"}
+    infos = []
+    for k, system in enumerate(systems):
+        x, p, info = solve_system(system, reuse=reuse)
+        x_ref, p_ref = fresh[k]
+        assert np.abs(x - x_ref).max() <= 1e-9 * np.abs(x_ref).max()
+        assert np.abs(p - p_ref).max() <= 1e-9 * max(np.abs(p_ref).max(), 1.0)
+        assert info["residual"] <= solve.KRYLOV_CONVERGED
+        infos.append(info)
+    assert [i["precision"] for i in infos] == ["single"] * len(systems)
+    assert [i["reuse"] for i in infos] == ["factorised"] + ["krylov"] * (len(systems) - 1)
+    stats = reuse["stats"]
+    assert stats["factorisations"] == 1 and stats["single_fallbacks"] == 0
+    assert len(stats["single_iterations"]) == 1 and 1 <= stats["single_iterations"][0] <= 3
+    lu = reuse["preconditioner"][1].lu
+    assert lu.dtype == np.float32 and not lu.pivoting
+    k = systems[0].matrix
+    rhs = k @ np.random.default_rng(1).standard_normal(k.shape[0])  # a consistent right-hand side
+    lu64 = solve.Factorisation(k, lu.perm)
+    for factors, low, high in ((lu, 1e-9, 1e-3), (lu64, 0.0, 1e-9)):
+        y = factors.solve(rhs)
+        assert y.dtype == np.float64
+        rel = np.linalg.norm(k @ y - rhs) / np.linalg.norm(rhs)
+        assert low < rel < high, (factors.dtype, rel)
+
+
+def test_float32_is_given_up_where_it_cannot_precondition(trajectory):
+    """Matrix entries beyond float32's range (1e40 × K): the float32 factors overflow, the step
+    is factorised in float64 (the same answer as a fresh solve) and the trajectory stays float64."""
+    systems, _ = trajectory
+    import dataclasses
+
+    big = dataclasses.replace(systems[0], matrix=systems[0].matrix * 1e40, rhs=systems[0].rhs * 1e40)
+    reuse = {"krylov": True, "backend": "superlu"}
+    x, _, info = solve_system(big, reuse=reuse)
+    assert info["precision"] == "double" and reuse["single"] is False
+    assert reuse["stats"]["single_fallbacks"] == 1 and reuse["stats"]["factorisations"] == 1
+    x_ref, _, _ = solve_system(big)
+    assert np.abs(x - x_ref).max() <= 1e-12 * np.abs(x_ref).max()
+    _, _, info = solve_system(big, reuse=reuse)
     assert info["reuse"] == "krylov" and info["krylov_iterations"] <= 1
 
 
