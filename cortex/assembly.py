@@ -260,17 +260,24 @@ def _sparse(blocks, size, cache: dict | None = None, key=None) -> sp.csc_matrix:
         pattern = _pattern(blocks, size, vals.size)
         if cache is not None:
             cache[key] = pattern
-    _, inverse, indices, indptr, gather = pattern
-    data = vals[gather] if gather is not None else np.bincount(inverse, weights=vals, minlength=indices.size)
+    _, _, indices, indptr, gather, extra = pattern
+    data = vals[gather]
+    if extra is not None:  # the later triplets of shared slots, added in triplet order (as a bincount sums)
+        np.add.at(data, extra[1], vals[extra[0]])
     return sp.csc_matrix((data, indices, indptr), shape=(size, size))
 
 
 def _pattern(blocks, size, n_triplets):
-    """(n_triplets, inverse, indices, indptr, gather) of :func:`_sparse`: the CSC pattern of the
-    triplets and the slot of each.  Without duplicate triplets (no friction on the diagonal) the
-    slots are a permutation of the triplets, found by scipy's linear-time COO → CSC conversion of
-    the triplet numbers, and a gather fills them (5× cheaper than the summing bincount); with
-    duplicates, ``np.unique`` of the (column, row) keys and a bincount."""
+    """(n_triplets, inverse, indices, indptr, gather, extra) of :func:`_sparse`: the CSC pattern of
+    the triplets and the slot of each.  Without duplicate triplets (no friction on the diagonal,
+    no padded stencil entries) the slots are a permutation of the triplets, found by scipy's
+    linear-time COO → CSC conversion of the triplet numbers, and a gather fills them (5× cheaper
+    than the summing bincount); with duplicates, ``np.unique`` of the (column, row) keys, the
+    gather of each slot's first triplet and ``extra`` = (triplets, slots) of the others, added
+    one by one — the sums of a bincount, in the same order (bitwise equal).  The padding entries
+    of the fit stencils (the node itself repeated, zero weights) share slots: measured at 642
+    nodes, 1440 of the quartic 2-ring's 184k triplets and 180 of the quadratic's 68k; filling the
+    values 0.25 against 0.35 ms (quartic) and 0.05 against 0.09 ms (quadratic) in a loop."""
     rows = np.concatenate([np.broadcast_to(r, v.shape).ravel() for r, _, v in blocks])
     cols = np.concatenate([np.broadcast_to(c, v.shape).ravel() for _, c, v in blocks])
     numbered = sp.csc_matrix((np.arange(1.0, n_triplets + 1.0), (rows, cols)), shape=(size, size))
@@ -279,10 +286,17 @@ def _pattern(blocks, size, n_triplets):
         gather = numbered.data.astype(np.int64) - 1
         inverse = np.empty(n_triplets, dtype=np.int64)
         inverse[gather] = np.arange(n_triplets)
-        return (n_triplets, inverse, numbered.indices.astype(np.int32), numbered.indptr.astype(np.int32), gather)
+        return (n_triplets, inverse, numbered.indices.astype(np.int32), numbered.indptr.astype(np.int32), gather,
+                None)
     unique, inverse = np.unique(cols.astype(np.int64) * size + rows, return_inverse=True)
+    inverse = inverse.ravel()
     indptr = np.searchsorted(unique // size, np.arange(size + 1)).astype(np.int32)
-    return (n_triplets, inverse.ravel(), (unique % size).astype(np.int32), indptr, None)
+    order = np.argsort(inverse, kind="stable")  # the triplets slot by slot, each slot's in triplet order
+    slots = inverse[order]
+    first = np.ones(n_triplets, dtype=bool)
+    first[1:] = slots[1:] != slots[:-1]
+    return (n_triplets, inverse, (unique % size).astype(np.int32), indptr, order[first],
+            (order[~first], slots[~first]))
 
 
 def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, external_flow=None,

@@ -86,6 +86,15 @@ def test_cached_sparsity_pattern_gives_the_same_matrix():
         b = sp.csc_matrix((vals, (rows, cols)), shape=(50, 50))
         assert abs(a - b).max() < 1e-14
     assert "k" in cache
+    # many triplets per slot (25 slots): the gather plus the added duplicates is the bincount's
+    # sum in triplet order, bitwise
+    rows, cols = rng.integers(0, 5, size=(2, 400))
+    vals = rng.normal(size=400)
+    a = _sparse([(rows, cols, vals)], 5, cache, "few")
+    inverse = cache["few"][1]
+    summed = np.bincount(inverse, weights=vals, minlength=a.nnz)
+    assert a.nnz == 25 and np.array_equal(a.data, summed)
+    assert abs(a - sp.csc_matrix((vals, (rows, cols)), shape=(5, 5))).max() < 1e-13
 
 
 # ------------------------------------------------------------------------ dynamics
