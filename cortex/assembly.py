@@ -272,31 +272,37 @@ def _pattern(blocks, size, n_triplets):
     the triplets and the slot of each.  Without duplicate triplets (no friction on the diagonal,
     no padded stencil entries) the slots are a permutation of the triplets, found by scipy's
     linear-time COO → CSC conversion of the triplet numbers, and a gather fills them (5× cheaper
-    than the summing bincount); with duplicates, ``np.unique`` of the (column, row) keys, the
-    gather of each slot's first triplet and ``extra`` = (triplets, slots) of the others, added
-    one by one — the sums of a bincount, in the same order (bitwise equal).  The padding entries
-    of the fit stencils (the node itself repeated, zero weights) share slots: measured at 642
-    nodes, 1440 of the quartic 2-ring's 184k triplets and 180 of the quadratic's 68k; filling the
-    values 0.25 against 0.35 ms (quartic) and 0.05 against 0.09 ms (quadratic) in a loop."""
+    than the summing bincount); with duplicates, the slot of each triplet is read from the CSC
+    pattern numbered slot by slot (scipy's sparse indexing), the gather takes each slot's first
+    triplet and ``extra`` = (triplets, slots) holds the others, added one by one — the sums of a
+    bincount, in the same order (bitwise equal).  The padding entries of the fit stencils (the
+    node itself repeated, zero weights) share slots: measured at 642 nodes, 1440 of the quartic
+    2-ring's 184k triplets and 180 of the quadratic's 68k; filling the values 0.25 against
+    0.35 ms (quartic) and 0.05 against 0.09 ms (quadratic) in a loop.  Building the pattern with
+    duplicates (a cold solve): 2562 nodes, 272k triplets, ~10 against 28 ms with ``np.unique``."""
     rows = np.concatenate([np.broadcast_to(r, v.shape).ravel() for r, _, v in blocks])
     cols = np.concatenate([np.broadcast_to(c, v.shape).ravel() for _, c, v in blocks])
     numbered = sp.csc_matrix((np.arange(1.0, n_triplets + 1.0), (rows, cols)), shape=(size, size))
+    numbered.sort_indices()
+    indices, indptr = numbered.indices.astype(np.int32), numbered.indptr.astype(np.int32)
     if numbered.nnz == n_triplets:  # no two triplets share a slot
-        numbered.sort_indices()
         gather = numbered.data.astype(np.int64) - 1
         inverse = np.empty(n_triplets, dtype=np.int64)
         inverse[gather] = np.arange(n_triplets)
-        return (n_triplets, inverse, numbered.indices.astype(np.int32), numbered.indptr.astype(np.int32), gather,
-                None)
-    unique, inverse = np.unique(cols.astype(np.int64) * size + rows, return_inverse=True)
-    inverse = inverse.ravel()
-    indptr = np.searchsorted(unique // size, np.arange(size + 1)).astype(np.int32)
-    order = np.argsort(inverse, kind="stable")  # the triplets slot by slot, each slot's in triplet order
-    slots = inverse[order]
-    first = np.ones(n_triplets, dtype=bool)
+        return n_triplets, inverse, indices, indptr, gather, None
+    slot_numbers = sp.csc_matrix((np.arange(1.0, numbered.nnz + 1.0), indices, indptr), shape=(size, size)).tocsr()
+    inverse = np.asarray(slot_numbers[rows, cols]).ravel().astype(np.int64) - 1
+    shared = np.bincount(inverse, minlength=numbered.nnz)[inverse] > 1
+    gather = np.empty(numbered.nnz, dtype=np.int64)
+    alone = np.flatnonzero(~shared)
+    gather[inverse[alone]] = alone
+    dup = np.flatnonzero(shared)  # the triplets of shared slots (few), slot by slot in triplet order
+    dup = dup[np.argsort(inverse[dup], kind="stable")]
+    slots = inverse[dup]
+    first = np.ones(len(dup), dtype=bool)
     first[1:] = slots[1:] != slots[:-1]
-    return (n_triplets, inverse, (unique % size).astype(np.int32), indptr, order[first],
-            (order[~first], slots[~first]))
+    gather[slots[first]] = dup[first]
+    return n_triplets, inverse, indices, indptr, gather, (dup[~first], slots[~first])
 
 
 def assemble(geo, zeta, eta_s, eta_b, eta_cb, fixed_shape, friction=0.0, external_flow=None,
