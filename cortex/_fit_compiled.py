@@ -35,15 +35,18 @@ def n_coefficients(degree):  # pragma: no cover - compiled
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _basis(local, mask, row, scale, degree, exp_i, exp_j, coef, up, wp, basis):  # pragma: no cover - compiled
-    """fit._normal_matrices' Φ (K+1, m) of node ``row``: the monomials ξ^i η^j / (i! j!) of
-    (ξ, η) / scale (powers by repeated products, as fit._monomials), rows of the node itself
-    (column 0) and of padding entries zero."""
+    """fit._normal_matrices' Φ of node ``row``, stored transposed, (m, K+1): the monomials
+    ξ^i η^j / (i! j!) of (ξ, η) / scale (powers by repeated products, as fit._monomials), the
+    entries of the node itself (column 0) and of padding entries zero.  Coefficient-major, so that
+    the sums over the stencil entries (ΦᵀΦ, Φᵀh, the weights) run along contiguous memory:
+    measured the quartic 2-ring Gram matrices of 642 nodes 0.53 against 0.79 ms, the same sums in
+    the same order (bitwise the same results)."""
     width = local.shape[1]
     m = n_coefficients(degree)
     for a in range(width):
         if a == 0 or not mask[row, a]:
             for k in range(m):
-                basis[a, k] = 0.0
+                basis[k, a] = 0.0
             continue
         u = local[row, a, 0] / scale
         w = local[row, a, 1] / scale
@@ -55,7 +58,7 @@ def _basis(local, mask, row, scale, degree, exp_i, exp_j, coef, up, wp, basis): 
             up[p] = up[p - 1] * u
             wp[p] = wp[p - 1] * w
         for k in range(m):
-            basis[a, k] = up[exp_i[k]] * wp[exp_j[k]] * coef[k]
+            basis[k, a] = up[exp_i[k]] * wp[exp_j[k]] * coef[k]
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
@@ -65,7 +68,7 @@ def _gram(basis, width, m, alpha):  # pragma: no cover - compiled
         for l in range(k, m):
             s = 0.0
             for a in range(width):
-                s += basis[a, k] * basis[a, l]
+                s += basis[k, a] * basis[l, a]
             alpha[k, l] = s
             alpha[l, k] = s
 
@@ -389,14 +392,19 @@ def _node_weights(local, mask, row, scale, degree, fallback_degree, threshold, s
     inv = 1.0 / scale
     inv2 = inv * inv
     for k in range(5):
+        # w[a] = Σ_l inv5[k, l] Φ[a, l], l in order (the sums of the row-by-row loop, bitwise), with
+        # the loop over the stencil entries innermost: contiguous in Φ (stored coefficient-major)
+        for a in range(1, width):
+            weights[out, k + 1, a] = 0.0
+        for l in range(m):
+            c = inv5[k, l]
+            for a in range(1, width):
+                weights[out, k + 1, a] += c * basis[l, a]
         total = 0.0
         for a in range(1, width):
-            s = 0.0
-            for l in range(m):
-                s += inv5[k, l] * basis[a, l]
+            s = weights[out, k + 1, a]
             if not math.isfinite(s):
                 return FAILED
-            weights[out, k + 1, a] = s
             total += s
         weights[out, k + 1, 0] = -total  # f_ν enters through (f_a − f_ν), S1.14
         f = inv if k < 2 else inv2
@@ -439,7 +447,7 @@ def _node_slope(local, mask, row, scale, degree, fallback_degree, threshold, exp
         s = 0.0
         for a in range(width):
             h = local[row, a, 2] if mask[row, a] else 0.0
-            s += basis[a, k] * h
+            s += basis[k, a] * h
         x[k] = s
     if not _cholesky(alpha, m, lu, piv):
         return FAILED
@@ -458,7 +466,7 @@ def _workspace(degree, width):  # pragma: no cover - compiled
     once per kernel call: (mmax, up, wp, basis, alpha, scratch, lu, dvec, d, e, x, piv) — piv the
     Cholesky factor's reciprocal diagonal."""
     mmax = n_coefficients(max(degree, 2))
-    return (mmax, np.empty(degree + 1), np.empty(degree + 1), np.empty((width, mmax)), np.empty((mmax, mmax)),
+    return (mmax, np.empty(degree + 1), np.empty(degree + 1), np.empty((mmax, width)), np.empty((mmax, mmax)),
             np.empty((mmax, mmax)), np.empty((mmax, mmax)), np.empty(2 * mmax), np.empty(mmax), np.empty(mmax),
             np.empty(mmax), np.empty(mmax))
 
