@@ -48,7 +48,10 @@ def warm_step(n_nodes: int, steps: int, solver: dict | None = None) -> dict:
     out["step_mean"] = statistics.fmean(p["step"] for p in parts)
     out["step_cpu_mean"] = statistics.fmean(p["step_cpu"] for p in parts)
     out["lu_fill"] = int(info["lu_fill"])
-    out["factorisations"] = int(reuse.get("stats", {}).get("factorisations", 0))
+    stats = reuse.get("stats", {})
+    out["factorisations"] = int(stats.get("factorisations", 0))
+    out["gmres_mean"] = statistics.fmean(stats.get("iterations") or [0])  # Krylov steps' GMRES iterations
+    out["precision"] = info.get("precision", "double")  # of the factors (float32 preconditioner since issue 10)
     return out
 
 
@@ -102,7 +105,7 @@ def main(argv=None) -> int:
     print(f"cortex from {rows['cortex']} (LU {rows['lu']})")
     for key, row in rows.items():
         if isinstance(row, dict):
-            print(f"  {key:22s} " + "  ".join(f"{k} {v * 1e3:.1f} ms" if isinstance(v, float) and k not in ("wall", "cpu", "mean") or key.startswith("cold") and k != "load"
+            print(f"  {key:22s} " + "  ".join(f"{k} {v * 1e3:.1f} ms" if isinstance(v, float) and k not in ("wall", "cpu", "mean", "gmres_mean") or key.startswith("cold") and k != "load"
                                             else f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
                                             for k, v in row.items()))
     if args.json:
