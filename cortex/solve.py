@@ -492,12 +492,19 @@ REUSE_MIN_UNKNOWNS = {"superlu": 2000, "pardiso": 20000}
 #: own GMRES cycle (:func:`_gmres_cycle`, 42 steps, one run, load 1.3): above 10, 11, 12, 13
 #: iterations 32.7, 32.2, 32.2, 31.8 ms — flat; 10 kept.
 REUSE_REFRESH_ITERATIONS = 10
+#: relative residual (force and constraint, as in :func:`_relative_residuals`) a Krylov solve
+#: must reach: the default ``tolerance`` a fresh solve is accepted at.  Measured (2562-node
+#: furrow): its velocities match a fresh factorisation's to 2.9e-10 relative (1.6e-11 at 1e-10),
+#: the positions after 30 explicit steps differ by 1.0e-12 R from a 1e-10 run, and it saves 1.1
+#: of 7.6 GMRES iterations a solve (15 % of the triangular solves)
+KRYLOV_CONVERGED = 1e-9
 #: Trajectories factorise in single precision (``reuse["single"]``, default): where the Krylov
 #: reuse is on, a (re)factorisation of the collocation system with SuperLU makes float32 factors
 #: of K and solves the float64 system by GMRES preconditioned with them to
 #: :data:`KRYLOV_CONVERGED` (:func:`_single_precision_solution`); the later steps are
 #: preconditioned by the same float32 factors.  The answer is the float64 system's at the Krylov
-#: solves' criterion; only the preconditioner is rounded.  Where the float32 factors need more
+#: solves' criterion (:data:`SINGLE_CONVERGED` at the factorisation step); only the
+#: preconditioner is rounded.  Where the float32 factors need more
 #: GMRES iterations than :data:`REUSE_REFRESH_ITERATIONS` (or fail), the trajectory goes back to
 #: float64 factorisations.  The least-squares method keeps float64: its normal equations KᵀWK
 #: square K's condition (K alone: ~1e10 with its near-null rigid modes, ~5e4 without them).
@@ -508,15 +515,17 @@ REUSE_REFRESH_ITERATIONS = 10
 #: 38–40 ms against ~60 ms with its float64 refinement, a triangular solve 0.53 against 0.71 ms
 #: (L+U 1.15M non-zeros); solve median 9.8–10.1 against 12.5–12.9 ms, mean 11.6–12.7 against
 #: 15.6–17.4 ms; quadratic (0.42M) median 5.0 against 5.6–5.8, mean 5.8–6.1 against 6.4–6.6 ms.
-#: Velocities within 2.8e-9 (quartic) and 1.9e-9 (quadratic) of a fresh float64 solve, relative
-#: to the largest (float64 factors: 1.1e-9, 1.9e-9).
+#: Velocities within 1.1e-9 (quartic) and 1.9e-9 (quadratic) of a fresh float64 solve, relative
+#: to the largest — the float64 factors' own differences (with SINGLE_CONVERGED).
 SINGLE_PRECISION = True
-#: relative residual (force and constraint, as in :func:`_relative_residuals`) a Krylov solve
-#: must reach: the default ``tolerance`` a fresh solve is accepted at.  Measured (2562-node
-#: furrow): its velocities match a fresh factorisation's to 2.9e-10 relative (1.6e-11 at 1e-10),
-#: the positions after 30 explicit steps differ by 1.0e-12 R from a 1e-10 run, and it saves 1.1
-#: of 7.6 GMRES iterations a solve (15 % of the triangular solves)
-KRYLOV_CONVERGED = 1e-9
+#: The residual the float32 factorisation step's GMRES reaches (a tenth of KRYLOV_CONVERGED: the
+#: float64 factorisation step it replaces is refined to ~1e-13).  Measured, 642-node furrow, 30
+#: explicit steps: at KRYLOV_CONVERGED the factorisation steps' velocities were up to 2.8e-9
+#: (quartic) and 1.6e-9 (quadratic) from a fresh float64 solve, more than the Krylov steps'
+#: 1.1e-9 and 1.9e-9; at a tenth below 5e-12 (the trajectory's largest difference then the
+#: float64 path's, 1.13e-9 and 1.86e-9), for one GMRES iteration more at those steps (quartic
+#: 4, 2, 2 instead of 3, 1, 1; quadratic 2, 2, 2 instead of 2, 1, 1; 10242 nodes, no guess: 8).
+SINGLE_CONVERGED = 0.1 * KRYLOV_CONVERGED
 
 
 class _Counters(dict):
@@ -830,8 +839,8 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
 def _single_precision_solution(system, perm, max_iterations: int, refresh: int, guess=None):
     """The fresh solve of a trajectory's (re)factorisation step in single precision: the bordered
     solver of the collocation system with float32 SuperLU factors of K, used as the preconditioner
-    of GMRES on the float64 system (:func:`_krylov_solution`) to :data:`KRYLOV_CONVERGED`, the
-    criterion of every Krylov solve.  Returns (solver, solve, x, p, force residual, worst residual,
+    of GMRES on the float64 system (:func:`_krylov_solution`) to :data:`SINGLE_CONVERGED` (a tenth
+    of the Krylov solves' criterion).  Returns (solver, solve, x, p, force residual, worst residual,
     iterations), or None where the float32 factors fail or precondition worse than an aged
     factorisation (not converged within ``max_iterations``, or more than ``refresh`` iterations:
     the next step would refactorise anyway)."""
@@ -840,7 +849,7 @@ def _single_precision_solution(system, perm, max_iterations: int, refresh: int, 
             lu, solve = _collocation_solver(system, perm, dtype=np.float32)
         except SingularSystem:
             return None
-        x, p, residual, worst, iterations = _krylov_solution(system, solve, max_iterations, KRYLOV_CONVERGED, guess)
-    if not (np.isfinite(worst) and worst <= KRYLOV_CONVERGED) or iterations > refresh:
+        x, p, residual, worst, iterations = _krylov_solution(system, solve, max_iterations, SINGLE_CONVERGED, guess)
+    if not (np.isfinite(worst) and worst <= SINGLE_CONVERGED) or iterations > refresh:
         return None
     return lu, solve, x, p, residual, worst, iterations

@@ -86,8 +86,9 @@ def test_single_precision_factors_precondition_to_the_float64_answer(trajectory)
     """The default factorisation of a trajectory: float32 SuperLU factors of K precondition GMRES
     on the float64 system.  Each solve reaches KRYLOV_CONVERGED and the velocities of a fresh
     float64 solve to 1e-9 relative (measured 642 nodes: ≤ 1.9e-9 over 30 steps, 1e-9 in the first
-    four); the factorisation step needs 1–3 GMRES iterations; the factors are float32 (one
-    triangular solve alone leaves a residual of float32 size, not float64's)."""
+    four), the factorisation step SINGLE_CONVERGED and the fresh velocities to 1e-11 (measured
+    below 5e-12) in 1–3 GMRES iterations; the factors are float32 (one triangular solve alone
+    leaves a residual of float32 size, not float64's)."""
     systems, fresh = trajectory
     reuse = {"krylov": True, "backend": "superlu"}
     infos = []
@@ -97,6 +98,9 @@ def test_single_precision_factors_precondition_to_the_float64_answer(trajectory)
         assert np.abs(x - x_ref).max() <= 1e-9 * np.abs(x_ref).max()
         assert np.abs(p - p_ref).max() <= 1e-9 * max(np.abs(p_ref).max(), 1.0)
         assert info["residual"] <= solve.KRYLOV_CONVERGED
+        if k == 0:
+            assert info["residual"] <= solve.SINGLE_CONVERGED
+            assert np.abs(x - x_ref).max() <= 1e-11 * np.abs(x_ref).max()
         infos.append(info)
     assert [i["precision"] for i in infos] == ["single"] * len(systems)
     assert [i["reuse"] for i in infos] == ["factorised"] + ["krylov"] * (len(systems) - 1)
