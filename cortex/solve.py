@@ -500,8 +500,8 @@ REUSE_REFRESH_ITERATIONS = 10
 KRYLOV_CONVERGED = 1e-9
 #: Trajectories factorise in single precision (``reuse["single"]``, default): where the Krylov
 #: reuse is on, a (re)factorisation of the collocation system with SuperLU makes float32 factors
-#: of K and solves the float64 system by GMRES preconditioned with them to
-#: :data:`KRYLOV_CONVERGED` (:func:`_single_precision_solution`); the later steps are
+#: of K and solves the float64 system by GMRES preconditioned with them
+#: (:func:`_single_precision_solution`); the later steps are
 #: preconditioned by the same float32 factors.  The answer is the float64 system's at the Krylov
 #: solves' criterion (:data:`SINGLE_CONVERGED` at the factorisation step); only the
 #: preconditioner is rounded.  Where the float32 factors need more
@@ -511,7 +511,7 @@ KRYLOV_CONVERGED = 1e-9
 #: Measured, 642-node furrow (Δt = 1e-3, 30 explicit steps, one process, refresh above 10
 #: iterations): the Krylov steps need the same GMRES iterations as with float64 factors (the
 #: change of the matrix since the factorisation dominates the preconditioner's error, not the
-#: rounding); a refactorisation step 1–3 GMRES iterations; the quartic 2-ring factorisation
+#: rounding); a refactorisation step 2–4 GMRES iterations; the quartic 2-ring factorisation
 #: 38–40 ms against ~60 ms with its float64 refinement, a triangular solve 0.53 against 0.71 ms
 #: (L+U 1.15M non-zeros); solve median 9.8–10.1 against 12.5–12.9 ms, mean 11.6–12.7 against
 #: 15.6–17.4 ms; quadratic (0.42M) median 5.0 against 5.6–5.8, mean 5.8–6.1 against 6.4–6.6 ms.
