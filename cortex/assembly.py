@@ -279,7 +279,8 @@ def _pattern(blocks, size, n_triplets):
     node itself repeated, zero weights) share slots: measured at 642 nodes, 1440 of the quartic
     2-ring's 184k triplets and 180 of the quadratic's 68k; filling the values 0.25 against
     0.35 ms (quartic) and 0.05 against 0.09 ms (quadratic) in a loop.  Building the pattern with
-    duplicates (a cold solve): 2562 nodes, 272k triplets, ~10 against 28 ms with ``np.unique``."""
+    duplicates (a cold solve): 2562 nodes, 272k triplets, 18.5 against 21.4 ms with ``np.unique``
+    in a cold assembly (16 against 21.5 ms repeated)."""
     rows = np.concatenate([np.broadcast_to(r, v.shape).ravel() for r, _, v in blocks])
     cols = np.concatenate([np.broadcast_to(c, v.shape).ravel() for _, c, v in blocks])
     numbered = sp.csc_matrix((np.arange(1.0, n_triplets + 1.0), (rows, cols)), shape=(size, size))
