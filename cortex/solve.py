@@ -747,11 +747,15 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     >>> zeta, _, _ = exact.sphere_test_case(mesh.points, False, 1.0, 1.0, 0.0, 1, 1.0)
     >>> system = assemble(Geometry(mesh), zeta, 1.0, 1.0, 0.0, False)
     >>> reuse = {"krylov": True}
-    >>> x0, _, _ = solve_system(system, reuse=reuse)
-    >>> x1, _, info = solve_system(system, reuse=reuse)  # same matrix: GMRES converges at once
-    >>> reuse["stats"]["factorisations"], reuse["stats"]["krylov_solves"], info["krylov_iterations"] <= 1
-    (1, 1, True)
-    >>> bool(np.allclose(x0, x1, rtol=0, atol=1e-12 * np.abs(x0).max()))
+    >>> x0, _, _ = solve_system(system, reuse=reuse)  # float32 factors precondition GMRES
+    >>> x1, _, info = solve_system(system, reuse=reuse)  # same matrix: a few iterations
+    >>> reuse["stats"]["factorisations"], reuse["stats"]["krylov_solves"], info["precision"]
+    (1, 1, 'single')
+    >>> info["krylov_iterations"] <= 3 and bool(np.allclose(x0, x1, rtol=0, atol=1e-12 * np.abs(x0).max()))
+    True
+    >>> reuse = {"krylov": True, "single": False}  # float64 factors: the same matrix at once
+    >>> _ = solve_system(system, reuse=reuse)
+    >>> solve_system(system, reuse=reuse)[2]["krylov_iterations"] <= 1
     True
     """
     builders = {"collocation": _collocation_solver, "least-squares": _least_squares_solver}
