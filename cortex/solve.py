@@ -450,6 +450,12 @@ def _least_squares_solver(system, perm, whole=False, backend="superlu"):
 
 def _relative_residuals(system, x, p):
     """Force-balance and constraint residuals, each relative to the size of its terms."""
+    return _residuals_and_scales(system, x, p)[:4]
+
+
+def _residuals_and_scales(system, x, p):
+    """:func:`_relative_residuals` and the two scales they are relative to (scale_f, scale_c),
+    which the GMRES cycle's constraint weight needs (one product K x for both)."""
     k, g, b, rhs = system.matrix, system.multipliers, system.constraints, system.rhs
     kx = k @ x
     res_force = rhs - kx - g @ p
@@ -457,7 +463,7 @@ def _relative_residuals(system, x, p):
     scale_f = max(np.linalg.norm(rhs), np.linalg.norm(kx), np.finfo(float).tiny)
     scale_c = max(float(np.max(np.abs(b) @ np.abs(x), initial=0.0)), np.finfo(float).tiny)
     rel = max(np.linalg.norm(res_force) / scale_f, float(np.max(np.abs(res_constraint), initial=0.0)) / scale_c)
-    return res_force, res_constraint, float(np.linalg.norm(res_force) / scale_f), float(rel)
+    return res_force, res_constraint, float(np.linalg.norm(res_force) / scale_f), float(rel), scale_f, scale_c
 
 
 def _refined_solution(system, solve, refinements: int, converged: float = 1e-13):
@@ -597,11 +603,9 @@ def _gmres_solution(system, precondition, max_iterations, converged, guess):
     # the start: a guess extrapolated from earlier steps, or the preconditioner's answer (the
     # constraint-row weight below needs a non-zero x)
     x, p = precondition(rhs, np.zeros(m)) if guess is None else guess
-    res_f, res_c, force_rel, worst = _relative_residuals(system, x, p)
+    res_f, res_c, force_rel, worst, scale_f, scale_c = _residuals_and_scales(system, x, p)
     iterations = 0
     while worst > converged and iterations < max_iterations:
-        scale_f = max(np.linalg.norm(rhs), np.linalg.norm(k @ x), np.finfo(float).tiny)
-        scale_c = max(float(np.max(np.abs(b) @ np.abs(x), initial=0.0)), np.finfo(float).tiny)
         weight = scale_f / scale_c  # constraint-row weight: the 2-norm bounds both relative residuals
         # a little below the target: the final check recomputes the residual from scratch
         target = 0.3 * converged * scale_f
@@ -609,7 +613,7 @@ def _gmres_solution(system, precondition, max_iterations, converged, guess):
                                      max_iterations - iterations, target)
         iterations += max(steps, 1)
         x, p = x + dx, p + dp
-        res_f, res_c, force_rel, worst = _relative_residuals(system, x, p)
+        res_f, res_c, force_rel, worst, scale_f, scale_c = _residuals_and_scales(system, x, p)
     return x, p, force_rel, worst, iterations
 
 
