@@ -214,19 +214,26 @@ class Factorisation:
 
     Diagonal pivots in the nested-dissection order are tried first (fast, little fill); if that
     fails the matrix is refactorised with SuperLU's COLAMD and partial pivoting.
+
+    ``dtype``: the precision of the factors, float64 or float32 (SuperLU's single-precision
+    routines: half the memory traffic of a triangular solve; only for preconditioning, see
+    :data:`SINGLE_PRECISION`).  Right-hand sides and solutions are float64 either way.
     """
 
-    def __init__(self, matrix: sp.spmatrix, perm: np.ndarray | None = None):
+    def __init__(self, matrix: sp.spmatrix, perm: np.ndarray | None = None, dtype=np.float64):
         self.matrix = sp.csc_matrix(matrix)
         self.perm = perm
         self.pivoting = perm is None
+        self.dtype = np.dtype(dtype)
+        if self.dtype not in (np.dtype(np.float64), np.dtype(np.float32)):
+            raise ValueError(f"dtype must be float64 or float32, got {self.dtype}")
         self._lu = self._factor()
 
     def _factor(self):
         try:
             if self.pivoting:
-                return spla.splu(self.matrix, permc_spec="COLAMD")
-            permuted = self.matrix[self.perm][:, self.perm].tocsc()
+                return spla.splu(self.matrix.astype(self.dtype, copy=False), permc_spec="COLAMD")
+            permuted = self.matrix[self.perm][:, self.perm].tocsc().astype(self.dtype, copy=False)
             return spla.splu(
                 permuted, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
             )
@@ -237,10 +244,13 @@ class Factorisation:
             raise SingularSystem(f"the matrix is singular ({exc})") from exc
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
+        single = self.dtype != np.float64
         if self.pivoting:
-            return self._lu.solve(rhs)
-        out = np.empty_like(rhs)
-        out[self.perm] = self._lu.solve(rhs[self.perm])
+            out = self._lu.solve(rhs.astype(self.dtype) if single else rhs)
+            return out.astype(np.float64) if single else out
+        out = np.empty(rhs.shape)
+        permuted = rhs[self.perm]
+        out[self.perm] = self._lu.solve(permuted.astype(self.dtype) if single else permuted)
         return out
 
     @property
@@ -365,7 +375,8 @@ class BorderedSolver:
     pivoting of the whole bordered matrix (the dense border costs fill; the fallback).
     """
 
-    def __init__(self, n_mat, c, r, d, perm=None, whole=False, backend="superlu", cache=None, key=None):
+    def __init__(self, n_mat, c, r, d, perm=None, whole=False, backend="superlu", cache=None, key=None,
+                 dtype=np.float64):
         self.n, self.m = n_mat.shape[0], c.shape[1]
         self.whole = whole
         if whole:
@@ -375,7 +386,7 @@ class BorderedSolver:
         if backend == "pardiso":
             self.lu = PardisoFactorisation(n_mat, cache, ("pardiso", key))
         else:
-            self.lu = Factorisation(n_mat, perm)
+            self.lu = Factorisation(n_mat, perm, dtype)
         self.n_inv_c = self.lu.solve(c) if self.m else c
         self.schur = r @ self.n_inv_c - d
         self.r = r
@@ -408,11 +419,11 @@ def _pattern_cache(system):
     return getattr(system.mesh, "topology_cache", None)
 
 
-def _collocation_solver(system, perm, whole=False, backend="superlu"):
+def _collocation_solver(system, perm, whole=False, backend="superlu", dtype=np.float64):
     """K x + G p = f, B x = c."""
     g, b = system.multipliers, system.constraints
     solver = BorderedSolver(system.matrix, g, b, np.zeros((g.shape[1],) * 2), perm, whole, backend,
-                            _pattern_cache(system), ("collocation", system.matrix.shape[0]))
+                            _pattern_cache(system), ("collocation", system.matrix.shape[0]), dtype)
     return solver, solver.solve
 
 
@@ -439,6 +450,12 @@ def _least_squares_solver(system, perm, whole=False, backend="superlu"):
 
 def _relative_residuals(system, x, p):
     """Force-balance and constraint residuals, each relative to the size of its terms."""
+    return _residuals_and_scales(system, x, p)[:4]
+
+
+def _residuals_and_scales(system, x, p):
+    """:func:`_relative_residuals` and the two scales they are relative to (scale_f, scale_c),
+    which the GMRES cycle's constraint weight needs (one product K x for both)."""
     k, g, b, rhs = system.matrix, system.multipliers, system.constraints, system.rhs
     kx = k @ x
     res_force = rhs - kx - g @ p
@@ -446,7 +463,7 @@ def _relative_residuals(system, x, p):
     scale_f = max(np.linalg.norm(rhs), np.linalg.norm(kx), np.finfo(float).tiny)
     scale_c = max(float(np.max(np.abs(b) @ np.abs(x), initial=0.0)), np.finfo(float).tiny)
     rel = max(np.linalg.norm(res_force) / scale_f, float(np.max(np.abs(res_constraint), initial=0.0)) / scale_c)
-    return res_force, res_constraint, float(np.linalg.norm(res_force) / scale_f), float(rel)
+    return res_force, res_constraint, float(np.linalg.norm(res_force) / scale_f), float(rel), scale_f, scale_c
 
 
 def _refined_solution(system, solve, refinements: int, converged: float = 1e-13):
@@ -487,6 +504,34 @@ REUSE_REFRESH_ITERATIONS = 10
 #: the positions after 30 explicit steps differ by 1.0e-12 R from a 1e-10 run, and it saves 1.1
 #: of 7.6 GMRES iterations a solve (15 % of the triangular solves)
 KRYLOV_CONVERGED = 1e-9
+#: Trajectories factorise in single precision (``reuse["single"]``, default): where the Krylov
+#: reuse is on, a (re)factorisation of the collocation system with SuperLU makes float32 factors
+#: of K and solves the float64 system by GMRES preconditioned with them
+#: (:func:`_single_precision_solution`); the later steps are
+#: preconditioned by the same float32 factors.  The answer is the float64 system's at the Krylov
+#: solves' criterion (:data:`SINGLE_CONVERGED` at the factorisation step); only the
+#: preconditioner is rounded.  Where the float32 factors need more
+#: GMRES iterations than :data:`REUSE_REFRESH_ITERATIONS` (or fail), the trajectory goes back to
+#: float64 factorisations.  The least-squares method keeps float64: its normal equations KᵀWK
+#: square K's condition (K alone: ~1e10 with its near-null rigid modes, ~5e4 without them).
+#: Measured, 642-node furrow (Δt = 1e-3, 30 explicit steps, one process, refresh above 10
+#: iterations): the Krylov steps need the same GMRES iterations as with float64 factors (the
+#: change of the matrix since the factorisation dominates the preconditioner's error, not the
+#: rounding); a refactorisation step 2–4 GMRES iterations; the quartic 2-ring factorisation
+#: 38–40 ms against ~60 ms with its float64 refinement, a triangular solve 0.53 against 0.71 ms
+#: (L+U 1.15M non-zeros); solve median 9.8–10.1 against 12.5–12.9 ms, mean 11.6–12.7 against
+#: 15.6–17.4 ms; quadratic (0.42M) median 5.0 against 5.6–5.8, mean 5.8–6.1 against 6.4–6.6 ms.
+#: Velocities within 1.1e-9 (quartic) and 1.9e-9 (quadratic) of a fresh float64 solve, relative
+#: to the largest — the float64 factors' own differences (with SINGLE_CONVERGED).
+SINGLE_PRECISION = True
+#: The residual the float32 factorisation step's GMRES reaches (a tenth of KRYLOV_CONVERGED: the
+#: float64 factorisation step it replaces is refined to ~1e-13).  Measured, 642-node furrow, 30
+#: explicit steps: at KRYLOV_CONVERGED the factorisation steps' velocities were up to 2.8e-9
+#: (quartic) and 1.6e-9 (quadratic) from a fresh float64 solve, more than the Krylov steps'
+#: 1.1e-9 and 1.9e-9; at a tenth below 5e-12 (the trajectory's largest difference then the
+#: float64 path's, 1.13e-9 and 1.86e-9), for one GMRES iteration more at those steps (quartic
+#: 4, 2, 2 instead of 3, 1, 1; quadratic 2, 2, 2 instead of 2, 1, 1; 10242 nodes, no guess: 8).
+SINGLE_CONVERGED = 0.1 * KRYLOV_CONVERGED
 
 
 class _Counters(dict):
@@ -494,7 +539,7 @@ class _Counters(dict):
 
     def __init__(self):
         super().__init__(factorisations=0, krylov_solves=0, krylov_fallbacks=0, refreshes=0,
-                         iterations=[])
+                         iterations=[], single_fallbacks=0, single_iterations=[])
 
 
 def _reuse_key(system, method):
@@ -558,11 +603,9 @@ def _gmres_solution(system, precondition, max_iterations, converged, guess):
     # the start: a guess extrapolated from earlier steps, or the preconditioner's answer (the
     # constraint-row weight below needs a non-zero x)
     x, p = precondition(rhs, np.zeros(m)) if guess is None else guess
-    res_f, res_c, force_rel, worst = _relative_residuals(system, x, p)
+    res_f, res_c, force_rel, worst, scale_f, scale_c = _residuals_and_scales(system, x, p)
     iterations = 0
     while worst > converged and iterations < max_iterations:
-        scale_f = max(np.linalg.norm(rhs), np.linalg.norm(k @ x), np.finfo(float).tiny)
-        scale_c = max(float(np.max(np.abs(b) @ np.abs(x), initial=0.0)), np.finfo(float).tiny)
         weight = scale_f / scale_c  # constraint-row weight: the 2-norm bounds both relative residuals
         # a little below the target: the final check recomputes the residual from scratch
         target = 0.3 * converged * scale_f
@@ -570,7 +613,7 @@ def _gmres_solution(system, precondition, max_iterations, converged, guess):
                                      max_iterations - iterations, target)
         iterations += max(steps, 1)
         x, p = x + dx, p + dp
-        res_f, res_c, force_rel, worst = _relative_residuals(system, x, p)
+        res_f, res_c, force_rel, worst, scale_f, scale_c = _residuals_and_scales(system, x, p)
     return x, p, force_rel, worst, iterations
 
 
@@ -691,7 +734,11 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     REUSE_MAX_ITERATIONS)`` iterations is discarded and the system factorised afresh — never a
     less accurate answer.  ``reuse["stats"]`` counts factorisations, Krylov solves, fallbacks,
     refreshes and the iterations of every Krylov solve.  ``reuse["krylov"]``: True/False forces
-    the Krylov reuse on or off (default: on from :data:`REUSE_MIN_UNKNOWNS` unknowns).
+    the Krylov reuse on or off (default: on from :data:`REUSE_MIN_UNKNOWNS` unknowns).  Where it
+    is on, the collocation system's factorisations are float32 SuperLU factors preconditioning
+    GMRES to the same criterion (:data:`SINGLE_PRECISION`; ``reuse["single"]`` False keeps
+    float64; ``info["precision"]`` says which; ``stats["single_iterations"]`` the GMRES iterations
+    of those factorisation steps, ``stats["single_fallbacks"]`` how often float32 was given up).
 
     ``backend``: the sparse LU, one of :data:`BACKENDS` (default :func:`default_backend`);
     "pardiso" needs the optional ``pypardiso`` package and keeps its symbolic analysis on the
@@ -704,11 +751,15 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
     >>> zeta, _, _ = exact.sphere_test_case(mesh.points, False, 1.0, 1.0, 0.0, 1, 1.0)
     >>> system = assemble(Geometry(mesh), zeta, 1.0, 1.0, 0.0, False)
     >>> reuse = {"krylov": True}
-    >>> x0, _, _ = solve_system(system, reuse=reuse)
-    >>> x1, _, info = solve_system(system, reuse=reuse)  # same matrix: GMRES converges at once
-    >>> reuse["stats"]["factorisations"], reuse["stats"]["krylov_solves"], info["krylov_iterations"] <= 1
-    (1, 1, True)
-    >>> bool(np.allclose(x0, x1, rtol=0, atol=1e-12 * np.abs(x0).max()))
+    >>> x0, _, _ = solve_system(system, reuse=reuse)  # float32 factors precondition GMRES
+    >>> x1, _, info = solve_system(system, reuse=reuse)  # same matrix: a few iterations
+    >>> reuse["stats"]["factorisations"], reuse["stats"]["krylov_solves"], info["precision"]
+    (1, 1, 'single')
+    >>> info["krylov_iterations"] <= 3 and bool(np.allclose(x0, x1, rtol=0, atol=1e-12 * np.abs(x0).max()))
+    True
+    >>> reuse = {"krylov": True, "single": False}  # float64 factors: the same matrix at once
+    >>> _ = solve_system(system, reuse=reuse)
+    >>> solve_system(system, reuse=reuse)[2]["krylov_iterations"] <= 1
     True
     """
     builders = {"collocation": _collocation_solver, "least-squares": _least_squares_solver}
@@ -725,27 +776,43 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
                            getattr(system, "has_bulk_tension", False))
     t0 = time.perf_counter()
     stats = None
-    mode, iterations = "factorised", 0
+    mode, iterations, precision = "factorised", 0, "double"
     if reuse is not None:
         stats = reuse.setdefault("stats", _Counters())
         key = _reuse_key(system, method)
         previous = reuse.get("preconditioner")
         krylov = reuse.get("krylov", system.matrix.shape[0] >= REUSE_MIN_UNKNOWNS[backend])
+        max_it = int(reuse.get("max_iterations", REUSE_MAX_ITERATIONS))
+        refresh = int(reuse.get("refresh_iterations", REUSE_REFRESH_ITERATIONS))
         if (krylov and previous is not None and previous[0] == key and getattr(previous[1].lu, "valid", True)
                 and not reuse.get("stale", False)):
             _, lu, precondition = previous
-            max_it = int(reuse.get("max_iterations", REUSE_MAX_ITERATIONS))
             x, p, residual, worst, iterations = _krylov_solution(system, precondition, max_it, KRYLOV_CONVERGED,
                                                                  _extrapolated_guess(reuse, key))
             if np.isfinite(worst) and worst <= KRYLOV_CONVERGED:
                 mode = "krylov"
                 stats["krylov_solves"] += 1
                 stats["iterations"].append(iterations)
-                if iterations > int(reuse.get("refresh_iterations", REUSE_REFRESH_ITERATIONS)):
+                if iterations > refresh:
                     reuse["stale"] = True  # the next solve refactorises
             else:
                 stats["krylov_fallbacks"] += 1
-    if mode == "factorised":
+        if (mode == "factorised" and krylov and method == "collocation" and backend == "superlu"
+                and reuse.get("single", SINGLE_PRECISION)):
+            single = _single_precision_solution(system, perm, max_it, refresh, _extrapolated_guess(reuse, key))
+            if single is None:  # the float32 factors do not precondition these systems well: float64 from now on
+                reuse["single"] = False
+                stats["single_fallbacks"] += 1
+            else:
+                lu, solve, x, p, residual, worst, iterations = single
+                precision = "single"
+                stats["single_iterations"].append(iterations)
+    if precision == "single":
+        stats["factorisations"] += 1
+        if reuse.pop("stale", False):
+            stats["refreshes"] += 1
+        reuse["preconditioner"] = (_reuse_key(system, method), lu, solve)
+    elif mode == "factorised":
         lu, solve, x, p, residual, worst = _fresh_solution(builders, method, system, perm, refinements, tolerance,
                                                            backend)
         if stats is not None:
@@ -772,5 +839,25 @@ def solve_system(system, method: str = "collocation", refinements: int = 2, tole
         "reuse": mode,
         "backend": "superlu" if lu.whole else backend,
         "krylov_iterations": int(iterations),
+        "precision": "single" if getattr(lu.lu, "dtype", None) == np.float32 else "double",  # of the factors used
     }
     return x, p, info
+
+
+def _single_precision_solution(system, perm, max_iterations: int, refresh: int, guess=None):
+    """The fresh solve of a trajectory's (re)factorisation step in single precision: the bordered
+    solver of the collocation system with float32 SuperLU factors of K, used as the preconditioner
+    of GMRES on the float64 system (:func:`_krylov_solution`) to :data:`SINGLE_CONVERGED` (a tenth
+    of the Krylov solves' criterion).  Returns (solver, solve, x, p, force residual, worst residual,
+    iterations), or None where the float32 factors fail or precondition worse than an aged
+    factorisation (not converged within ``max_iterations``, or more than ``refresh`` iterations:
+    the next step would refactorise anyway)."""
+    with np.errstate(over="ignore", invalid="ignore"):  # a float32 overflow shows as a non-finite residual
+        try:
+            lu, solve = _collocation_solver(system, perm, dtype=np.float32)
+        except SingularSystem:
+            return None
+        x, p, residual, worst, iterations = _krylov_solution(system, solve, max_iterations, SINGLE_CONVERGED, guess)
+    if not (np.isfinite(worst) and worst <= SINGLE_CONVERGED) or iterations > refresh:
+        return None
+    return lu, solve, x, p, residual, worst, iterations
