@@ -65,7 +65,7 @@ viscosity_ratio:
 
 depth:
   run: {time: {t_end: 0.04, furrow_stop: 0.1, save_every: 2}}
-  regularisations: [none, isotropic, umbrella-flips]
+  regularisations: [none, isotropic, isotropic-flips-flow0.3]
   grid:
     - {resolution: [162], dt: [1.0e-2], integrator: [bdf2]}
 

@@ -89,12 +89,12 @@ viscosity_ratio:
   seed: 1
   eta_cb: 0.0
 
-# reachable depth: 642 and 2562 nodes (explicit Euler below the step limit of each mesh); the
-# quartic 2-ring fit with umbrella sweeps and edge flips is the deepest close to the 1D reference
-# measured (2562 nodes, bdf2, dt = 1/66: R_f = 0.228 at t = 3.26, 5 % behind the 1D furrow)
+# reachable depth: 642 and 2562 nodes (explicit Euler below the step limit of each mesh); with
+# isotropic sweeps, flips and 30 % of the tangential flow the 2562-node furrow reaches R_f = 0.1
+# (bdf2, dt = 1/66: t = 5.06 quartic 2-ring, 6.42 quadratic; the 1D reference 4.31)
 depth:
   run: {time: {t_end: 10.0, furrow_stop: 0.1, save_every: 100}}
-  regularisations: [none, laplacian, isotropic, umbrella, umbrella-flips]
+  regularisations: [none, laplacian, isotropic, umbrella-flips, isotropic-flips-flow0.3]
   fits: [{degree: 2, rings: 1}, {degree: 4, rings: 2}]
   grid:
     - {resolution: [642], dt: [2.0e-3], integrator: [explicit-euler]}

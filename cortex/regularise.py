@@ -75,6 +75,20 @@ the steep ring of ζ badly (v^n at such a node −0.078 → +0.63 when the no-fl
 t = 1.52 is flipped), so the 3D furrow, 13 % behind the axisymmetric one at t = 1.5 already,
 falls further behind (R_f 0.446 against 0.430 without flips at t = 3.03; the 1D: 0.24).
 
+Following the flow (``tangential_flow``: α, :meth:`Regulariser.step`'s ``drift``): every sweep
+also moves each node by α Δt v_t, the tangential part of the step's flow, faded where the mesh
+has become coarser than the initial mesh anywhere (:func:`flow_drift`) — an arbitrary
+Lagrangian–Eulerian mesh.  The flow into the furrow brings rows of nodes into the neck, which
+no sweep of a fixed connectivity and no Delaunay flip does (they keep the rows' count, and the
+neck's meridional spacing grows to 0.1 R while its meridional radius of curvature falls to
+0.04 R).  Measured (2562 nodes, bdf2, Δt = 1/66, isotropic + flips, α = 0.3): R_f = 0.1 at
+t = 5.06 with the quartic 2-ring fit (a rotated icosphere: 5.08; the 1D reference: 4.31; the
+time to a given depth 3 % behind the 1D at R_f = 0.5, 13 % at 0.2, 17 % at 0.1), 6.42 with the
+quadratic fit; without the fade the flow empties the poles (α = 0.2: a spike at the pole,
+R_f = 0.149 at t = 4.97); umbrella + flips, α = 0.2 without the fade: 0.163.  The curve differs
+from the unregularised quartic run by 4.9 % before that run's growing mode (t < 1.21): the
+mesh-following run is the one close to the 1D reference (+0.0033 R at t = 1 against +0.019).
+
 Units: lengths in R (like the mesh); weights and ``strength`` dimensionless.
 
 >>> import numpy as np
@@ -95,7 +109,7 @@ from cortex.fit import D_ETA, D_ETAETA, D_XI, D_XIETA, D_XIXI, VALUE, Geometry
 from cortex.mesh import triangle_qualities
 
 __all__ = ["METHODS", "Regulariser", "reference_weights", "uniform_weights", "interpolation_matrix", "fit_rows",
-           "tangential_shift", "spring_pull", "isotropic_lengths", "triangle_qualities", "keep_volume"]
+           "tangential_shift", "spring_pull", "flow_drift", "FLOW_FADE", "isotropic_lengths", "triangle_qualities", "keep_volume"]
 
 #: The methods this module implements (the enum of ``mesh.regularisation.method`` in
 #: cortex/schemas/run.yaml, its single source, must match: a test checks it).
@@ -181,6 +195,33 @@ def spring_pull(mesh) -> np.ndarray:
     rest = 0.5 * (size[:, None] + size[safe])
     stretch = np.where(mask, (length - rest) / np.where(mask, length, 1.0), 0.0)
     return np.einsum("nk,nki->ni", stretch, edges) / mesh.valence[:, None]
+
+
+#: Exponent k of the fade of the tangential-flow drift, w_ν = min(1, (L₀/L_ν)^k) (:func:`flow_drift`).
+#: Measured (2562-node furrow, bdf2, Δt = 1/66, quartic 2-ring fit, isotropic sweeps + flips,
+#: tangential_flow 0.3): without the fade the flow empties the poles (0.2: a spike at the pole,
+#: edges 0.7 R, R_f = 0.149 at t = 4.97; 0.3: R_f = 0.24); k = 1 and 2 reach R_f = 0.1 at t = 5.18
+#: and 5.06 (the 1D reference at 4.31), the same on a rotated icosphere (5.08) and with 0.35 (4.88).
+FLOW_FADE = 2.0
+
+
+def flow_drift(mesh, drift: np.ndarray, spacing: float, fade: float = FLOW_FADE) -> np.ndarray:
+    """``drift`` (N, 3) [R] faded where the mesh has coarsened: × w_ν = min(1, (L₀/L_ν)^fade),
+    L_ν the node's :func:`isotropic_lengths`, L₀ = ``spacing`` (:class:`Regulariser`: the largest
+    of the initial mesh, so that nothing fades at t = 0).  The flow into a furrow carries nodes out
+    of the poles; the fade stops it there (w < 1 only where the mesh has become coarser than it was
+    anywhere) and leaves it whole where the flow concentrates the nodes (the neck).
+
+    >>> from cortex.mesh import icosphere
+    >>> m = icosphere(642)
+    >>> d = np.ones((m.n_nodes, 3))
+    >>> bool(np.allclose(flow_drift(m, d, 2 * m.mean_edge_length), d))    # spacing below twice the initial: whole
+    True
+    >>> float(np.round(flow_drift(m, d, 0.5 * isotropic_lengths(m).mean())[:, 0].mean(), 2))   # twice coarser: a quarter
+    0.25
+    """
+    w = np.minimum(1.0, (float(spacing) / isotropic_lengths(mesh)) ** fade)
+    return np.asarray(drift) * w[:, None]
 
 
 def isotropic_lengths(mesh) -> np.ndarray:
@@ -301,6 +342,7 @@ class Regulariser:
             raise ValueError(f"mesh.regularisation.tangential_flow: must be a number in [0, 1], got {tangential_flow!r}")
         self.method, self.strength, self.flips = method, strength, bool(flips)
         self.tangential_flow = float(tangential_flow)
+        self.size0 = float(np.max(isotropic_lengths(reference)))  # the initial mesh's coarsest spacing (flow_drift)
         self.remeshing, self.remesh_ratio, self.remesh_target = bool(remesh), remesh_ratio, remesh_target
         self.geometry_of = geometry_of or Geometry
         self.reference = reference
@@ -362,7 +404,8 @@ class Regulariser:
         fields (``W @ f``: the field at the new points); (mesh.points, None) for ``none``.
         ``volume``: the polyhedral volume to keep (default: ``mesh``'s; after flips, the volume
         before them).  ``drift`` (N, 3) [R]: a displacement added to the sweep's, d_ν = ω P_ν(pull)
-        + P_ν drift_ν (``tangential_flow``: α Δt v_t of the step's flow), landing on the fit as any."""
+        + P_ν w_ν drift_ν (``tangential_flow``: α Δt v_t of the step's flow; w_ν the fade of
+        :func:`flow_drift`), landing on the fit as any."""
         if self.method == "none":
             return np.array(mesh.points), None
         geometry = geometry if geometry is not None else self.geometry_of(mesh)
@@ -371,7 +414,7 @@ class Regulariser:
         if self.method == "isotropic":
             pull = 0.5 * _ring_pull(mesh.points, ring, weights) + 0.5 * spring_pull(mesh)
         if drift is not None:
-            pull = (_ring_pull(mesh.points, ring, weights) if pull is None else pull) + np.asarray(drift) / self.strength
+            pull = (_ring_pull(mesh.points, ring, weights) if pull is None else pull) + flow_drift(mesh, drift, self.size0) / self.strength
         local = tangential_shift(geometry, ring, weights, self.strength, pull)
         w = interpolation_matrix(geometry, local)
         return keep_volume(w @ mesh.points, mesh, geometry.normal, target=volume), w

@@ -226,7 +226,7 @@ def test_dry_run_builds_the_dag(tmp_path, configfile):
      "furrow.grid.0.dt.0: -0.001 is less than or equal to the minimum of 0"),
     ("run: {time: {integrator: magic}}\n", "run.time.integrator: 'magic' is not one of"),
     ("depth: {regularisations: [none, umbrela-flips]}\n", "depth.regularisations: 'umbrela-flips' is not a regularisation"),
-    ("depth: {regularisations: [none-flips]}\n", "depth.regularisations: 'none-flips': flips and remeshing need a method"),
+    ("depth: {regularisations: [none-flips]}\n", "depth.regularisations: 'none-flips': flips, remeshing and a tangential flow need a method"),
 ])
 def test_bad_config_stops_at_start_naming_the_key(tmp_path, bad, key):
     config = tmp_path / "bad.yaml"

@@ -270,3 +270,24 @@ def test_tangential_flow_refuses_bad_settings_by_name(reg, message):
     with pytest.raises((ValueError, config.ConfigError), match=re.escape(message)):
         cortex.simulate({"scene": "furrow", "mesh": {"n_nodes": 162, "regularisation": reg},
                          "time": {"dt": 1e-3, "t_end": 1e-3}})
+
+
+@pytest.mark.slow
+def test_the_regularised_2562_node_furrow_reaches_a_tenth_of_the_radius():
+    """Issue 11's target: with isotropic sweeps, edge flips and the nodes following 30 % of the
+    tangential flow (faded where the mesh coarsens, cortex.regularise.flow_drift), the 2562-node
+    furrow (bdf2, Δt = 1/66, quadratic fit) reaches R_f = 0.1 R — measured at t = 6.42, the
+    axisymmetric reference at 4.31, the quartic 2-ring fit at 5.06; without the flow the same run
+    ends with a grid mode at R_f = 0.37 (t = 4.85).  ~45 s."""
+    ds = cortex.simulate({
+        "scene": "furrow", "model": "3d",
+        "mesh": {"n_nodes": 2562, "regularisation": {"method": "isotropic", "flips": True, "tangential_flow": 0.3}},
+        "time": {"integrator": "bdf2", "dt": 1 / 66, "t_end": 8.0, "furrow_stop": 0.1, "save_every": 1000}})
+    assert ds.attrs["status"] == "completed" and ds.attrs["status_reason"] == "furrow_stop", ds.attrs["status_message"]
+    assert float(ds.furrow_radius.values[-1]) <= 0.1
+    assert 5.0 < float(ds.time.values[-1]) < 7.5
+    assert float(np.nanmin(ds.triangle_quality.values)) > 0.4
+    # the early curve is the 1D one's (REFERENCE.md R_f(0.5) = 0.698742; the quadratic 2562-node fit
+    # is +0.0091 there with this mesh motion, +0.0158 with the nodes moving normally)
+    r05 = float(np.interp(0.5, ds.time.values, ds.furrow_radius.values))
+    assert abs(r05 - 0.698742) < 0.015

@@ -168,14 +168,16 @@ properties:
             default: curvature
           tangential_flow:
             description: >-
-              Fraction in [0, 1] of the cortex's tangential flow velocity the nodes also move with
-              at every sweep (an arbitrary Lagrangian-Eulerian mesh: 0 the normal motion only, 1
-              nodes carried by the flow); zeta stays attached to the material points moving
-              normally (the labels are remapped as for any sweep). The flow into the furrow brings
-              nodes into the neck and out of the poles; needs a method other than none.
-              Measured (2562-node furrow, bdf2, dt = 1/66, quartic 2-ring fit, umbrella sweeps and
-              flips): 0.2 reaches R_f = 0.167 (t = 4.58, a growing mode at the emptied poles),
-              within 0.01 R of the axisymmetric reference up to t = 1.7; 0: R_f = 0.228.
+              Fraction alpha in [0, 1] of the cortex's tangential flow velocity the nodes also move
+              with at every sweep (an arbitrary Lagrangian-Eulerian mesh: 0 the normal motion only,
+              1 nodes carried by the flow), faded where the mesh has become coarser than the
+              initial mesh anywhere (cortex.regularise.flow_drift); zeta stays attached to the
+              material points moving normally (the labels are remapped as for any sweep). The flow
+              into the furrow brings nodes into the neck; needs a method other than none.
+              Measured (2562-node furrow, bdf2, dt = 1/66, isotropic sweeps + flips, 0.3): the
+              furrow reaches R_f = 0.1 at t = 5.06 with the quartic 2-ring fit (the axisymmetric
+              reference at 4.31), 6.42 with the quadratic; without it the same runs end with a
+              growing mode at R_f = 0.29 (quartic) and 0.37 (quadratic).
             type: number
             minimum: 0
             maximum: 1
