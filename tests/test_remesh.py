@@ -4,10 +4,9 @@ the regularised 3D model (mesh.regularisation.remesh)."""
 from __future__ import annotations
 
 import numpy as np
-
-import cortex
 import pytest
 
+import cortex
 from cortex import config, regularise, remesh
 from cortex.fit import Geometry
 from cortex.mesh import Mesh, icosphere, triangle_qualities
