@@ -313,6 +313,9 @@ class Regulariser:
     flips : Delaunay edge flips before each sweep (:meth:`flip`).
     remesh, remesh_ratio : paired edge collapses and splits before the flips (:meth:`remesh`,
         :mod:`cortex.remesh`; ``remesh_ratio`` > 1 the short/long threshold).
+    tangential_flow : α in [0, 1], the fraction of the step's tangential flow the nodes follow
+        (the ``drift`` :meth:`step` is given, faded by :func:`flow_drift` against ``size0``, the
+        initial mesh's coarsest spacing).
 
     Weights on a flipped connectivity: a node whose 1-ring is still its ring on ``reference``
     keeps its reference weights, a node whose 1-ring changed takes the umbrella weights
