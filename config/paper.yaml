@@ -94,7 +94,7 @@ viscosity_ratio:
 # (bdf2, dt = 1/66: t = 5.06 quartic 2-ring, 6.42 quadratic; the 1D reference 4.31)
 depth:
   run: {time: {t_end: 10.0, furrow_stop: 0.1, save_every: 100}}
-  regularisations: [none, laplacian, isotropic, umbrella-flips, isotropic-flips-flow0.3]
+  regularisations: [none, isotropic, umbrella-flips, isotropic-flips-flow0.3]
   fits: [{degree: 2, rings: 1}, {degree: 4, rings: 2}]
   grid:
     - {resolution: [642], dt: [2.0e-3], integrator: [explicit-euler]}
