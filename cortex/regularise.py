@@ -88,6 +88,9 @@ quadratic fit; without the fade the flow empties the poles (α = 0.2: a spike at
 R_f = 0.149 at t = 4.97); umbrella + flips, α = 0.2 without the fade: 0.163.  The curve differs
 from the unregularised quartic run by 4.9 % before that run's growing mode (t < 1.21): the
 mesh-following run is the one close to the 1D reference (+0.0033 R at t = 1 against +0.019).
+At 10242 nodes the flow crowds 4000–6000 nodes into the neck (|z| < 0.1) and the runs end there
+with a grid mode: α = 0.3 at R_f = 0.27, 0.15 at 0.20 (quartic; quadratic 0.15: 0.17) — the
+sweeps' relaxation per unit time falls with the spacing, the flow's concentration does not.
 
 Units: lengths in R (like the mesh); weights and ``strength`` dimensionless.
 

@@ -177,7 +177,9 @@ properties:
               Measured (2562-node furrow, bdf2, dt = 1/66, isotropic sweeps + flips, 0.3): the
               furrow reaches R_f = 0.1 at t = 5.06 with the quartic 2-ring fit (the axisymmetric
               reference at 4.31), 6.42 with the quadratic; without it the same runs end with a
-              growing mode at R_f = 0.29 (quartic) and 0.37 (quadratic).
+              growing mode at R_f = 0.29 (quartic) and 0.37 (quadratic). Not yet at 10242 nodes:
+              0.3 and 0.15 end in the neck at R_f = 0.27 and 0.20 (quartic; the flow crowds
+              4000-6000 nodes into |z| < 0.1).
             type: number
             minimum: 0
             maximum: 1
