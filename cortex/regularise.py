@@ -201,10 +201,12 @@ def spring_pull(mesh) -> np.ndarray:
 
 
 #: Exponent k of the fade of the tangential-flow drift, w_ν = min(1, (L₀/L_ν)^k) (:func:`flow_drift`).
-#: Measured (2562-node furrow, bdf2, Δt = 1/66, quartic 2-ring fit, isotropic sweeps + flips,
-#: tangential_flow 0.3): without the fade the flow empties the poles (0.2: a spike at the pole,
-#: edges 0.7 R, R_f = 0.149 at t = 4.97; 0.3: R_f = 0.24); k = 1 and 2 reach R_f = 0.1 at t = 5.18
-#: and 5.06 (the 1D reference at 4.31), the same on a rotated icosphere (5.08) and with 0.35 (4.88).
+#: Measured (2562-node furrow, bdf2, Δt = 1/66, quartic 2-ring fit, flips): without the fade the
+#: flow empties the poles (isotropic sweeps, tangential_flow 0.2: a spike at the pole, edges 0.7 R,
+#: R_f = 0.149 at t = 4.97; umbrella sweeps, 0.3: R_f = 0.24).  With it, isotropic sweeps and 0.3
+#: reach R_f = 0.1 (the 1D reference at t = 4.31): this code (L₀ the initial coarsest spacing)
+#: at t = 5.06, on a rotated icosphere 5.08; a first version with each node's own initial spacing
+#: as L₀ at 5.08, with k = 1 at 5.18, with 0.35 at 4.88.
 FLOW_FADE = 2.0
 
 
@@ -218,9 +220,9 @@ def flow_drift(mesh, drift: np.ndarray, spacing: float, fade: float = FLOW_FADE)
     >>> from cortex.mesh import icosphere
     >>> m = icosphere(642)
     >>> d = np.ones((m.n_nodes, 3))
-    >>> bool(np.allclose(flow_drift(m, d, 2 * m.mean_edge_length), d))    # spacing below twice the initial: whole
+    >>> bool(np.allclose(flow_drift(m, d, 2 * m.mean_edge_length), d))   # finer than L₀ everywhere: whole
     True
-    >>> float(np.round(flow_drift(m, d, 0.5 * isotropic_lengths(m).mean())[:, 0].mean(), 2))   # twice coarser: a quarter
+    >>> float(np.round(flow_drift(m, d, 0.5 * isotropic_lengths(m).mean())[:, 0].mean(), 2))  # twice L₀: a quarter
     0.25
     """
     w = np.minimum(1.0, (float(spacing) / isotropic_lengths(mesh)) ** fade)

@@ -1,6 +1,6 @@
 # Reachable furrow depth (issue 11, item 2): one furrow run per (N, integrator, dt) x local fit x
 # mesh regularisation (a label of cortex.depth.regularisation_label: the mesh.regularisation method,
-# -flips, -remesh[-curvature]), run until it fails, reaches time.furrow_stop or
+# -flips, -remesh[-curvature], -flow<fraction>), run until it fails, reaches time.furrow_stop or
 # t_end; the table (cortex.depth.reachable_depth) holds where and why each run ended and how far
 # the regularised furrow-radius curve is from the unregularised one; the figure shows the curves.
 # The runs are their own rule (not `simulate`): the regularisation is one more swept key.
