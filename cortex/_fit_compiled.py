@@ -506,6 +506,21 @@ def slopes(local, mask, scale, degree, fallback_degree, threshold, exp_i, exp_j,
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+def _tangent_pair(x0, x1, x2, n0, n1, n2, out, row):  # pragma: no cover - compiled
+    """out[row, 0] = x/|x| and out[row, 1] = n × x/|x| (x a tangent direction, n the unit normal)."""
+    xn = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    x0 /= xn
+    x1 /= xn
+    x2 /= xn
+    out[row, 0, 0] = x0
+    out[row, 0, 1] = x1
+    out[row, 0, 2] = x2
+    out[row, 1, 0] = n1 * x2 - n2 * x1
+    out[row, 1, 1] = n2 * x0 - n0 * x2
+    out[row, 1, 2] = n0 * x1 - n1 * x0
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _frame(v0, v1, v2, reference, row, out, orow):  # pragma: no cover - compiled
     """fit.local_frames of node ``row`` with the normal direction (v0, v1, v2): rows ξ̂, η̂, n̂
     into out[orow] (3, 3)."""
@@ -517,19 +532,7 @@ def _frame(v0, v1, v2, reference, row, out, orow):  # pragma: no cover - compile
     r1 = reference[row, 1]
     r2 = reference[row, 2]
     dot = r0 * n0 + r1 * n1 + r2 * n2
-    x0 = r0 - dot * n0
-    x1 = r1 - dot * n1
-    x2 = r2 - dot * n2
-    xn = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
-    x0 /= xn
-    x1 /= xn
-    x2 /= xn
-    out[orow, 0, 0] = x0
-    out[orow, 0, 1] = x1
-    out[orow, 0, 2] = x2
-    out[orow, 1, 0] = n1 * x2 - n2 * x1
-    out[orow, 1, 1] = n2 * x0 - n0 * x2
-    out[orow, 1, 2] = n0 * x1 - n1 * x0
+    _tangent_pair(r0 - dot * n0, r1 - dot * n1, r2 - dot * n2, n0, n1, n2, out, orow)
     out[orow, 2, 0] = n0
     out[orow, 2, 1] = n1
     out[orow, 2, 2] = n2
@@ -807,16 +810,5 @@ def tangent_frames(normal, tangents, projectors, basis):  # pragma: no cover - c
         for j in range(3):
             for k in range(3):
                 projectors[i, j, k] = (1.0 if j == k else 0.0) - normal[i, j] * normal[i, k]
-        t0 = tangents[i, 0, 0]
-        t1 = tangents[i, 0, 1]
-        t2 = tangents[i, 0, 2]
-        tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
-        t0 /= tn
-        t1 /= tn
-        t2 /= tn
-        basis[i, 0, 0] = t0
-        basis[i, 0, 1] = t1
-        basis[i, 0, 2] = t2
-        basis[i, 1, 0] = normal[i, 1] * t2 - normal[i, 2] * t1
-        basis[i, 1, 1] = normal[i, 2] * t0 - normal[i, 0] * t2
-        basis[i, 1, 2] = normal[i, 0] * t1 - normal[i, 1] * t0
+        _tangent_pair(tangents[i, 0, 0], tangents[i, 0, 1], tangents[i, 0, 2], normal[i, 0], normal[i, 1],
+                      normal[i, 2], basis, i)

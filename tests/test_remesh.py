@@ -144,31 +144,24 @@ def remesh_run_config(folder, **time):
                            "output": {"checkpoint_every": 5}})
 
 
-def test_resumed_run_after_a_remesh_repeats_the_uninterrupted_one(tmp_path):
+@pytest.mark.parametrize("flow", [0.0, 0.3])
+def test_resumed_run_after_a_remesh_repeats_the_uninterrupted_one(tmp_path, flow):
+    """Bitwise, also with mesh.regularisation.tangential_flow (the drift carried by the remesh's
+    remap, faded against the initial mesh's spacing: no state to checkpoint)."""
     from conftest import deterministic, interrupted_and_resumed
 
     from cortex.trajectory import faces_at
 
     resolved = remesh_run_config(tmp_path)
+    resolved["mesh"]["regularisation"]["tangential_flow"] = flow
     full, resumed = interrupted_and_resumed(resolved, tmp_path, 12)
     assert full.attrs["status"] == "completed" and resumed.attrs["resumed_from_step"] == 10
+    assert float(full.attrs["mesh_regularisation_tangential_flow"]) == flow
     assert "face_nodes_t" in full and not np.array_equal(faces_at(full, 1), faces_at(full, 0))  # remeshed at step 2
     assert deterministic(resumed).drop_attrs().identical(deterministic(full).drop_attrs())
-
-
-def test_resumed_run_following_the_flow_through_remeshes_repeats_the_uninterrupted_one(tmp_path):
-    """mesh.regularisation.tangential_flow with remeshing (the drift carried by the remesh's remap,
-    faded against the initial mesh's spacing): a resumed run is the uninterrupted one, bitwise."""
-    from conftest import deterministic, interrupted_and_resumed
-
-    resolved = remesh_run_config(tmp_path)
-    resolved["mesh"]["regularisation"]["tangential_flow"] = 0.3
-    full, resumed = interrupted_and_resumed(resolved, tmp_path, 12)
-    assert full.attrs["status"] == "completed" and resumed.attrs["resumed_from_step"] == 10
-    assert float(full.attrs["mesh_regularisation_tangential_flow"]) == 0.3
-    assert deterministic(resumed).drop_attrs().identical(deterministic(full).drop_attrs())
-    plain = cortex.simulate(remesh_run_config(tmp_path))
-    assert not np.array_equal(plain.position.values[-1], full.position.values[-1])  # the flow moved the nodes
+    if flow:  # the flow moved the nodes
+        plain = cortex.simulate(remesh_run_config(tmp_path))
+        assert not np.array_equal(plain.position.values[-1], full.position.values[-1])
 
 
 def test_remesh_that_never_fires_changes_nothing():
