@@ -110,7 +110,10 @@ def furrow_radius(mesh: Mesh, axis, center=None) -> float:
     >>> round(furrow_radius(icosphere(2562), [0, 0, 1]), 3)
     0.999
     """
-    _, radial = _section(mesh, axis, center)
+    return _section_radius(_section(mesh, axis, center)[1])
+
+
+def _section_radius(radial) -> float:
     if radial.size == 0:
         return float("nan")
     seg = np.linalg.norm(radial[:, 1] - radial[:, 0], axis=1)
@@ -138,7 +141,10 @@ def furrow_modes(mesh: Mesh, axis, center=None, modes: int = 4) -> np.ndarray:
     >>> np.round(furrow_modes(Mesh(p, m.faces), [0, 0, 1], center=np.zeros(3)), 4)
     array([0.    , 0.0475, 0.    , 0.0018])
     """
-    a, radial = _section(mesh, axis, center)
+    return _section_modes(*_section(mesh, axis, center), modes)
+
+
+def _section_modes(a, radial, modes: int = 4) -> np.ndarray:
     if radial.size == 0:
         return np.full(int(modes), np.nan)
     e1 = unit(np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0]))
@@ -561,9 +567,10 @@ class SurfaceModel(Model):
         if "folds" in self.observables:
             h = geo.mean_curvature
             extra.update(folded_area=folded_area(mesh, h), min_mean_curvature=float(np.min(h)))
+        section = _section(mesh, axis)  # furrow_radius and furrow_modes of one section
         return dict(
             volume=float(mesh.volume), area=float(mesh.area),
-            furrow_radius=furrow_radius(mesh, axis), furrow_asymmetry=float(np.max(furrow_modes(mesh, axis))),
+            furrow_radius=_section_radius(section[1]), furrow_asymmetry=float(np.max(_section_modes(*section))),
             pole_distance=pole_distance(mesh, axis),
             pressure=float(solution.pressure),
             max_speed=float(np.max(np.linalg.norm(solution.velocity, axis=1))),

@@ -9,10 +9,11 @@ DEPTH_RUN = "results/depth/{base}/N{res}_{integrator}_dt{dt}_fit{fit}_{reg}.nc"
 
 from cortex.depth import label_pattern, regularisation_settings
 
-try:  # the labels are the depth table's (cortex.depth.regularisation_label): refused here, by name
-    DEPTH_REGULARISATIONS = {reg: regularisation_settings(reg) for reg in config["depth"]["regularisations"]}
-except ValueError as error:
-    raise WorkflowError(f"Error validating config file: {error}") from None
+for _reg in config["depth"]["regularisations"]:  # the depth table's labels: refused here, by name
+    try:
+        regularisation_settings(_reg)
+    except ValueError as error:
+        raise WorkflowError(f"Error validating config file: {error}") from None
 
 
 def depth_runs():
