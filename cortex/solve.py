@@ -578,10 +578,10 @@ def single_threaded():
     return _thread_controller().limit(limits=1)
 
 
-@functools.lru_cache(maxsize=1)
 def _thread_controller():
-    """One threadpoolctl controller per process: ``threadpool_limits`` inspects the loaded libraries
-    on every call (0.4–0.8 ms, once per time step), the controller once."""
+    """A threadpoolctl controller of the libraries loaded now (0.1 ms; one per run or benchmark).
+    Not cached: a controller made once per process missed a library loaded after it (MKL's OpenMP
+    runtime of the optional PARDISO stayed on two threads once pypardiso was imported)."""
     from threadpoolctl import ThreadpoolController
 
     return ThreadpoolController()
